@@ -1,0 +1,93 @@
+"""What an effect is: a small frozen object that adds symbolic terms to the model.
+
+An effect has a ``name``, a docstring of its physics, its ``parameters`` (each off
+at 0) and one method, ``terms(ctx)``, returning the ``Terms`` it adds. The
+context ``ctx`` (``derive.Context``) offers the symbols an effect may use:
+
+    ctx.p[name]             any parameter symbol (its own included)
+    ctx.links[i].w          head-frame velocity of CM_i (2-vector)
+    ctx.links[i].a          head-frame acceleration of CM_i, linear in the unknowns
+    ctx.links[i].psi        angle of link i relative to the head
+    ctx.links[i].v_rel      link-frame velocity of CM_i relative to the water
+    ctx.links[i].to_link(v) head-frame vector -> link frame C_i
+    ctx.rate[name]          time derivative of a coordinate or input ("Theta", "Phi", "beta2")
+    ctx.rest_rate[name]     rate of a passive joint's spring rest angle
+    ctx.nu                  oscillator frequencies (for phase lags)
+    ctx.rho                 water density
+
+Loads may depend on accelerations (linearly): they then enter the mass matrix,
+as added mass does.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar, Literal
+
+import sympy as sp
+
+from codegen.parameters import Param
+
+if TYPE_CHECKING:
+    from codegen.derive import Context
+
+
+@dataclass(frozen=True)
+class LinkForce:
+    """A force at CM of ``link``, components in the link frame C_i or the head frame."""
+
+    link: int
+    force: tuple[sp.Expr, sp.Expr]
+    frame: Literal["link", "head"] = "link"
+
+
+@dataclass(frozen=True)
+class LinkMoment:
+    """A moment about +Z on ``link``."""
+
+    link: int
+    moment: sp.Expr
+
+
+@dataclass(frozen=True)
+class GeneralizedForce:
+    """A generalized force on coordinate ``coordinate`` ("Theta" or a passive joint)."""
+
+    coordinate: str
+    value: sp.Expr
+
+
+Load = LinkForce | LinkMoment | GeneralizedForce
+
+
+@dataclass(frozen=True)
+class Terms:
+    """What one effect adds. Empty fields add nothing.
+
+    ``current``: world-frame velocity of the water (drag and any load using
+    ``v_rel`` see it; added mass does not). ``reel_phase_lag``: one phase lag per
+    oscillator subtracted from xi_i in the reel angle A_i = chi_i cos(xi_i - lag) + b_i.
+    """
+
+    loads: tuple[Load, ...] = ()
+    current: tuple[sp.Expr, sp.Expr] | None = None
+    reel_phase_lag: tuple[sp.Expr, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Effect(abc.ABC):
+    """Base class: subclass it in one file under ``codegen/effects/``."""
+
+    name: ClassVar[str]
+    parameters: ClassVar[tuple[Param, ...]]
+
+    @abc.abstractmethod
+    def terms(self, ctx: Context) -> Terms:
+        """The symbolic terms this effect adds to the model."""
+
+
+def effect_param(name: str, unit: str, upper: float, description: str,
+                 lower: float = 0.0, minimum: float = 0.0) -> Param:
+    """An effect parameter: default 0 (off), identification start 0."""
+    return Param(name, unit, 0.0, description, "effect", lower, upper, 0.0, minimum)

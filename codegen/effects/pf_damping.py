@@ -1,0 +1,26 @@
+"""Viscous damping in the passive fin joint (PF-Joint)."""
+
+from dataclasses import dataclass
+
+from codegen.effects.base import Effect, GeneralizedForce, Terms, effect_param
+
+
+@dataclass(frozen=True)
+class PfDamping(Effect):
+    """Moment -c_s d/dt(Phi - beta_2/2) on coordinate Phi.
+
+    The silicone skin and the peduncle dissipate energy when the fin bends
+    relative to the end of the elastic tail; the paper's joint is a lossless
+    spring. Damping acts on the spring's deflection rate, so a rigidly
+    co-rotating fin feels none.
+    """
+
+    name = "pf_damping"
+    parameters = (effect_param("c_s", "N m s/rad", 0.1, "PF-joint viscous damping"),)
+
+    def terms(self, ctx):
+        deflection_rate = ctx.rate["Phi"] - ctx.rest_rate["Phi"]
+        return Terms(loads=(GeneralizedForce("Phi", -ctx.p["c_s"] * deflection_rate),))
+
+
+EFFECT = PfDamping()

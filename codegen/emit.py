@@ -1,0 +1,109 @@
+"""Named CasADi functions of the derived model, and the C code CasADi writes.
+
+Every function takes the state ``x`` (14, ``parameters.STATE``) and the
+parameter vector ``p`` (``parameters.layout``); the layout is written to
+generated/manifest.json next to the code.
+
+    ode(x, p) -> xdot                         right-hand side, dx/dt
+    eom(x, p) -> M (4x4), F (4)               Lagrange's equations M ddq = F in q = (X, Y, Theta, Phi)
+    marker(x, p) -> pos (2), vel (2), speed   the tracked point, world frame
+    energy(x, p) -> T, V                      kinetic (physical masses) and spring energy
+    momentum(x, p) -> P (2), H                linear momentum (world), angular momentum about the CM
+    shape(x, p) -> A (2), beta (2), tip (2)   reel angles, arc angles, tail tip in the head frame
+    rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
+    rk4_block(x, p, h) -> X (14 x BLOCK)      BLOCK steps; column k is the state after k+1 steps
+    swim(x, p, h) -> X (14 x SWIM)            SWIM steps (10 s at the paper's 1/300 s): one C call a swim
+
+The 4x4 system is solved numerically in the generated code (an unrolled
+LDL^T factorization of the symmetric head-frame mass matrix), never inverted
+symbolically.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from codegen.derive import Model
+from codegen.to_casadi import Translator, translate_cse
+
+BLOCK = 300
+SWIM = 3000
+
+
+def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
+    """Solve m z = f for a small symmetric positive-definite m, unrolled."""
+    n = m.shape[0]
+    low = [[None] * n for _ in range(n)]
+    d = [None] * n
+    for j in range(n):
+        d[j] = m[j, j] - sum((low[j][k] ** 2 * d[k] for k in range(j)), ca.SX(0))
+        for i in range(j + 1, n):
+            acc = m[i, j] - sum((low[i][k] * low[j][k] * d[k] for k in range(j)), ca.SX(0))
+            low[i][j] = acc / d[j]
+    y = [None] * n
+    for i in range(n):
+        y[i] = f[i] - sum((low[i][k] * y[k] for k in range(i)), ca.SX(0))
+    z = [None] * n
+    for i in reversed(range(n)):
+        z[i] = y[i] / d[i] - sum((low[k][i] * z[k] for k in range(i + 1, n)), ca.SX(0))
+    return ca.vertcat(*z)
+
+
+def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
+    """All generated functions, and operation counts for the report."""
+    x = ca.SX.sym("x", len(model.x))
+    p = ca.SX.sym("p", len(model.p))
+    env = {s: x[i] for i, s in enumerate(model.x)} | {s: p[i] for i, s in enumerate(model.p)}
+    tr = Translator(env)
+    for sym, expr in model.definitions:
+        tr.bind(sym, expr)
+
+    n = model.mass.shape[0]
+    upper = [model.mass[i, j] for i in range(n) for j in range(i, n)]
+    sx, sympy_ops = translate_cse(tr, upper + list(model.force) + list(model.cpg_rhs))
+    mass = ca.SX(n, n)
+    k = 0
+    for i in range(n):
+        for j in range(i, n):
+            mass[i, j] = mass[j, i] = sx[k]
+            k += 1
+    force = ca.vertcat(*sx[k:k + n])
+    cpg_rhs = ca.vertcat(*sx[k + n:])
+    z = ldl_solve(mass, force)
+    c, s = ca.cos(x[2]), ca.sin(x[2])
+    ddq = ca.vertcat(c * z[0] - s * z[1], s * z[0] + c * z[1], z[2], z[3])
+    xdot = ca.vertcat(x[4:8], ddq, cpg_rhs)
+    opts = {"cse": True}
+    ode = ca.Function("ode", [x, p], [xdot], ["x", "p"], ["xdot"], opts)
+
+    rot_t = ca.SX.eye(n)
+    rot_t[0, 0], rot_t[0, 1], rot_t[1, 0], rot_t[1, 1] = c, -s, s, c
+    eom = ca.Function("eom", [x, p], [rot_t @ mass @ rot_t.T, rot_t @ force], ["x", "p"], ["M", "F"], opts)
+
+    pos, vel = [tr(e) for e in model.marker_pos], [tr(e) for e in model.marker_vel]
+    vel = ca.vertcat(*vel)
+    marker = ca.Function("marker", [x, p], [ca.vertcat(*pos), vel, ca.norm_2(vel)],
+                         ["x", "p"], ["pos", "vel", "speed"], opts)
+    energy = ca.Function("energy", [x, p], [tr(model.kinetic), tr(model.potential)],
+                         ["x", "p"], ["T", "V"], opts)
+    mom_h = [tr(e) for e in model.momentum_head]
+    mom = ca.vertcat(c * mom_h[0] - s * mom_h[1], s * mom_h[0] + c * mom_h[1])
+    momentum = ca.Function("momentum", [x, p], [mom, tr(model.angular_momentum)],
+                           ["x", "p"], ["P", "H"], opts)
+    beta = [tr(sym) for sym, _ in model.definitions if sym.name in ("beta1", "beta2")]
+    shape = ca.Function("shape", [x, p], [ca.vertcat(*[tr(a) for a in model.reel]), ca.vertcat(*beta),
+                                          ca.vertcat(*[tr(e) for e in model.tail_tip_head])],
+                        ["x", "p"], ["A", "beta", "tip"], opts)
+
+    h = ca.SX.sym("h")
+    k1 = ode(x, p)
+    k2 = ode(x + h / 2 * k1, p)
+    k3 = ode(x + h / 2 * k2, p)
+    k4 = ode(x + h * k3, p)
+    rk4 = ca.Function("rk4", [x, p, h], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+                      ["x", "p", "h"], ["xf"], opts)
+    block = rk4.mapaccum("rk4_block", BLOCK, [0], [0])
+    swim = rk4.mapaccum("swim", SWIM, [0], [0])
+    counts = {"sympy_ops_M_F": sympy_ops, "ode_instructions": ode.n_instructions(),
+              "ode_nodes": ode.n_nodes(), "rk4_instructions": rk4.n_instructions()}
+    return [ode, eom, marker, energy, momentum, shape, rk4, block, swim], counts

@@ -1,0 +1,102 @@
+"""The compiled model: its layout, parameter table and CasADi functions.
+
+Loads generated/manifest.json and the compiled library (built on first use),
+and turns names into vectors: ``params(**overrides)`` validates names and
+values against the manifest's table and returns the parameter vector ``p``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from werofi_cg import build
+from werofi_cg.errors import UsageError
+
+
+@dataclass(frozen=True)
+class ParamInfo:
+    """One row of the manifest's parameter table."""
+
+    name: str
+    unit: str
+    default: float
+    description: str
+    group: str
+    lower: float
+    upper: float
+    start: float | None
+    minimum: float
+
+
+def _num(v: object) -> float | None:
+    return None if v is None else float(v)
+
+
+class CompiledModel:
+    """Layout, parameter table and compiled functions of one generated model."""
+
+    def __init__(self) -> None:
+        man = build.manifest()
+        self.manifest = man
+        self.state_names: tuple[str, ...] = tuple(man["state"])
+        self.param_info: dict[str, ParamInfo] = {
+            row["name"]: ParamInfo(row["name"], row["unit"], float(row["default"]), row["description"],
+                                   row["group"], _num(row["lower"]), _num(row["upper"]),
+                                   _num(row["start"]), _num(row["minimum"]))
+            for row in man["parameters"]
+        }
+        self.param_names: tuple[str, ...] = tuple(self.param_info)
+        self.effects: dict[str, tuple[str, ...]] = {e["name"]: tuple(e["parameters"]) for e in man["effects"]}
+        self.body_length: float = float(man["chain"]["body_length"])
+        self.block_steps: int = int(man["block_steps"])
+        self.swim_steps: int = int(man["swim_steps"])
+        self.a_ref: float = float(man["amplitude"]["a_ref"])
+        self.gamma_ref: tuple[float, float] = tuple(man["amplitude"]["gamma_ref"])
+        self.library = build.library()
+        self._funcs: dict[str, ca.Function] = {}
+
+    def function(self, name: str) -> ca.Function:
+        """A compiled CasADi function by name (see generated/manifest.json)."""
+        if name not in self._funcs:
+            self._funcs[name] = ca.external(name, str(self.library))
+        return self._funcs[name]
+
+    def index(self, name: str) -> int:
+        try:
+            return self.param_names.index(name)
+        except ValueError:
+            raise UsageError(f"unknown parameter '{name}'; known: {', '.join(self.param_names)}") from None
+
+    def defaults(self) -> dict[str, float]:
+        return {n: info.default for n, info in self.param_info.items()}
+
+    def params(self, **values: float) -> np.ndarray:
+        """Parameter vector from the defaults and ``values`` by name, validated."""
+        p = np.array([info.default for info in self.param_info.values()])
+        for name, value in values.items():
+            i = self.index(name)
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise UsageError(f"parameter '{name}' must be a number, got {value!r}") from None
+            info = self.param_info[name]
+            if not math.isfinite(v):
+                raise UsageError(f"parameter '{name}' must be finite, got {value!r}")
+            if v < info.minimum:
+                raise UsageError(f"parameter '{name}' must be >= {info.minimum:g} [{info.unit}], got {v:g}")
+            p[i] = v
+        return p
+
+    def as_dict(self, p: np.ndarray) -> dict[str, float]:
+        return dict(zip(self.param_names, (float(v) for v in p)))
+
+
+@functools.cache
+def compiled() -> CompiledModel:
+    """The process-wide compiled model (loaded once)."""
+    return CompiledModel()

@@ -1,0 +1,202 @@
+"""Simulate a swim with the compiled model, and the measures of a swim.
+
+``simulate`` sets up the experiment of MODEL.md Sec. 2 and 5 (CPG from rest,
+fish at rest with the fin at its rest angle), integrates with the compiled RK4
+in blocks of ``block_steps`` steps, and returns the marker track and q at the
+output rate, plus the step-resolution speed used for the steady speed.
+
+Measures (MODEL.md Sec. 5): the steady speed U is the mean resultant speed of
+the marker over the last whole tail-beat cycle, once consecutive cycle means
+differ by less than 0.1%; Sw = U / (f L); the turning radius is U over the
+mean yaw rate of the last cycle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from werofi_cg.errors import SimulationError, UsageError
+from werofi_cg.model import CompiledModel, compiled
+
+SETTLE_TOL = 1e-3
+#: Beyond these the state has blown up (a swimming fish stays far inside).
+BLOWUP = {"position": 1e3, "rate": 1e4}
+
+
+@dataclass(frozen=True)
+class SteadySpeed:
+    """Cycle-mean speeds and the steady speed taken from them."""
+
+    U: float
+    settled: bool
+    change: float  # relative change between the last two cycle means
+    cycle_means: np.ndarray
+
+
+@dataclass(frozen=True)
+class Swim:
+    """A simulated swim: marker track and q at the output times, and its measures."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    speed: np.ndarray
+    q: np.ndarray  # (n, 4): X, Y, Theta, Phi
+    states: np.ndarray  # (n, 14) full state at the output times
+    frequency: float
+    steady: SteadySpeed
+    swimming_number: float
+    turning_radius: float | None  # m; None when it does not turn
+    p: np.ndarray
+
+    @property
+    def U(self) -> float:  # noqa: N802 - the paper's symbol
+        return self.steady.U
+
+
+def _check_positive(name: str, value: float) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v <= 0:
+        raise UsageError(f"{name} must be a positive number, got {value!r}")
+    return v
+
+
+def experiment_params(model: CompiledModel, frequency: float, amplitude: float | None, bias: float,
+                      gamma: tuple[float, float] | None = None, **params: float) -> np.ndarray:
+    """Parameter vector for a swim at ``frequency`` Hz, tail amplitude ``amplitude`` m and ``bias`` rad.
+
+    ``amplitude`` sets gamma_i = gamma_ref_i * a / a_ref (MODEL.md Sec. 2) unless ``gamma`` is
+    given; explicit ``params`` (any parameter by name) win over both.
+    """
+    frequency = _check_positive("frequency", frequency)
+    if gamma is None:
+        amp = _check_positive("amplitude", 0.085 if amplitude is None else amplitude)
+        gamma = tuple(g * amp / model.a_ref for g in model.gamma_ref)
+    values = {"nu1": frequency, "nu2": frequency, "gamma1": gamma[0], "gamma2": gamma[1],
+              "b1": float(bias), "b2": float(bias)}
+    values.update(params)
+    return model.params(**values)
+
+
+def initial_state(model: CompiledModel, p: np.ndarray, heading: float = 0.0,
+                  position: tuple[float, float] = (0.0, 0.0), marker: tuple[float, float] | None = None,
+                  cpg: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """At rest, CPG at (xi = cpg, chi = 0), Phi at its rest angle beta_2(0)/2.
+
+    ``position`` places O_0; ``marker`` instead places the marker point there.
+    """
+    x0 = np.zeros(len(model.state_names))
+    x0[2] = heading
+    x0[8], x0[9] = cpg
+    beta = np.asarray(model.function("shape")(x0, p)[1]).ravel()
+    x0[3] = beta[1] / 2
+    if marker is not None:
+        m = np.array([p[model.index("marker_x")], p[model.index("marker_y")]])
+        c, s = math.cos(heading), math.sin(heading)
+        position = (marker[0] - (c * m[0] - s * m[1]), marker[1] - (s * m[0] + c * m[1]))
+    x0[0], x0[1] = position
+    return x0
+
+
+def integrate(model: CompiledModel, x0: np.ndarray, p: np.ndarray, step: float, n_steps: int) -> np.ndarray:
+    """States at steps 0..n_steps, shape (n_steps + 1, 14); raises on NaN or blow-up."""
+    block = model.function("rk4_block")
+    n_blocks = -(-n_steps // model.block_steps)
+    out = np.empty((n_blocks * model.block_steps + 1, len(x0)))
+    out[0] = x0
+    x = x0
+    for b in range(n_blocks):
+        chunk = np.asarray(block(x, p, step))
+        sl = slice(1 + b * model.block_steps, 1 + (b + 1) * model.block_steps)
+        out[sl] = chunk.T
+        x = chunk[:, -1]
+        bad = ~np.isfinite(chunk).all() or np.abs(chunk[:2]).max() > BLOWUP["position"] \
+            or np.abs(chunk[4:8]).max() > BLOWUP["rate"]
+        if bad:
+            t_bad = (b + 1) * model.block_steps * step
+            raise SimulationError(f"the integration blew up before t = {t_bad:.3g} s (NaN or runaway state): "
+                                  f"the step {step:g} s is too coarse for these dynamics; try a smaller --step")
+    return out[: n_steps + 1]
+
+
+def marker_track(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World position (n, 2) and speed (n,) of the marker from the model's own velocities."""
+    f = model.function("marker").map(states.shape[0])
+    pos, _, speed = f(states.T, p)
+    return np.asarray(pos).T, np.asarray(speed).ravel()
+
+
+def cycle_means(t: np.ndarray, v: np.ndarray, frequency: float) -> np.ndarray:
+    """Mean of v over each whole cycle [k/f, (k+1)/f) by the trapezoid rule on the fine grid."""
+    cum = np.concatenate([[0.0], np.cumsum(np.diff(t) * (v[1:] + v[:-1]) / 2)])
+    period = 1.0 / frequency
+    n = int(math.floor((t[-1] - t[0]) / period + 1e-9))
+    edges = t[0] + period * np.arange(n + 1)
+    return np.diff(np.interp(edges, t, cum)) / period
+
+
+def steady_speed(t: np.ndarray, speed: np.ndarray, frequency: float) -> SteadySpeed:
+    """Steady speed U: the last whole cycle's mean, settled if it moved < 0.1% from the one before."""
+    means = cycle_means(t, speed, frequency)
+    if len(means) < 2:
+        return SteadySpeed(float(means[-1]) if len(means) else float("nan"), False, float("inf"), means)
+    change = abs(means[-1] - means[-2]) / max(abs(means[-1]), 1e-300)
+    return SteadySpeed(float(means[-1]), bool(change < SETTLE_TOL), float(change), means)
+
+
+def simulate(frequency: float = 2.0, amplitude: float | None = 0.085, bias: float = 0.0,
+             duration: float = 40.0, rate: float = 50.0, step: float = 1 / 300, heading0: float = 0.0,
+             position0: tuple[float, float] = (0.0, 0.0), gamma: tuple[float, float] | None = None,
+             cpg0: tuple[float, float] = (0.0, 0.0), **params: float) -> Swim:
+    """Simulate one swim from rest (MODEL.md Sec. 2) and measure it.
+
+    Parameters
+    ----------
+    frequency, amplitude, bias : swing frequency [Hz], tail-tip amplitude a [m], CPG offset b [rad].
+    duration, rate, step : simulated time [s], output rate [Hz], RK4 step [s].
+    heading0, position0 : initial Theta [rad] and position of O_0 [m].
+    gamma : CPG amplitudes instead of ``amplitude``.
+    cpg0 : initial CPG phases (xi_1, xi_2); (pi, pi) mirrors (0, 0).
+    **params : any model parameter by name (generated/manifest.json), e.g. ``c_d0=2.0``.
+
+    Returns
+    -------
+    Swim with arrays ``t, x, y, speed`` (marker, output rate), ``q`` (n, 4) and the measures.
+    """
+    model = compiled()
+    duration = _check_positive("duration", duration)
+    rate = _check_positive("rate", rate)
+    step = _check_positive("step", step)
+    if step > duration:
+        raise UsageError(f"step {step:g} s must not exceed the duration {duration:g} s")
+    p = experiment_params(model, frequency, amplitude, bias, gamma, **params)
+    x0 = initial_state(model, p, heading0, position0, cpg=cpg0)
+    n_steps = int(math.ceil(duration / step - 1e-9))
+    states = integrate(model, x0, p, step, n_steps)
+    t_fine = step * np.arange(n_steps + 1)
+    _, speed_fine = marker_track(model, states, p)
+
+    t_out = np.arange(0.0, duration + 1e-9, 1.0 / rate)
+    t_out = t_out[t_out <= t_fine[-1] + 1e-12]
+    ratio = 1.0 / (rate * step)
+    if abs(ratio - round(ratio)) < 1e-9:
+        out_states = states[np.round(t_out / step).astype(int)]
+    else:
+        out_states = np.column_stack([np.interp(t_out, t_fine, col) for col in states.T])
+    pos, speed = marker_track(model, out_states, p)
+    freq = float(p[model.index("nu1")])
+    steady = steady_speed(t_fine, speed_fine, freq)
+    sw = steady.U / (freq * model.body_length)
+    radius = None
+    if abs(p[model.index("b1")]) > 0 or abs(p[model.index("b2")]) > 0:
+        period = 1.0 / freq
+        k = int(math.floor(t_fine[-1] / period + 1e-9))
+        if k >= 1:
+            t_a, t_b = (k - 1) * period, k * period
+            dtheta = np.interp(t_b, t_fine, states[:, 2]) - np.interp(t_a, t_fine, states[:, 2])
+            yaw = dtheta / period
+            radius = steady.U / abs(yaw) if yaw != 0 else math.inf
+    return Swim(t_out, pos[:, 0], pos[:, 1], speed, out_states[:, :4], out_states, freq, steady, sw, radius, p)
