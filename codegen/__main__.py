@@ -1,7 +1,7 @@
 """``python -m codegen [--out DIR]``: derive the model and write generated/.
 
 Writes DIR/werofi.c, DIR/werofi.h (CasADi's C, with the state and parameter
-layout in a comment) and DIR/manifest.json (layout, parameter table, chain,
+layout in a comment), DIR/werofi_sim.c, DIR/werofi_sim.h (the simulation loop) and DIR/manifest.json (layout, parameter table, chain,
 operation counts, a hash of the C). Output is byte-for-byte reproducible for a
 given SymPy and CasADi version (both pinned in pyproject.toml).
 """
@@ -22,7 +22,8 @@ import sympy as sp
 
 from codegen.chain import WEROFI
 from codegen.derive import derive
-from codegen.emit import BLOCK, SWIM, functions
+from codegen.csim import sources
+from codegen.emit import functions
 from codegen.parameters import A_REF, GAMMA_REF, STATE
 
 NAME = "werofi"
@@ -58,6 +59,7 @@ def generate(out: Path) -> dict[str, object]:
               f" * parameters p[{len(model.params)}]: {', '.join(q.name for q in model.params)}\n"
               " */\n")
     c_code, h_code = layout + c_code, layout + h_code
+    sim_h, sim_c = sources(next(f for f in funcs if f.name() == "rk4"), layout)
     manifest = {
         "model": model.chain.name,
         "generator": {"sympy": sp.__version__, "casadi": ca.__version__},
@@ -66,18 +68,20 @@ def generate(out: Path) -> dict[str, object]:
         "effects": [{"name": e.name, "parameters": [q.name for q in e.parameters],
                      "doc": " ".join((type(e).__doc__ or "").split())} for e in model.effects],
         "functions": [{"name": f.name(), "inputs": f.name_in(), "outputs": f.name_out()} for f in funcs],
-        "block_steps": BLOCK, "swim_steps": SWIM,
+        "simulate": "werofi_simulate(x0, p, h, n_steps, traj) in werofi_sim.c",
         "chain": {"body_length": model.chain.body_length, "rho": model.chain.rho,
                   "links": [{"name": lk.name, "mass": lk.mass, "length": lk.length, "width": lk.width,
                              "cm": lk.cm, "area_x": lk.area_x, "area_y": lk.area_y,
                              "yaw_inertia": lk.yaw_inertia} for lk in model.chain.links]},
         "amplitude": {"a_ref": A_REF, "gamma_ref": list(GAMMA_REF)},
         "operation_counts": counts,
-        "c_sha256": hashlib.sha256(c_code.encode()).hexdigest(),
+        "c_sha256": hashlib.sha256((c_code + sim_c).encode()).hexdigest(),
     }
     out.mkdir(parents=True, exist_ok=True)
     _write(out / f"{NAME}.c", c_code)
     _write(out / f"{NAME}.h", h_code)
+    _write(out / f"{NAME}_sim.c", sim_c)
+    _write(out / f"{NAME}_sim.h", sim_h)
     _write(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")
     return manifest
 
@@ -89,9 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     manifest = generate(args.out)
     counts = manifest["operation_counts"]
-    print(f"codegen: wrote {args.out}/{NAME}.c, {NAME}.h, manifest.json in {time.perf_counter() - start:.1f} s; "
+    print(f"codegen: wrote {args.out}/{NAME}.c, {NAME}.h, {NAME}_sim.c, {NAME}_sim.h, manifest.json in {time.perf_counter() - start:.1f} s; "
           f"M,F after SymPy CSE: {counts['sympy_ops_M_F']} ops; ode: {counts['ode_instructions']} "
-          f"CasADi instructions; rk4 step: {counts['rk4_instructions']}")
+          "CasADi instructions")
     return 0
 
 

@@ -11,8 +11,10 @@ generated/manifest.json next to the code.
     momentum(x, p) -> P (2), H                linear momentum (world), angular momentum about the CM
     shape(x, p) -> A (2), beta (2), tip (2)   reel angles, arc angles, tail tip in the head frame
     rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
-    rk4_block(x, p, h) -> X (14 x BLOCK)      BLOCK steps; column k is the state after k+1 steps
-    swim(x, p, h) -> X (14 x SWIM)            SWIM steps (10 s at the paper's 1/300 s): one C call a swim
+    fwd1_rk4, adj1_rk4, fwd1_marker, adj1_marker   their forward and adjoint derivatives
+
+``csim.py`` adds ``werofi_simulate``, a plain C loop of ``rk4`` steps: one C call
+runs one experiment of any length.
 
 The 4x4 system is solved numerically in the generated code (an unrolled
 LDL^T factorization of the symmetric head-frame mass matrix), never inverted
@@ -25,10 +27,6 @@ import casadi as ca
 
 from codegen.derive import Model
 from codegen.to_casadi import Translator, translate_cse
-
-BLOCK = 300
-SWIM = 3000
-
 
 def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
     """Solve m z = f for a small symmetric positive-definite m, unrolled."""
@@ -95,15 +93,17 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
                                           ca.vertcat(*[tr(e) for e in model.tail_tip_head])],
                         ["x", "p"], ["A", "beta", "tip"], opts)
 
-    h = ca.SX.sym("h")
-    k1 = ode(x, p)
-    k2 = ode(x + h / 2 * k1, p)
-    k3 = ode(x + h / 2 * k2, p)
-    k4 = ode(x + h * k3, p)
-    rk4 = ca.Function("rk4", [x, p, h], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
-                      ["x", "p", "h"], ["xf"], opts)
-    block = rk4.mapaccum("rk4_block", BLOCK, [0], [0])
-    swim = rk4.mapaccum("swim", SWIM, [0], [0])
+    # RK4 in MX calls ode four times, so the C holds ode (and its derivatives) once.
+    xm, pm, hm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0]), ca.MX.sym("h")
+    k1 = ode(xm, pm)
+    k2 = ode(xm + hm / 2 * k1, pm)
+    k3 = ode(xm + hm / 2 * k2, pm)
+    k4 = ode(xm + hm * k3, pm)
+    rk4 = ca.Function("rk4", [xm, pm, hm], [xm + hm / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+                      ["x", "p", "h"], ["xf"])
     counts = {"sympy_ops_M_F": sympy_ops, "ode_instructions": ode.n_instructions(),
-              "ode_nodes": ode.n_nodes(), "rk4_instructions": rk4.n_instructions()}
-    return [ode, eom, marker, energy, momentum, shape, rk4, block, swim], counts
+              "ode_nodes": ode.n_nodes()}
+    # Derivatives for CasADi's AD through the compiled code (identification, sensitivities):
+    # an external function finds fwd1_<name> and adj1_<name> in the library.
+    derivs = [rk4.forward(1), rk4.reverse(1), marker.forward(1), marker.reverse(1)]
+    return [ode, eom, marker, energy, momentum, shape, rk4, *derivs], counts

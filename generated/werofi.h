@@ -143,46 +143,82 @@ const casadi_int* rk4_sparsity_in(casadi_int i);
 const casadi_int* rk4_sparsity_out(casadi_int i);
 int rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rk4_SZ_ARG 3
-#define rk4_SZ_RES 1
+#define rk4_SZ_ARG 5
+#define rk4_SZ_RES 2
 #define rk4_SZ_IW 0
-#define rk4_SZ_W 0
-int rk4_block(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int rk4_block_checkout(void);
-void rk4_block_release(int mem);
-void rk4_block_incref(void);
-void rk4_block_decref(void);
-casadi_int rk4_block_n_in(void);
-casadi_int rk4_block_n_out(void);
-casadi_real rk4_block_default_in(casadi_int i);
-const char* rk4_block_name_in(casadi_int i);
-const char* rk4_block_name_out(casadi_int i);
-const casadi_int* rk4_block_sparsity_in(casadi_int i);
-const casadi_int* rk4_block_sparsity_out(casadi_int i);
-int rk4_block_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int rk4_block_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rk4_block_SZ_ARG 12
-#define rk4_block_SZ_RES 4
-#define rk4_block_SZ_IW 0
-#define rk4_block_SZ_W 2206
-int swim(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int swim_checkout(void);
-void swim_release(int mem);
-void swim_incref(void);
-void swim_decref(void);
-casadi_int swim_n_in(void);
-casadi_int swim_n_out(void);
-casadi_real swim_default_in(casadi_int i);
-const char* swim_name_in(casadi_int i);
-const char* swim_name_out(casadi_int i);
-const casadi_int* swim_sparsity_in(casadi_int i);
-const casadi_int* swim_sparsity_out(casadi_int i);
-int swim_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int swim_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define swim_SZ_ARG 15
-#define swim_SZ_RES 5
-#define swim_SZ_IW 0
-#define swim_SZ_W 19320
+#define rk4_SZ_W 188
+int fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fwd1_rk4_checkout(void);
+void fwd1_rk4_release(int mem);
+void fwd1_rk4_incref(void);
+void fwd1_rk4_decref(void);
+casadi_int fwd1_rk4_n_in(void);
+casadi_int fwd1_rk4_n_out(void);
+casadi_real fwd1_rk4_default_in(casadi_int i);
+const char* fwd1_rk4_name_in(casadi_int i);
+const char* fwd1_rk4_name_out(casadi_int i);
+const casadi_int* fwd1_rk4_sparsity_in(casadi_int i);
+const casadi_int* fwd1_rk4_sparsity_out(casadi_int i);
+int fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fwd1_rk4_SZ_ARG 12
+#define fwd1_rk4_SZ_RES 2
+#define fwd1_rk4_SZ_IW 0
+#define fwd1_rk4_SZ_W 412
+int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int adj1_rk4_checkout(void);
+void adj1_rk4_release(int mem);
+void adj1_rk4_incref(void);
+void adj1_rk4_decref(void);
+casadi_int adj1_rk4_n_in(void);
+casadi_int adj1_rk4_n_out(void);
+casadi_real adj1_rk4_default_in(casadi_int i);
+const char* adj1_rk4_name_in(casadi_int i);
+const char* adj1_rk4_name_out(casadi_int i);
+const casadi_int* adj1_rk4_sparsity_in(casadi_int i);
+const casadi_int* adj1_rk4_sparsity_out(casadi_int i);
+int adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define adj1_rk4_SZ_ARG 9
+#define adj1_rk4_SZ_RES 5
+#define adj1_rk4_SZ_IW 0
+#define adj1_rk4_SZ_W 727
+int fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fwd1_marker_checkout(void);
+void fwd1_marker_release(int mem);
+void fwd1_marker_incref(void);
+void fwd1_marker_decref(void);
+casadi_int fwd1_marker_n_in(void);
+casadi_int fwd1_marker_n_out(void);
+casadi_real fwd1_marker_default_in(casadi_int i);
+const char* fwd1_marker_name_in(casadi_int i);
+const char* fwd1_marker_name_out(casadi_int i);
+const casadi_int* fwd1_marker_sparsity_in(casadi_int i);
+const casadi_int* fwd1_marker_sparsity_out(casadi_int i);
+int fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fwd1_marker_SZ_ARG 7
+#define fwd1_marker_SZ_RES 3
+#define fwd1_marker_SZ_IW 0
+#define fwd1_marker_SZ_W 0
+int adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int adj1_marker_checkout(void);
+void adj1_marker_release(int mem);
+void adj1_marker_incref(void);
+void adj1_marker_decref(void);
+casadi_int adj1_marker_n_in(void);
+casadi_int adj1_marker_n_out(void);
+casadi_real adj1_marker_default_in(casadi_int i);
+const char* adj1_marker_name_in(casadi_int i);
+const char* adj1_marker_name_out(casadi_int i);
+const casadi_int* adj1_marker_sparsity_in(casadi_int i);
+const casadi_int* adj1_marker_sparsity_out(casadi_int i);
+int adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int adj1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define adj1_marker_SZ_ARG 8
+#define adj1_marker_SZ_RES 2
+#define adj1_marker_SZ_IW 0
+#define adj1_marker_SZ_W 0
 void _casadi_version(int* major, int* minor, int* patch);
 int _casadi_int_size(void);
 int _casadi_real_size(void);

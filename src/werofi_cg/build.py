@@ -20,6 +20,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 NAME = "werofi"
+SOURCES = (f"{NAME}.c", f"{NAME}_sim.c")
 CFLAGS = ("-O3", "-fPIC", "-shared")
 
 
@@ -40,13 +41,15 @@ def manifest() -> dict:
 
 
 def library_path() -> Path:
-    source = generated_dir() / f"{NAME}.c"
-    digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16]
+    digest = hashlib.sha256()
+    for name in SOURCES:
+        digest.update((generated_dir() / name).read_bytes())
+    digest = digest.hexdigest()[:16]
     return build_dir() / f"lib{NAME}_{digest}.so"
 
 
 def build(force: bool = False) -> Path:
-    """Compile generated/werofi.c unless a library for exactly this source exists."""
+    """Compile generated/ unless a library for exactly this source exists."""
     target = library_path()
     if target.exists() and not force:
         return target
@@ -57,11 +60,12 @@ def build(force: bool = False) -> Path:
     # Compile to a temporary name and rename, so concurrent first uses never load a half-written file.
     fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".so")
     os.close(fd)
-    cmd = [cc, *CFLAGS, str(generated_dir() / f"{NAME}.c"), "-o", tmp, "-lm"]
+    gen = generated_dir()
+    cmd = [cc, *CFLAGS, f"-I{gen}", *(str(gen / name) for name in SOURCES), "-o", tmp, "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         os.unlink(tmp)
-        raise RuntimeError(f"compiling {generated_dir()}/{NAME}.c failed: {done.stderr.strip()[:500]}")
+        raise RuntimeError(f"compiling {gen} failed: {done.stderr.strip()[:500]}")
     os.replace(tmp, target)
     return target
 

@@ -7,6 +7,7 @@ values against the manifest's table and returns the parameter vector ``p``.
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import math
 from dataclasses import dataclass
@@ -53,12 +54,26 @@ class CompiledModel:
         self.param_names: tuple[str, ...] = tuple(self.param_info)
         self.effects: dict[str, tuple[str, ...]] = {e["name"]: tuple(e["parameters"]) for e in man["effects"]}
         self.body_length: float = float(man["chain"]["body_length"])
-        self.block_steps: int = int(man["block_steps"])
-        self.swim_steps: int = int(man["swim_steps"])
         self.a_ref: float = float(man["amplitude"]["a_ref"])
         self.gamma_ref: tuple[float, float] = tuple(man["amplitude"]["gamma_ref"])
         self.library = build.library()
         self._funcs: dict[str, ca.Function] = {}
+        lib = ctypes.CDLL(str(self.library))
+        self._simulate = lib.werofi_simulate
+        dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+        self._simulate.argtypes = [dptr, dptr, ctypes.c_double, ctypes.c_long, dptr]
+        self._simulate.restype = ctypes.c_int
+
+    def simulate_steps(self, x0: np.ndarray, p: np.ndarray, step: float, n_steps: int) -> tuple[np.ndarray, int]:
+        """States after steps 1..n_steps, shape (n_steps, nx), from one C call.
+
+        Also returns 0, or the 1-based index of the first step that was not finite.
+        ctypes releases the GIL during the call, so threads simulate in parallel.
+        """
+        traj = np.zeros((n_steps, len(self.state_names)))
+        failed = self._simulate(np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(p, dtype=float),
+                                float(step), int(n_steps), traj)
+        return traj, int(failed)
 
     def function(self, name: str) -> ca.Function:
         """A compiled CasADi function by name (see generated/manifest.json)."""

@@ -2,7 +2,7 @@
 
 ``simulate`` sets up the experiment of MODEL.md Sec. 2 and 5 (CPG from rest,
 fish at rest with the fin at its rest angle), integrates with the compiled RK4
-in blocks of ``block_steps`` steps, and returns the marker track and q at the
+loop (one C call), and returns the marker track and q at the
 output rate, plus the step-resolution speed used for the steady speed.
 
 Measures (MODEL.md Sec. 5): the steady speed U is the mean resultant speed of
@@ -103,23 +103,13 @@ def initial_state(model: CompiledModel, p: np.ndarray, heading: float = 0.0,
 
 def integrate(model: CompiledModel, x0: np.ndarray, p: np.ndarray, step: float, n_steps: int) -> np.ndarray:
     """States at steps 0..n_steps, shape (n_steps + 1, 14); raises on NaN or blow-up."""
-    block = model.function("rk4_block")
-    n_blocks = -(-n_steps // model.block_steps)
-    out = np.empty((n_blocks * model.block_steps + 1, len(x0)))
-    out[0] = x0
-    x = x0
-    for b in range(n_blocks):
-        chunk = np.asarray(block(x, p, step))
-        sl = slice(1 + b * model.block_steps, 1 + (b + 1) * model.block_steps)
-        out[sl] = chunk.T
-        x = chunk[:, -1]
-        bad = ~np.isfinite(chunk).all() or np.abs(chunk[:2]).max() > BLOWUP["position"] \
-            or np.abs(chunk[4:8]).max() > BLOWUP["rate"]
-        if bad:
-            t_bad = (b + 1) * model.block_steps * step
-            raise SimulationError(f"the integration blew up before t = {t_bad:.3g} s (NaN or runaway state): "
-                                  f"the step {step:g} s is too coarse for these dynamics; try a smaller --step")
-    return out[: n_steps + 1]
+    traj, failed = model.simulate_steps(x0, p, step, n_steps)
+    bad = (np.abs(traj[:, :2]).max(axis=1) > BLOWUP["position"]) | (np.abs(traj[:, 4:8]).max(axis=1) > BLOWUP["rate"])
+    first = failed if failed else (int(np.argmax(bad)) + 1 if bad.any() else 0)
+    if first:
+        raise SimulationError(f"the integration blew up at t = {first * step:.4g} s (NaN or runaway state): "
+                              f"the step {step:g} s is too coarse for these dynamics; try a smaller --step")
+    return np.vstack([x0, traj])
 
 
 def marker_track(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,39 @@
+# werofi_cg: `make test` and `make demo` set everything up from scratch (Python 3.11, pip, gcc).
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+export PYTHONHASHSEED := 0
+
+.PHONY: setup codegen build test lint demo bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+## codegen: derive with SymPy, write generated/, compile it
+codegen: $(STAMP)
+	$(BIN)/python -m codegen --out generated
+	$(BIN)/python -m werofi_cg.build
+
+## build: compile generated/ only (no SymPy)
+build: $(STAMP)
+	$(BIN)/python -m werofi_cg.build
+
+lint: $(STAMP)
+	$(BIN)/ruff check codegen src tests bench
+
+test: build lint
+	$(BIN)/python -m pytest -q
+
+demo: build
+	$(BIN)/python -m werofi_cg.demo --out out/demo
+
+bench: build
+	$(BIN)/python -m bench
+
+clean:
+	rm -rf build out
