@@ -101,7 +101,7 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
 
     ucx, ucy = sp.symbols("uc_hx uc_hy")  # head-frame water velocity
     for link in kin.links:
-        link.v_rel = link.to_link(link.w - sp.Matrix([ucx, ucy]))
+        link.v_rel = kin.scalars.name(f"vrel{link.index}", link.to_link(link.w - sp.Matrix([ucx, ucy])))
     ts = kin.scalars
     rate = {"Theta": xs["dTheta"], "Phi": xs["dPhi"]}
     rate.update({name: sym[1] for name, sym in kin.inputs.items()})
@@ -137,9 +137,8 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
     for i, link in enumerate(kin.links):
         lin = link.mass * link.a - forces[i]
         rot_ = link.link.yaw_inertia * link.alpha - moments[i]
-        for k, u in enumerate(speeds):
-            dw = link.w.diff(u)
-            resid[k] += (dw.T * lin)[0] + sp.diff(link.omega, u) * rot_
+        for k in range(n):
+            resid[k] += (link.partials[k].T * lin)[0] + link.omega_partials[k] * rot_
     potential = sp.Integer(0)
     for coord, value, rest, stiffness in kin.springs:
         spring = p[stiffness] * (value - rest) ** 2 / 2
@@ -160,6 +159,7 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
         (ucy, -s * current[0] + c * current[1]),
     ]
     terms = cpg(xs, p, tuple(lags))
+    defs.extend(terms.definitions)
     for name, derivs in wire_angles(terms.reel, p).items():
         defs.extend(zip(kin.inputs[name], derivs))
     for i, (l_, dl, ddl) in kin.lengths.items():
@@ -169,6 +169,7 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
         defs += [(l_, lh * sinc0(half)),
                  (dl, lh * sinc1(half) * dbeta / 2),
                  (ddl, lh * (sinc2(half) * dbeta**2 / 4 + sinc1(half) * ddbeta / 2))]
+    defs.extend(kin.scalars.definitions)
 
     kinetic = sum((lk.mass * (lk.w.T * lk.w)[0] + lk.link.yaw_inertia * lk.omega**2) / 2
                   for lk in kin.links)
@@ -182,7 +183,7 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
     ang_mom = (sum(lk.mass * cross(lk.rho, lk.w) + lk.link.yaw_inertia * lk.omega for lk in kin.links)
                - cross(first, lin_mom) / total)
     marker = sp.Matrix([p["marker_x"], p["marker_y"]])
-    head_rot = rot(theta)
+    head_rot = rot(c, s)
     pos = sp.Matrix([xs["X"], xs["Y"]]) + head_rot * marker
     vel = sp.Matrix([xs["dX"], xs["dY"]]) + xs["dTheta"] * head_rot * perp(marker)
     return Model(chain, effects, params, x, list(p.values()), defs, mass, force, terms.rhs,

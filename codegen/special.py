@@ -34,35 +34,37 @@ class sinc2(sp.Function):  # noqa: N801
     """d2/dx2 sin(x)/x = -sin x/x - 2 cos x/x^2 + 2 sin x/x^3."""
 
 
-#: Below this |x| the series is used. With 8 terms its truncation error there is
-#: below 1e-17; above it the closed forms lose at most ~2 digits to cancellation.
-X_SERIES = 0.5
-_TERMS = 8
+#: Below this |x| the series is used: 6 terms leave a truncation error under 1e-17 there,
+#: and above it the closed forms lose at most ~3.5 digits to cancellation (sinc2 at 0.05).
+X_SERIES = 0.05
+_TERMS = 6
 
 
 def _series(x: ca.SX, deriv: int) -> ca.SX:
-    # sinc(x) = sum_k (-1)^k x^(2k) / (2k+1)!; differentiate term by term.
-    total = 0
-    for k in range(_TERMS):
-        power = 2 * k - deriv
-        if power < 0:
-            continue
-        coef = (-1) ** k / math.factorial(2 * k + 1) * math.perm(2 * k, deriv)
-        total = total + coef * x**power
-    return total
+    # sinc(x) = sum_k (-1)^k x^(2k) / (2k+1)!, differentiated term by term, in Horner form in x^2.
+    coefs = [(-1) ** k / math.factorial(2 * k + 1) * math.perm(2 * k, deriv) for k in range(_TERMS)]
+    x2 = x * x
+    if deriv == 1:  # odd: x * poly(x^2) over the terms k >= 1
+        poly = [coefs[k] for k in range(1, _TERMS)]
+    else:  # even: poly(x^2) over k >= deriv / 2
+        poly = [coefs[k] for k in range(deriv // 2, _TERMS)]
+    acc = ca.SX(poly[-1])
+    for c in reversed(poly[:-1]):
+        acc = acc * x2 + c
+    return x * acc if deriv == 1 else acc
 
 
 def casadi_sinc(x: ca.SX, deriv: int) -> ca.SX:
     """sinc (deriv = 0) or its first or second derivative at x, CasADi SX."""
     small = ca.fabs(x) < X_SERIES
-    xs = ca.if_else(small, 1.0, x)  # keeps the closed form finite where unused
-    s, c = ca.sin(xs), ca.cos(xs)
+    inv = 1 / ca.if_else(small, 1.0, x)  # keeps the closed form finite where it is not used
+    s, c = ca.sin(x), ca.cos(x)  # the same nodes as the joint angle's phasor: computed once
     if deriv == 0:
-        closed = s / xs
+        closed = s * inv
     elif deriv == 1:
-        closed = (xs * c - s) / xs**2
+        closed = (c - s * inv) * inv
     elif deriv == 2:
-        closed = -s / xs - 2 * c / xs**2 + 2 * s / xs**3
+        closed = (-s - 2 * (c - s * inv) * inv) * inv
     else:
         raise ValueError(f"sinc derivative order {deriv} is not provided (0, 1 or 2)")
     return ca.if_else(small, _series(x, deriv), closed)

@@ -146,7 +146,7 @@ int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, ca
 #define rk4_SZ_ARG 5
 #define rk4_SZ_RES 2
 #define rk4_SZ_IW 0
-#define rk4_SZ_W 188
+#define rk4_SZ_W 151
 int fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fwd1_rk4_checkout(void);
 void fwd1_rk4_release(int mem);
@@ -164,7 +164,7 @@ int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define fwd1_rk4_SZ_ARG 12
 #define fwd1_rk4_SZ_RES 2
 #define fwd1_rk4_SZ_IW 0
-#define fwd1_rk4_SZ_W 412
+#define fwd1_rk4_SZ_W 327
 int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int adj1_rk4_checkout(void);
 void adj1_rk4_release(int mem);
@@ -182,7 +182,7 @@ int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define adj1_rk4_SZ_ARG 9
 #define adj1_rk4_SZ_RES 5
 #define adj1_rk4_SZ_IW 0
-#define adj1_rk4_SZ_W 727
+#define adj1_rk4_SZ_W 705
 int fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fwd1_marker_checkout(void);
 void fwd1_marker_release(int mem);

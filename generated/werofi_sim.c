@@ -10,7 +10,7 @@ int werofi_simulate(const double *x0, const double *p, double h, long n_steps, d
     const casadi_real *arg[5];
     casadi_real *res[2];
     casadi_int iw[1];
-    casadi_real w[221];
+    casadi_real w[184];
     const double *x = x0;
     for (long k = 0; k < n_steps; ++k) {
         double *next = traj + k * WEROFI_NX;

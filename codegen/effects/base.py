@@ -7,7 +7,7 @@ context ``ctx`` (``derive.Context``) offers the symbols an effect may use:
     ctx.p[name]             any parameter symbol (its own included)
     ctx.links[i].w          head-frame velocity of CM_i (2-vector)
     ctx.links[i].a          head-frame acceleration of CM_i, linear in the unknowns
-    ctx.links[i].psi        angle of link i relative to the head
+    ctx.links[i].cos_psi, .sin_psi  orientation of link i relative to the head
     ctx.links[i].v_rel      link-frame velocity of CM_i relative to the water
     ctx.links[i].to_link(v) head-frame vector -> link frame C_i
     ctx.rate[name]          time derivative of a coordinate or input ("Theta", "Phi", "beta2")

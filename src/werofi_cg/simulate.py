@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import sys
+import types
 
 import numpy as np
 
@@ -78,6 +79,15 @@ def main(argv: list[str] | None = None) -> int:
     print(summary(swim))
     return 0
 
+
+class _CallableModule(types.ModuleType):
+    """Importing this module rebinds ``werofi_cg.simulate`` to it; keep that name a function call."""
+
+    def __call__(self, *args: object, **kwargs: object) -> Swim:
+        return simulate(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
 
 if __name__ == "__main__":
     sys.exit(run(main))
