@@ -36,8 +36,8 @@ from codegen.kinematics import ChainKinematics, LinkKinematics, chain_kinematics
 from codegen.parameters import STATE, Param, layout
 from codegen.special import sinc0, sinc1, sinc2
 
-#: |v| is smoothed as sqrt(|v|^2 + EPS^2) - EPS [m/s] so its derivative exists at
-#: rest (the fish starts at rest); the force changes by < EPS^2 / (2|v|).
+#: |v| is smoothed as sqrt(|v|^2 + EPS^2) [m/s] so its derivative exists at rest (the
+#: fish starts at rest); it differs from |v| by < EPS^2 / (2|v|), 1e-12 m/s at 0.5 m/s.
 SPEED_EPS = 1e-6
 
 
@@ -56,7 +56,7 @@ class Context:
     def speed(vx: sp.Expr, vy: sp.Expr) -> sp.Expr:
         """|v|, smoothed at 0 (see SPEED_EPS)."""
         eps = sp.Float(SPEED_EPS)
-        return sp.sqrt(vx**2 + vy**2 + eps**2) - eps
+        return sp.sqrt(vx**2 + vy**2 + eps**2)
 
 
 @dataclass

@@ -29,21 +29,22 @@ from codegen.derive import Model
 from codegen.to_casadi import Translator, translate_cse
 
 def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
-    """Solve m z = f for a small symmetric positive-definite m, unrolled."""
+    """Solve m z = f for a small symmetric positive-definite m: unrolled LDL^T, one division per pivot."""
     n = m.shape[0]
     low = [[None] * n for _ in range(n)]
-    d = [None] * n
+    d, inv = [None] * n, [None] * n
     for j in range(n):
         d[j] = m[j, j] - sum((low[j][k] ** 2 * d[k] for k in range(j)), ca.SX(0))
+        inv[j] = 1 / d[j]
         for i in range(j + 1, n):
             acc = m[i, j] - sum((low[i][k] * low[j][k] * d[k] for k in range(j)), ca.SX(0))
-            low[i][j] = acc / d[j]
+            low[i][j] = acc * inv[j]
     y = [None] * n
     for i in range(n):
         y[i] = f[i] - sum((low[i][k] * y[k] for k in range(i)), ca.SX(0))
     z = [None] * n
     for i in reversed(range(n)):
-        z[i] = y[i] / d[i] - sum((low[k][i] * z[k] for k in range(i + 1, n)), ca.SX(0))
+        z[i] = y[i] * inv[i] - sum((low[k][i] * z[k] for k in range(i + 1, n)), ca.SX(0))
     return ca.vertcat(*z)
 
 
