@@ -117,7 +117,7 @@ def baseline_swim(model: CompiledModel, rhs: Rhs, x0: np.ndarray, p: np.ndarray,
     t_end = n * STEP
     # t_eval on the RK4 grid (interpolated by solve_ivp, it does not change its steps) so both can be compared.
     t_eval = np.linspace(0.0, t_end, n + 1)
-    repeats = max(1, min(3, int(2 * IVP_BUDGET_S // max(projected * t_end / DURATION, 1e-9))))
+    repeats = max(1, min(3, int(IVP_BUDGET_S // max(projected * t_end / DURATION, 1e-9))))
     times, sol = [], None
     for _ in range(repeats):
         start = time.perf_counter()
@@ -144,7 +144,7 @@ def baseline_swim(model: CompiledModel, rhs: Rhs, x0: np.ndarray, p: np.ndarray,
     }
 
 
-def batch(model: CompiledModel, repeats: int = 3) -> dict[str, object]:
+def batch(model: CompiledModel, repeats: int = 5) -> dict[str, object]:
     """1000 10-s swims at 1..3 Hz: two threads (the C loop releases the GIL) against one thread, same code."""
     freqs = np.linspace(1.0, 3.0, BATCH)
     ps = [experiment_params(model, float(f), 0.085, 0.0) for f in freqs]
@@ -173,7 +173,8 @@ def batch(model: CompiledModel, repeats: int = 3) -> dict[str, object]:
     s_ser, s_par = from_seconds(t_ser), from_seconds(t_par)
     return {"swims": BATCH, "frequencies_hz": [1.0, 3.0], "threads": 2,
             "serial": s_ser.as_dict(), "parallel": s_par.as_dict(),
-            "speedup": s_ser.median / s_par.median, "per_swim_parallel_s": s_par.median / BATCH,
+            "speedup": s_ser.median / s_par.median, "speedup_of_minima": s_ser.min / s_par.min,
+            "per_swim_parallel_s": s_par.median / BATCH,
             "per_swim_serial_s": s_ser.median / BATCH, "results_identical": same, "failed_swims": failures,
             "cpus_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()}
 
@@ -289,7 +290,8 @@ def main(argv: list[str] | None = None) -> int:
         (f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)", fmt_time(par_med),
          f"same, serial on 1 core {fmt_time(ser_med)}", fmt_ratio(bat["speedup"]), "(speed-up)"),
         ("  per swim in the batch", fmt_time(bat["per_swim_parallel_s"]),
-         f"serial {fmt_time(bat['per_swim_serial_s'])}", fmt_ratio(bat["speedup"]), ""),
+         f"serial {fmt_time(bat['per_swim_serial_s'])}", fmt_ratio(bat["speedup"]),
+         f"(min/min: {fmt_ratio(bat['speedup_of_minima'])})"),
         ("", "", "", "", ""),
         ("codegen: python -m codegen (subprocess)", fmt_time(cg_med), "target 20 s (make codegen)",
          fmt_ratio(TARGETS["codegen_s"] / cg_med), ""),

@@ -1,8 +1,9 @@
 """``python -m codegen [--out DIR]``: derive the model and write generated/.
 
 Writes DIR/werofi.c, DIR/werofi.h (CasADi's C, with the state and parameter
-layout in a comment), DIR/werofi_sim.c, DIR/werofi_sim.h (the simulation loop) and DIR/manifest.json (layout, parameter table, chain,
-operation counts, a hash of the C). Output is byte-for-byte reproducible for a
+layout in a comment), DIR/werofi_sim.c, DIR/werofi_sim.h (the simulation loop)
+and DIR/manifest.json (layout, parameter table, chain, operation counts, a hash
+of the C). Output is byte-for-byte reproducible for a
 given SymPy and CasADi version (both pinned in pyproject.toml).
 """
 
@@ -21,8 +22,8 @@ import casadi as ca
 import sympy as sp
 
 from codegen.chain import WEROFI
-from codegen.derive import derive
 from codegen.csim import sources
+from codegen.derive import derive
 from codegen.emit import functions
 from codegen.parameters import A_REF, GAMMA_REF, STATE
 
@@ -93,8 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     manifest = generate(args.out)
     counts = manifest["operation_counts"]
-    print(f"codegen: wrote {args.out}/{NAME}.c, {NAME}.h, {NAME}_sim.c, {NAME}_sim.h, manifest.json in {time.perf_counter() - start:.1f} s; "
-          f"M,F after SymPy CSE: {counts['sympy_ops_M_F']} ops; ode: {counts['ode_instructions']} "
+    seconds = time.perf_counter() - start
+    print(f"codegen: wrote {args.out}/ ({NAME}.c, {NAME}.h, {NAME}_sim.c, {NAME}_sim.h, manifest.json) "
+          f"in {seconds:.1f} s; M,F after SymPy CSE: {counts['sympy_ops_M_F']} ops; ode: {counts['ode_instructions']} "
           "CasADi instructions")
     return 0
 

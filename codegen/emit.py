@@ -28,6 +28,7 @@ import casadi as ca
 from codegen.derive import Model
 from codegen.to_casadi import Translator, translate_cse
 
+
 def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
     """Solve m z = f for a small symmetric positive-definite m: unrolled LDL^T, one division per pivot."""
     n = m.shape[0]

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import sympy as sp
 
-from codegen.effects.base import Load, LinkForce
+from codegen.effects.base import LinkForce, Load
 
 if TYPE_CHECKING:
     from codegen.derive import Context

@@ -23,7 +23,7 @@ def test_without_water_momentum_is_conserved(model):
     assert np.abs(states[:, 7]).max() > 0.1  # the fin joint moves
 
 
-def test_momentum_function_is_not_trivially_zero(model, rng=np.random.default_rng(3)):
+def test_momentum_function_is_not_trivially_zero(model):
     # Guard for the test above: a moving state has momentum.
     p = model.params()
     x = np.zeros(14)
