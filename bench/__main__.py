@@ -152,7 +152,9 @@ def batch(model: CompiledModel, repeats: int = 5) -> dict[str, object]:
 
     def one(i: int) -> tuple[np.ndarray, int]:
         traj, failed = model.simulate_steps(x0s[i], ps[i], STEP, N_STEPS)
-        return traj[-1], failed  # only the end state, so 1000 trajectories are not kept alive
+        # A copy of the end state only: a view would keep all 1000 trajectories (336 MB) alive, and every
+        # swim would then pay for fresh pages from the kernel instead of reusing the freed buffer.
+        return traj[-1].copy(), failed
 
     def serial() -> list[tuple[np.ndarray, int]]:
         return [one(i) for i in range(BATCH)]
@@ -203,14 +205,24 @@ def codegen_timing(repeats: int = 3) -> dict[str, object]:
             "gcc_flags": list(build.CFLAGS), "matches_generated": all(same)}
 
 
-def _table(rows: list[tuple[str, str, str, str, str]]) -> str:
-    head = ("measurement", "werofi_cg", "baseline / reference", "ratio", "target")
-    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(5)]
+Row = tuple[str, str, str, str, str, str]
+BLANK: Row = ("", "", "", "", "", "")
+
+
+def _row(label: str, median: float, minimum: float | None, reference: str, ratio: float | None,
+         target: str = "") -> Row:
+    return (label, fmt_time(median), "" if minimum is None else fmt_time(minimum), reference,
+            "" if ratio is None else fmt_ratio(ratio), target)
+
+
+def _table(rows: list[Row]) -> str:
+    head: Row = ("measurement", "werofi_cg", "(min)", "baseline / reference (median)", "ratio", "target")
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
     line = "  ".join("-" * w for w in widths)
 
-    def fmt(r: tuple[str, ...]) -> str:
+    def fmt(r: Row) -> str:
         cells = zip(r, widths, strict=True)
-        return "  ".join(c.rjust(w) if i == 3 else c.ljust(w) for i, (c, w) in enumerate(cells)).rstrip()
+        return "  ".join(c.rjust(w) if i == 4 else c.ljust(w) for i, (c, w) in enumerate(cells)).rstrip()
 
     return "\n".join([fmt(head), line, *(fmt(r) if r[0] else "" for r in rows)])
 
@@ -271,45 +283,45 @@ def main(argv: list[str] | None = None) -> int:
     scaled = " (scaled)" if ivp["scaled_to_10s"] else ""
     ser_med, par_med = bat["serial"]["median_s"], bat["parallel"]["median_s"]
     cg_med, cc_med, total = cgt["codegen"]["median_s"], cgt["gcc"]["median_s"], cgt["total_median_s"]
+    ivp_ref = f"solve_ivp RK45 + lambdify {fmt_time(ivp_med)}{scaled}"
+    lam_ref = f"lambdify+NumPy RHS {fmt_time(lam.median)}"
+    speedup = ivp_med / swim.median
+    total_min = cgt["codegen"]["min_s"] + cgt["gcc"]["min_s"]
     rows = [
-        ("RHS: ode in C (harness, no Python)", fmt_time(c_ode.median), f"lambdify+NumPy RHS {fmt_time(lam.median)}",
-         fmt_ratio(lam.median / c_ode.median), ""),
-        ("RK4 step: werofi_simulate in C (4 RHS)", fmt_time(c_step.median),
-         f"4 x lambdify RHS {fmt_time(4 * lam.median)}", fmt_ratio(4 * lam.median / c_step.median), ""),
-        ("RHS: ode via ca.external from Python", fmt_time(py_ode.median), f"lambdify+NumPy RHS {fmt_time(lam.median)}",
-         fmt_ratio(lam.median / py_ode.median), ""),
-        ("", "", "", "", ""),
-        ("10 s swim (3000 steps): simulate_steps", fmt_time(swim.median),
-         f"solve_ivp RK45 + lambdify {fmt_time(ivp_med)}{scaled}", fmt_ratio(ivp_med / swim.median),
-         f">= 1000x: {_yes(ivp_med / swim.median >= TARGETS['swim_speedup_vs_baseline'])}"),
-        ("10 s swim vs target", fmt_time(swim.median), "target 1 ms", fmt_ratio(TARGETS["swim_10s_s"] / swim.median),
-         f"< 1 ms: {_yes(swim.median < TARGETS['swim_10s_s'])}"),
-        ("10 s swim in C only (harness)", fmt_time(c_swim.median),
-         f"solve_ivp RK45 + lambdify {fmt_time(ivp_med)}{scaled}", fmt_ratio(ivp_med / c_swim.median), ""),
-        ("", "", "", "", ""),
-        (f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)", fmt_time(par_med),
-         f"same, serial on 1 core {fmt_time(ser_med)}", fmt_ratio(bat["speedup"]), "(speed-up)"),
-        ("  per swim in the batch", fmt_time(bat["per_swim_parallel_s"]),
-         f"serial {fmt_time(bat['per_swim_serial_s'])}", fmt_ratio(bat["speedup"]),
-         f"(min/min: {fmt_ratio(bat['speedup_of_minima'])})"),
-        ("", "", "", "", ""),
-        ("codegen: python -m codegen (subprocess)", fmt_time(cg_med), "target 20 s (make codegen)",
-         fmt_ratio(TARGETS["codegen_s"] / cg_med), ""),
-        ("  gcc -O3 of generated C", fmt_time(cc_med), "", "", ""),
-        ("  make codegen total (codegen + gcc)", fmt_time(total), "target 20 s",
-         fmt_ratio(TARGETS["codegen_s"] / total), f"< 20 s: {_yes(total < TARGETS['codegen_s'])}"),
+        _row("RHS: ode in C (harness, no Python)", c_ode.median, c_ode.min, lam_ref, lam.median / c_ode.median),
+        _row("RK4 step: werofi_simulate in C (4 RHS)", c_step.median, c_step.min,
+             f"4 x lambdify RHS {fmt_time(4 * lam.median)}", 4 * lam.median / c_step.median),
+        _row("RHS: ode via ca.external from Python", py_ode.median, py_ode.min, lam_ref, lam.median / py_ode.median),
+        BLANK,
+        _row("10 s swim (3000 steps): simulate_steps", swim.median, swim.min, ivp_ref, speedup,
+             f">= 1000x: {_yes(speedup >= TARGETS['swim_speedup_vs_baseline'])}"),
+        _row("10 s swim vs target", swim.median, swim.min, "target 1 ms", TARGETS["swim_10s_s"] / swim.median,
+             f"< 1 ms: {_yes(swim.median < TARGETS['swim_10s_s'])}"),
+        _row("10 s swim in C only (harness)", c_swim.median, c_swim.min, ivp_ref, ivp_med / c_swim.median),
+        BLANK,
+        _row(f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)", par_med, bat["parallel"]["min_s"],
+             f"same, serial on 1 core {fmt_time(ser_med)}", bat["speedup"], "(parallel speed-up)"),
+        _row("  per swim in the batch", bat["per_swim_parallel_s"], bat["parallel"]["min_s"] / BATCH,
+             f"serial {fmt_time(bat['per_swim_serial_s'])}", bat["speedup"],
+             f"(min/min: {fmt_ratio(bat['speedup_of_minima'])})"),
+        BLANK,
+        _row("codegen: python -m codegen (subprocess)", cg_med, cgt["codegen"]["min_s"], "target 20 s (make codegen)",
+             TARGETS["codegen_s"] / cg_med),
+        _row("  gcc -O3 of generated C", cc_med, cgt["gcc"]["min_s"], "", None),
+        _row("  make codegen total (codegen + gcc)", total, total_min, "target 20 s", TARGETS["codegen_s"] / total,
+             f"< 20 s: {_yes(total < TARGETS['codegen_s'])}"),
     ]
     print()
     print(f"werofi_cg bench  ({platform.machine()}, {bat['cpus_available']} CPUs, Python {platform.python_version()}, "
           f"SymPy {sp.__version__}, CasADi {ca.__version__}, SciPy {scipy.__version__}, NumPy {np.__version__})")
-    print("Timings are medians over repeats (time.perf_counter; the C harness uses clock_gettime); minima and raw "
-          "samples are in the JSON.\nratio = baseline / werofi_cg (> 1: werofi_cg faster); for targets, "
-          "target / measured (> 1: met).\n")
+    print("Timings are medians over repeats, minima in (); time.perf_counter, the C harness clock_gettime; raw "
+          "samples in the JSON.\nratio = median baseline / median werofi_cg (> 1: werofi_cg faster); against a "
+          "target, target / measured (> 1: met).\n")
     print(_table(rows))
     print(f"""
-Repeats: C ode {len(hres.ode_ns)} x 20000 calls, C swim {len(hres.sim_ns)}, ca.external 7 x 2000, lambdify RHS 7 x 200,
-  simulate_steps 30, solve_ivp {len(ivp['raw_seconds'])} ({ivp['simulated_s']:.4g} s simulated{scaled}), \
-batch {len(bat['serial']['samples_s'])} each way, codegen/gcc {len(cgt['codegen']['samples_s'])}.
+Repeats: C ode {len(hres.ode_ns)} x 20000 calls, C swim {len(hres.sim_ns)} (alternating), ca.external 7 x 2000,
+  lambdify RHS 7 x 200, simulate_steps 30, solve_ivp {len(ivp['raw_seconds'])} \
+({ivp['simulated_s']:.4g} s simulated{scaled}), batch {len(bat['serial']['samples_s'])} each way, codegen/gcc {len(cgt['codegen']['samples_s'])}.
 Baseline: the lambdified M_h, F_h, CPG RHS (SymPy CSE, definitions evaluated once), np.linalg.solve, R(Theta) A;
   solve_ivp method={IVP['method']} rtol={IVP['rtol']:g} atol={IVP['atol']:g}: {ivp['nfev']} RHS evaluations \
 over {ivp['simulated_s']:.4g} s; SymPy derivation + lambdify took {lambdify_s:.1f} s (not timed above).

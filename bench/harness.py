@@ -49,6 +49,7 @@ int main(void) {
     volatile double sink = 0;  /* keeps the results observable */
     arg[0] = X; arg[1] = P; res[0] = xdot;
     for (long i = 0; i < %(warm)d; ++i) ode(arg, res, iw, w, 0);  /* warm caches and clocks */
+    /* ode and simulate repeats alternate, so a burst of load on the machine hits both alike. */
     for (int r = 0; r < %(repeats)d; ++r) {
         double t0 = now_ns();
         for (long i = 0; i < %(calls)d; ++i) {
@@ -56,9 +57,7 @@ int main(void) {
             sink += xdot[7];
         }
         printf("ode %%.6f\n", (now_ns() - t0) / %(calls)d);
-    }
-    for (int r = 0; r < %(sim_repeats)d; ++r) {
-        double t0 = now_ns();
+        t0 = now_ns();
         if (werofi_simulate(X0, P, %(h).17g, %(steps)d, traj)) { fprintf(stderr, "integration failed\n"); return 1; }
         printf("sim %%.6f\n", (now_ns() - t0));
         sink += traj[WEROFI_NX * %(steps)d - 1];
@@ -86,13 +85,16 @@ def _literal(v: np.ndarray) -> str:
 
 
 def run(generated: Path, x: np.ndarray, x0: np.ndarray, p: np.ndarray, h: float, steps: int,
-        calls: int = 20000, repeats: int = 15, sim_repeats: int = 15) -> HarnessResult:
-    """Compile and run the harness: ``ode`` at ``x`` (``calls`` per repeat), ``werofi_simulate`` from ``x0``."""
+        calls: int = 20000, repeats: int = 41) -> HarnessResult:
+    """Compile and run the harness: ``ode`` at ``x`` (``calls`` per repeat), ``werofi_simulate`` from ``x0``.
+
+    Each of the ``repeats`` rounds times ``calls`` ode calls, then one simulate call of ``steps`` steps.
+    """
     cc = os.environ.get("CC", "gcc")
     if shutil.which(cc) is None:
         raise RuntimeError(f"no C compiler '{cc}' on PATH")
     src = SOURCE % {"x": _literal(x), "x0": _literal(x0), "p": _literal(p), "h": h, "steps": steps,
-                    "calls": calls, "repeats": repeats, "sim_repeats": sim_repeats, "warm": calls // 10}
+                    "calls": calls, "repeats": repeats, "warm": calls // 10}
     with tempfile.TemporaryDirectory(prefix="werofi_bench_") as tmp:
         main_c, exe = Path(tmp) / "harness.c", Path(tmp) / "harness"
         main_c.write_text(src)

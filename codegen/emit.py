@@ -11,7 +11,7 @@ generated/manifest.json next to the code.
     momentum(x, p) -> P (2), H                linear momentum (world), angular momentum about the CM
     shape(x, p) -> A (2), beta (2), tip (2)   reel angles, arc angles, tail tip in the head frame
     rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
-    fwd1_rk4, adj1_rk4, fwd1_marker, adj1_marker   their forward and adjoint derivatives
+    fwd1_, fwd8_, adj1_ + rk4, marker        their forward (1 and 8 directions) and adjoint derivatives
 
 ``csim.py`` adds ``werofi_simulate``, a plain C loop of ``rk4`` steps: one C call
 runs one experiment of any length.
@@ -106,6 +106,7 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
     counts = {"sympy_ops_M_F": sympy_ops, "ode_instructions": ode.n_instructions(),
               "ode_nodes": ode.n_nodes()}
     # Derivatives for CasADi's AD through the compiled code (identification, sensitivities):
-    # an external function finds fwd1_<name> and adj1_<name> in the library.
-    derivs = [rk4.forward(1), rk4.reverse(1), marker.forward(1), marker.reverse(1)]
+    # an external function finds fwd<n>_<name> and adj1_<name> in the library and batches
+    # n directions by the largest available n (8 covers the baseline parameters in one pass).
+    derivs = [g for f in (rk4, marker) for g in (f.forward(1), f.forward(8), f.reverse(1))]
     return [ode, eom, marker, energy, momentum, shape, rk4, *derivs], counts

@@ -165,6 +165,24 @@ int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define fwd1_rk4_SZ_RES 2
 #define fwd1_rk4_SZ_IW 0
 #define fwd1_rk4_SZ_W 327
+int fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fwd8_rk4_checkout(void);
+void fwd8_rk4_release(int mem);
+void fwd8_rk4_incref(void);
+void fwd8_rk4_decref(void);
+casadi_int fwd8_rk4_n_in(void);
+casadi_int fwd8_rk4_n_out(void);
+casadi_real fwd8_rk4_default_in(casadi_int i);
+const char* fwd8_rk4_name_in(casadi_int i);
+const char* fwd8_rk4_name_out(casadi_int i);
+const casadi_int* fwd8_rk4_sparsity_in(casadi_int i);
+const casadi_int* fwd8_rk4_sparsity_out(casadi_int i);
+int fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fwd8_rk4_SZ_ARG 15
+#define fwd8_rk4_SZ_RES 9
+#define fwd8_rk4_SZ_IW 0
+#define fwd8_rk4_SZ_W 1591
 int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int adj1_rk4_checkout(void);
 void adj1_rk4_release(int mem);
@@ -201,6 +219,24 @@ int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *s
 #define fwd1_marker_SZ_RES 3
 #define fwd1_marker_SZ_IW 0
 #define fwd1_marker_SZ_W 0
+int fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int fwd8_marker_checkout(void);
+void fwd8_marker_release(int mem);
+void fwd8_marker_incref(void);
+void fwd8_marker_decref(void);
+casadi_int fwd8_marker_n_in(void);
+casadi_int fwd8_marker_n_out(void);
+casadi_real fwd8_marker_default_in(casadi_int i);
+const char* fwd8_marker_name_in(casadi_int i);
+const char* fwd8_marker_name_out(casadi_int i);
+const casadi_int* fwd8_marker_sparsity_in(casadi_int i);
+const casadi_int* fwd8_marker_sparsity_out(casadi_int i);
+int fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define fwd8_marker_SZ_ARG 7
+#define fwd8_marker_SZ_RES 3
+#define fwd8_marker_SZ_IW 0
+#define fwd8_marker_SZ_W 0
 int adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int adj1_marker_checkout(void);
 void adj1_marker_release(int mem);

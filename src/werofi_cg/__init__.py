@@ -10,7 +10,17 @@ True
 """
 
 from werofi_cg.errors import SimulationError, UsageError
-from werofi_cg.model import compiled
-from werofi_cg.swim import Swim, simulate, steady_speed
+
+_LAZY = {"simulate": "werofi_cg.swim", "Swim": "werofi_cg.swim", "steady_speed": "werofi_cg.swim",
+         "compiled": "werofi_cg.model"}
 
 __all__ = ["SimulationError", "Swim", "UsageError", "compiled", "simulate", "steady_speed"]
+
+
+def __getattr__(name: str) -> object:
+    # Lazy, so that `python -m werofi_cg.build` runs before anything loads the library.
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'werofi_cg' has no attribute {name!r}")
