@@ -318,27 +318,33 @@ def main(argv: list[str] | None = None) -> int:
           "samples in the JSON.\nratio = median baseline / median werofi_cg (> 1: werofi_cg faster); against a "
           "target, target / measured (> 1: met).\n")
     print(_table(rows))
-    print(f"""
-Repeats: C ode {len(hres.ode_ns)} x 20000 calls, C swim {len(hres.sim_ns)} (alternating), ca.external 7 x 2000,
-  lambdify RHS 7 x 200, simulate_steps 30, solve_ivp {len(ivp['raw_seconds'])} \
-({ivp['simulated_s']:.4g} s simulated{scaled}), batch {len(bat['serial']['samples_s'])} each way, codegen/gcc {len(cgt['codegen']['samples_s'])}.
-Baseline: the lambdified M_h, F_h, CPG RHS (SymPy CSE, definitions evaluated once), np.linalg.solve, R(Theta) A;
-  solve_ivp method={IVP['method']} rtol={IVP['rtol']:g} atol={IVP['atol']:g}: {ivp['nfev']} RHS evaluations \
-over {ivp['simulated_s']:.4g} s; SymPy derivation + lambdify took {lambdify_s:.1f} s (not timed above).
-Agreement (checked before timing): lambdified RHS vs compiled ode, max relative difference \
-{agreement['max_rel_diff']:.2g} over {len(agreement['cases'])} states (tol {AGREE_TOL:g}); C harness vs ca.external \
-{harness_err:.2g}.
-Same problem: after {ivp['simulated_s']:.4g} s the RK4 (h = 1/300 s) and solve_ivp head positions differ by \
-{ivp['final_position_diff_m']:.3g} m (of {ivp['distance_swum_m']:.3g} m swum);
-  mean marker speed over the last {ivp['mean_speed_window_s']:g} s: {ivp['mean_speed_rk4']:.6g} vs \
-{ivp['mean_speed_ivp']:.6g} m/s (relative difference {ivp['mean_speed_rel_diff']:.2g}).
-Batch: frequencies 1..3 Hz over p nu1 = nu2, 2 threads on {bat['cpus_available']} CPUs; threaded and serial end states \
-identical: {bat['results_identical']}; failed swims: {bat['failed_swims']}.
-codegen output matches generated/ (c_sha256): {cgt['matches_generated']}.
-Operation counts (generated/manifest.json): {', '.join(f'{k} = {v}' for k, v in counts.items())};
-  ns per CasADi instruction = {c_ode.median * 1e9:.4g} ns / {counts['ode_instructions']} = {ns_per_instr:.3g} ns \
-(callgrind-free estimate).
-Targets (issue): a 10 s swim under 1 ms and >= 1000x faster than lambdify + solve_ivp; codegen under 20 s.""")
+    n_batch, n_cg = len(bat["serial"]["samples_s"]), len(cgt["codegen"]["samples_s"])
+    sim_s = ivp["simulated_s"]
+    notes = [
+        f"Repeats: C ode {len(hres.ode_ns)} x 20000 calls and C swim {len(hres.sim_ns)}, alternating; "
+        f"ca.external 7 x 2000; lambdify RHS 7 x 200;",
+        f"  simulate_steps 30; solve_ivp {len(ivp['raw_seconds'])} ({sim_s:.4g} s simulated{scaled}); "
+        f"batch {n_batch} each way, interleaved; codegen/gcc {n_cg}.",
+        "Baseline: the lambdified M_h, F_h, CPG RHS (SymPy CSE, definitions evaluated once), np.linalg.solve, "
+        "R(Theta) A;",
+        f"  solve_ivp method={IVP['method']} rtol={IVP['rtol']:g} atol={IVP['atol']:g}: {ivp['nfev']} RHS "
+        f"evaluations over {sim_s:.4g} s; SymPy derivation + lambdify took {lambdify_s:.1f} s (not timed above).",
+        f"Agreement (checked before timing): lambdified RHS vs compiled ode, max relative difference "
+        f"{agreement['max_rel_diff']:.2g} over {len(agreement['cases'])} states (tol {AGREE_TOL:g});",
+        f"  C harness vs ca.external {harness_err:.2g}.",
+        f"Same problem: after {sim_s:.4g} s the RK4 (h = 1/300 s) and solve_ivp head positions differ by "
+        f"{ivp['final_position_diff_m']:.3g} m (of {ivp['distance_swum_m']:.3g} m swum);",
+        f"  mean marker speed over the last {ivp['mean_speed_window_s']:g} s: {ivp['mean_speed_rk4']:.6g} (RK4) vs "
+        f"{ivp['mean_speed_ivp']:.6g} m/s (solve_ivp), relative difference {ivp['mean_speed_rel_diff']:.2g}.",
+        f"Batch: frequencies 1..3 Hz via p nu1 = nu2, 2 threads on {bat['cpus_available']} CPUs; threaded and "
+        f"serial end states identical: {bat['results_identical']}; failed swims: {bat['failed_swims']}.",
+        f"codegen output matches generated/ (c_sha256): {cgt['matches_generated']}.",
+        "Operation counts (generated/manifest.json): " + ", ".join(f"{k} = {v}" for k, v in counts.items()) + ";",
+        f"  ns per CasADi instruction = {c_ode.median * 1e9:.4g} ns / {counts['ode_instructions']} = "
+        f"{ns_per_instr:.3g} ns (callgrind-free estimate).",
+        "Targets (issue): a 10 s swim under 1 ms and >= 1000x faster than lambdify + solve_ivp; codegen under 20 s.",
+    ]
+    print("\n" + "\n".join(notes))
 
     result = {
         "environment": {"machine": platform.machine(), "cpus": bat["cpus_available"],
