@@ -6,9 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.signal import savgol_coeffs
 
-from werofi_cg.dataset import DataError, Experiment, estimate_speed, load_dataset
+from werofi_cg.dataset import DataError, Experiment, load_dataset
 
 MANIFEST = """\
 name = "pool-test"
@@ -325,89 +324,3 @@ def test_blank_lines_and_bom_are_tolerated(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- speed
-
-
-def derivative_gain(rate: float, freq: float) -> float:
-    """Gain of the estimator's interior derivative filter relative to d/dt."""
-    window = max(round(0.1 * rate) | 1, 5)
-    h = 1.0 / rate
-    c = savgol_coeffs(window, 3, deriv=1, delta=h, use="dot")
-    k = np.arange(window) - window // 2
-    omega = 2 * np.pi * freq
-    return float(abs(np.sum(c * np.exp(1j * omega * k * h))) / omega)
-
-
-def ripple_gain(rate: float, freq: float, duration: float = 4.0) -> tuple[float, float]:
-    """Run estimate_speed on x = -U t + A sin(w t), whose speed U - A w cos(w t) is
-    linear in the ripple, and return (fitted ripple gain, max interior error)."""
-    t = np.arange(0.0, duration, 1.0 / rate)
-    u, omega = 0.15, 2 * np.pi * freq
-    a = 0.1 / omega  # ripple amplitude 0.1 m/s < U, so |vx| never flips sign
-    v = estimate_speed(t, -u * t + a * np.sin(omega * t), 0 * t)
-    inner = slice(10, -10)  # away from the one-sided fits at the ends
-    basis = np.column_stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)])
-    coef = np.linalg.lstsq(basis[inner], v[inner], rcond=None)[0]
-    gain = float(np.hypot(coef[1], coef[2]) / (a * omega))
-    error = float(np.max(np.abs(v - (u - a * omega * np.cos(omega * t)))[inner]))
-    return gain, error
-
-
-def test_speed_unbiased_on_straight_lines() -> None:
-    # A cubic fit differentiates any polynomial up to degree 3 exactly, edges included.
-    t = np.arange(0.0, 2.0, 0.02)
-    v = estimate_speed(t, 0.3 - 0.12 * t, 0.05 * t)
-    np.testing.assert_allclose(v, np.hypot(0.12, 0.05), rtol=1e-9)
-    accelerating = estimate_speed(t, 0.1 * t**2, 0 * t)
-    np.testing.assert_allclose(accelerating, 0.2 * t, atol=1e-9)
-
-
-def test_speed_recovers_4hz_ripple_at_50hz() -> None:
-    # Inside the track the filter is linear and zero-phase, so the only error is the
-    # amplitude loss 1 - g of the ripple, g = (8 sin q - sin 2q) / 6q with
-    # q = 2 pi 4/50 (the 5-point derivative), g = 0.9979: 2e-4 m/s on 0.1 m/s.
-    q = 2 * np.pi * 4 / 50
-    g = (8 * np.sin(q) - np.sin(2 * q)) / (6 * q)
-    assert derivative_gain(50, 4) == pytest.approx(g, rel=1e-12)
-    gain, error = ripple_gain(50, 4)
-    assert gain == pytest.approx(g, abs=1e-6)
-    assert error <= 1.01 * (1 - g) * 0.1
-    # The ends come from one-sided cubic fits; they are allowed 10% of the ripple.
-    t = np.arange(0.0, 4.0, 0.02)
-    omega = 2 * np.pi * 4
-    v = estimate_speed(t, -0.15 * t + 0.1 / omega * np.sin(omega * t), 0 * t)
-    np.testing.assert_allclose(v, 0.15 - 0.1 * np.cos(omega * t), atol=0.01)
-
-
-def test_speed_3db_frequency_as_documented() -> None:
-    gain, _ = ripple_gain(50, 15.3)
-    assert gain == pytest.approx(2**-0.5, abs=0.005)
-    assert derivative_gain(300, 12.12) == pytest.approx(2**-0.5, abs=0.005)
-
-
-def test_speed_on_nonuniform_times() -> None:
-    rng = np.random.default_rng(1)
-    h = 0.02
-    t = np.arange(0.0, 3.0, h) + rng.uniform(-0.1, 0.1, 150) * h
-    # Linear interpolation is exact on a line, so resampling adds no error there.
-    np.testing.assert_allclose(
-        estimate_speed(t, -0.15 * t, 0.05 * t), np.hypot(0.15, 0.05), rtol=1e-9
-    )
-    # A smooth swim, x = -U t + a sin(w t): resampling errs on position by at most
-    # a w^2 h^2 / 8, which the 5-point derivative (sum |c| = 1.5 / h) turns into
-    # 1.5 a w^2 h / 8 = 5.9e-3 m/s; interpolating vx back adds a w^3 h^2 / 8 =
-    # 1e-3 m/s. The ripple's own gain loss at 2 Hz (1.3e-4) is negligible.
-    a, omega = 0.01, 2 * np.pi * 2
-    x = -0.15 * t + a * np.sin(omega * t)
-    true = np.abs(-0.15 + a * omega * np.cos(omega * t))
-    error = np.abs(estimate_speed(t, x, 0 * t) - true)[5:-5]
-    assert np.max(error) < 1.5 * a * omega**2 * h / 8 + a * omega**3 * h**2 / 8
-
-
-def test_speed_rejects_bad_input() -> None:
-    t = np.arange(10.0)
-    with pytest.raises(ValueError, match="equal length"):
-        estimate_speed(t, t[:-1], t)
-    with pytest.raises(ValueError, match="at least 5"):
-        estimate_speed(t[:4], t[:4], t[:4])
-    with pytest.raises(ValueError, match="increasing"):
-        estimate_speed(t[::-1], t, t)

@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.signal import savgol_coeffs, savgol_filter
 
-SPEED_WINDOW_S = 0.1
+SPEED_WINDOW_S = 0.3
 SPEED_POLYORDER = 3
 UNIFORM_JITTER = 0.01
 
@@ -87,39 +87,23 @@ def estimate_speed(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Estimate a marker's resultant speed from its sampled track.
 
     Measured tracks without a ``speed`` column, and the simulated marker tracks they
-    are compared with, both go through this one function, so that its smoothing
-    cancels in the comparison (DATA.md). For the filter to be truly identical, call
-    it on the simulated track *sampled at the measured times*: the window is a fixed
-    0.1 s, but its response still depends a little on the sampling rate (below).
+    are compared with, both go through this one function (as the sparse operator
+    ``velocity_operator``), so that its smoothing cancels in the comparison (DATA.md).
 
-    Method: a Savitzky-Golay derivative (``scipy.signal.savgol_filter``,
-    ``deriv=1``, polyorder 3, ``mode="interp"``) of x and y on a uniform grid,
-    ``speed = hypot(vx, vy)``. The window is 0.1 s of samples rounded to an odd
-    number, at least 5 (at most the track length). If the steps deviate from their
+    Method: a Savitzky-Golay derivative (polyorder 3, ``mode="interp"``) of x and y
+    over a window of SPEED_WINDOW_S = 0.3 s (an odd number of samples, at least 5)
+    on a uniform grid, ``speed = hypot(vx, vy)``. If the steps deviate from their
     median by more than 1%, x and y are first resampled by linear interpolation
-    onto a uniform grid spanning t with (nearly) the median step, and vx, vy are
-    interpolated back to t.
+    onto a uniform grid spanning t, and vx, vy are interpolated back to t.
 
-    Why these choices: the speed of a swimming fish oscillates at twice the tail-beat
-    frequency, 2f = 2-10 Hz for the paper's 1-5 Hz, and that ripple is part of what
-    Eq. 22 fits, so the filter must pass it. A cubic over 0.1 s follows it (gain
-    relative to the exact derivative 0.998 at 4 Hz and 0.93 at 10 Hz for 50 Hz
-    sampling, 0.99 and 0.84 for 300 Hz) while, at camera rates above 50 Hz, it
-    averages several samples and so suppresses sample-to-sample pixel noise far
-    better than a plain difference; a longer window would cut into the 2f ripple.
-    Fixing the window in seconds rather than samples keeps the response in Hz
-    nearly independent of the sampling rate. The first and last half-window come
-    from a one-sided cubic fit (``mode="interp"``) and are less accurate (about 5%
-    of the ripple amplitude for a 4 Hz ripple at 50 Hz, against 0.2% inside).
-
-    Measured -3 dB point of the derivative (gain relative to an exact
-    derivative): 15.3 Hz at 50 Hz sampling. There the window is only 5 samples and
-    the filter is the 5-point central difference (-x[k+2] + 8x[k+1] - 8x[k-1]
-    + x[k-2]) / 12h: it has a zero at the Nyquist frequency but hardly smooths below
-    it, so white position noise sigma becomes speed noise of about 0.95 sigma / h
-    (0.71 sigma / h for a plain central difference).
-    At 60-300 Hz sampling (windows 7-31 samples) the -3 dB point is 11.6-12.1 Hz
-    and the noise gain falls as the window grows (0.05 sigma / h at 300 Hz).
+    Why 0.3 s: because both tracks are filtered alike, the filter may smooth the
+    speed ripple (at twice the tail-beat frequency) without biasing the fit; what it
+    must do is keep camera noise from dominating the comparison. Measured with
+    ``velocity_operator``: at 50 Hz sampling, white position noise sigma becomes
+    velocity noise of std 0.152 sigma/h (0.0076 m/s per mm), against 0.95 sigma/h for
+    a 0.1 s window; the -3 dB point is 4.23 Hz at 50 Hz sampling and 4.12 Hz at
+    300 Hz (gain 0.98 at 2 Hz, 0.75 at 4 Hz). A cubic differentiates polynomials up
+    to degree 3 exactly, ends included.
 
     Parameters
     ----------

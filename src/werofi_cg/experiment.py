@@ -1,0 +1,102 @@
+"""One measured experiment as the model sees it: parameters, start state, sample operators.
+
+``Setup`` is built once per experiment and holds everything the identification
+needs that does not depend on the fitted parameters: the parameter vector with
+the experiment's CPG settings, the initial state (at rest, marker on the first
+sample, MODEL.md Sec. 2 / DATA.md), the RK4 grid, the sparse matrix taking the
+simulated states to the sample times, the measured speed and the speed
+estimator (the same for both tracks).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sps
+
+from werofi_cg.dataset import Experiment
+from werofi_cg.estimator import estimate_speed, velocity_operator
+from werofi_cg.model import CompiledModel
+from werofi_cg.swim import experiment_params, initial_state
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Fixed inputs of one experiment's simulation and comparison."""
+
+    experiment: Experiment
+    p: np.ndarray  # parameter vector before the free parameters are set
+    x0: np.ndarray
+    step: float
+    n_steps: int
+    sample: sps.csr_matrix  # (n_samples, n_steps + 1): grid states -> sample times (linear)
+    weights: np.ndarray  # trapezoid weights of the samples [s]: sum_j w_j e_j ~ integral e dt
+    v_meas: np.ndarray  # measured resultant speed at the samples
+    velocity: sps.csr_matrix | None  # speed estimator, None when the CSV gives the speed
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.experiment.t
+
+    @property
+    def name(self) -> str:
+        return self.experiment.name
+
+
+def trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    dt = np.diff(t)
+    w = np.zeros_like(t)
+    w[:-1] += dt / 2
+    w[1:] += dt / 2
+    return w
+
+
+def setup(model: CompiledModel, exp: Experiment, step: float, params: dict[str, float]) -> Setup:
+    """The fixed part of experiment ``exp`` under baseline ``params`` (by name)."""
+    values = dict(params)
+    values.update({"marker_x": exp.marker[0], "marker_y": exp.marker[1]})
+    values.update(exp.cpg)
+    p = experiment_params(model, exp.frequency_hz, exp.amplitude_m, exp.bias_rad, exp.gamma, **values)
+    x0 = initial_state(model, p, heading=exp.heading0_rad, marker=(float(exp.x[0]), float(exp.y[0])))
+    tau = np.asarray(exp.t, dtype=float) - exp.t0_s  # time since the CPG started
+    n_steps = max(int(math.ceil(tau[-1] / step - 1e-9)), 1)
+    pos = np.clip(tau / step, 0.0, n_steps)  # before the CPG starts the fish is at rest: state x0
+    k = np.minimum(np.floor(pos + 1e-9).astype(int), n_steps - 1)
+    frac = np.clip(pos - k, 0.0, 1.0)
+    frac[np.abs(frac) < 1e-9] = 0.0
+    rows = np.repeat(np.arange(tau.size), 2)
+    cols = np.column_stack([k, k + 1]).ravel()
+    vals = np.column_stack([1 - frac, frac]).ravel()
+    sample = sps.csr_matrix((vals, (rows, cols)), shape=(tau.size, n_steps + 1))
+    sample.eliminate_zeros()
+    if exp.speed is not None:
+        v_meas, velocity = np.asarray(exp.speed, dtype=float), None
+    else:
+        v_meas, velocity = estimate_speed(exp.t, exp.x, exp.y), velocity_operator(exp.t)
+    return Setup(exp, p, x0, step, n_steps, sample, trapezoid_weights(exp.t), v_meas, velocity)
+
+
+def position_noise(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
+    """Position noise std [m] of a track, from its 4th differences (robust, MAD-based).
+
+    White noise of std s gives 4th differences of std s sqrt(70); a swimming fish's own
+    motion contributes (2 pi f_speed h)^4 of its amplitude, negligible at camera rates.
+    """
+    d4 = np.concatenate([np.diff(x, 4), np.diff(y, 4)])
+    mad = np.median(np.abs(d4 - np.median(d4)))
+    return float(1.4826 * mad / math.sqrt(70.0))
+
+
+def speed_noise(s: Setup) -> np.ndarray:
+    """Std of the speed error that position noise alone causes at each sample [m/s]."""
+    exp = s.experiment
+    if s.velocity is None:  # a speed column: its own noise, again from 4th differences
+        d4 = np.diff(s.v_meas, 4)
+        sigma = 1.4826 * np.median(np.abs(d4 - np.median(d4))) / math.sqrt(70.0)
+        return np.full(s.v_meas.size, sigma)
+    sigma = position_noise(exp.t, exp.x, exp.y)
+    # The speed error is the velocity noise along the direction of motion: std sigma |row of D|.
+    row_norm = np.sqrt(np.asarray(s.velocity.multiply(s.velocity).sum(axis=1)).ravel())
+    return sigma * row_norm

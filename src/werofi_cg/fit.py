@@ -1,0 +1,338 @@
+"""Identification of the model's parameters from measured swims: Eq. 22 as an Ipopt NLP.
+
+Notation
+--------
+    lambda      the free parameters (names in ``free``), lambda_k = scale_k * theta_k
+    theta       the decision variables, O(1) by construction (scale_k: start value, or
+                the bound range for parameters that start at 0)
+    e, j        experiment e, sample j at time t_ej, trapezoid weight w_ej [s]
+    r_ej        v_meas_ej - v_sim_ej(lambda), speeds as DATA.md says: both estimated
+                by the same linear estimator from positions, or (when the CSV has a
+                speed column) the measured one against the model's own speed
+
+Objectives (``objective``):
+
+    "l1"            Eq. 22:  sum_e sum_j w_ej |r_ej|   (default)
+    "lsq"           sum_e sum_j w_ej r_ej^2
+    "lsq-position"  sum_e sum_j w_ej |p_meas_ej - p_sim_ej|^2   (marker positions)
+
+The L1 objective is not smooth; Ipopt sees it with one slack per sample,
+
+    min  sum w_ej s_ej   s.t.  -s_ej <= r_ej(lambda) <= s_ej,
+
+the exact reformulation. The decision vector is ``[theta_1 .. theta_n, s_11 .. s_EN]``.
+Simulations run through the compiled RK4 (``rk4`` external, mapaccum over the
+steps); CasADi differentiates through it with the generated forward/adjoint
+derivatives. The Hessian is Ipopt's limited-memory approximation.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from werofi_cg.dataset import Dataset
+from werofi_cg.errors import UsageError
+from werofi_cg.experiment import Setup, setup
+from werofi_cg.model import CompiledModel, compiled
+
+Objective = Literal["l1", "lsq", "lsq-position"]
+OBJECTIVES = ("l1", "lsq", "lsq-position")
+BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
+SPEED_EPS = 1e-9  # m/s: keeps d|v|/dv finite for a fish at rest
+
+
+class FitError(RuntimeError):
+    """Ipopt did not converge: the message says why."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    lower: float
+    upper: float
+    start: float
+
+    @property
+    def scale(self) -> float:
+        if self.start != 0.0:
+            return abs(self.start)
+        span = self.upper - self.lower
+        return span / 2 if math.isfinite(span) and span > 0 else 1.0
+
+
+def free_bounds(model: CompiledModel, free: list[str], fix: dict[str, float],
+                bounds: dict[str, tuple[float, float]], start: dict[str, float]) -> dict[str, Bounds]:
+    """Bounds and start of every free parameter, validated (names, start inside bounds)."""
+    out = {}
+    for name in free:
+        info = model.param_info.get(name)
+        if info is None:
+            raise UsageError(f"--free {name}: unknown parameter; known: {', '.join(model.param_names)}")
+        if info.group not in ("hydro", "effect"):
+            raise UsageError(f"--free {name}: only hydrodynamic and effect parameters can be identified")
+        lo, hi = bounds.get(name, (info.lower, info.upper))
+        s = start.get(name, info.start if info.start is not None else info.default)
+        if not lo < hi:
+            raise UsageError(f"--bounds {name}: lower {lo:g} must be below upper {hi:g}")
+        if not lo <= s <= hi:
+            raise UsageError(f"--start {name}={s:g} is outside its bounds [{lo:g}, {hi:g}]")
+        out[name] = Bounds(float(lo), float(hi), float(s))
+    for name in fix:
+        if name in out:
+            raise UsageError(f"--fix {name}: the parameter is also free")
+    return out
+
+
+class _Progress(ca.Callback):
+    """Ipopt iteration callback: one line per iteration on stderr."""
+
+    def __init__(self, nx: int, ng: int, label: str) -> None:
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.label, self.iter, self.t0 = nx, ng, label, 0, time.perf_counter()
+        self.construct("progress", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        n = ca.nlpsol_out(i)
+        if n in ("f",):
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg: list) -> list:
+        self.iter += 1
+        sys.stderr.write(f"\r  {self.label} iteration {self.iter:3d}  objective {float(arg[1]):.6g}  "
+                         f"({time.perf_counter() - self.t0:.1f} s)")
+        sys.stderr.flush()
+        return [0]
+
+
+@dataclass
+class Identification:
+    """Fit the free parameters to a data set (Eq. 22); results end in ``_``.
+
+    Parameters
+    ----------
+    free : names identified; default the eight of MODEL.md Sec. 4 plus ``extra_free``.
+    extra_free : effect parameters freed in addition (``--free``).
+    fix : parameters held at a value (``--fix NAME=VALUE``), removed from ``free``.
+    objective : "l1" (Eq. 22), "lsq" (speed) or "lsq-position".
+    step : RK4 step [s]. multistart : extra random starts (seeded).
+    """
+
+    extra_free: list[str] = field(default_factory=list)
+    fix: dict[str, float] = field(default_factory=dict)
+    objective: Objective = "l1"
+    step: float = 1 / 300
+    multistart: int = 0
+    seed: int = 0
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    start: dict[str, float] = field(default_factory=dict)
+    base: dict[str, float] = field(default_factory=dict)  # other parameter values by name
+    max_iter: int = 200
+    tol: float = 1e-8
+    verbose: bool = True
+
+    def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise UsageError(f"--objective {self.objective}: expected one of {', '.join(OBJECTIVES)}")
+        if not (self.step > 0 and math.isfinite(self.step)):
+            raise UsageError(f"--step must be a positive number, got {self.step!r}")
+
+    @property
+    def free(self) -> list[str]:
+        names = [n for n in BASELINE if n not in self.fix]
+        names += [n for n in self.extra_free if n not in names and n not in self.fix]
+        return names
+
+    # ------------------------------------------------------------------ problem
+    def _simulated(self, model: CompiledModel, s: Setup, lam: ca.MX, idx: list[int]) -> tuple[ca.MX, ca.MX]:
+        """Simulated speed and marker positions at the samples of one experiment (MX in lam)."""
+        p = ca.MX(ca.DM(s.p))
+        for k, i in enumerate(idx):
+            p[i] = lam[k]
+        traj = model.function("rk4").mapaccum(s.n_steps)(s.x0, p, s.step)
+        states = ca.horzcat(ca.DM(s.x0), traj)  # 14 x (n_steps + 1)
+        at = ca.mtimes(states, ca.DM(s.sample.T.tocsc()))  # 14 x n_samples
+        n = s.sample.shape[0]
+        pos, vel, speed = model.function("marker").map(n)(at, p)
+        if s.velocity is None:
+            return speed.T, pos.T
+        d = ca.DM(s.velocity.T.tocsc())
+        vx, vy = ca.mtimes(pos[0, :], d), ca.mtimes(pos[1, :], d)
+        return ca.sqrt(vx**2 + vy**2 + SPEED_EPS**2).T, pos.T
+
+    def build(self, model: CompiledModel, setups: list[Setup]) -> dict:
+        names = self.free
+        info = free_bounds(model, names, self.fix, self.bounds, self.start)
+        scale = np.array([info[n].scale for n in names])
+        idx = [model.index(n) for n in names]
+        theta = ca.MX.sym("theta", len(names))
+        lam = theta * ca.DM(scale)
+        res, weights, pos_res = [], [], []
+        for s in setups:
+            v_sim, p_sim = self._simulated(model, s, lam, idx)
+            res.append(ca.DM(s.v_meas) - v_sim)
+            weights.append(s.weights)
+            meas = np.column_stack([s.experiment.x, s.experiment.y])
+            pos_res.append(ca.vec(ca.DM(meas) - p_sim))
+        r = ca.vertcat(*res)
+        w = np.concatenate(weights)
+        total_t = w.sum()
+        residuals = ca.Function("residuals", [theta], [r])
+        lb = np.array([info[n].lower for n in names]) / scale
+        ub = np.array([info[n].upper for n in names]) / scale
+        x0 = np.array([info[n].start for n in names]) / scale
+        if self.objective == "l1":
+            slack = ca.MX.sym("slack", r.shape[0])
+            x = ca.vertcat(theta, slack)
+            f = ca.dot(ca.DM(w), slack) / total_t
+            g = ca.vertcat(r - slack, r + slack)
+            lbg = np.concatenate([np.full(r.shape[0], -np.inf), np.zeros(r.shape[0])])
+            ubg = np.concatenate([np.zeros(r.shape[0]), np.full(r.shape[0], np.inf)])
+            lbx = np.concatenate([lb, np.zeros(r.shape[0])])
+            ubx = np.concatenate([ub, np.full(r.shape[0], np.inf)])
+        else:
+            x = theta
+            if self.objective == "lsq":
+                f = ca.dot(ca.DM(w), r**2) / total_t
+            else:
+                pr = ca.vertcat(*pos_res)
+                wp = np.concatenate([np.concatenate([ws, ws]) for ws in weights])
+                f = ca.dot(ca.DM(wp), pr**2) / total_t
+            g = ca.MX(0, 1)
+            lbg = ubg = np.zeros(0)
+            lbx, ubx = lb, ub
+        return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "lbx": lbx, "ubx": ubx,
+                "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals, "n_res": r.shape[0], "w": w}
+
+    def _solve(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": self.max_iter,
+                "ipopt.tol": self.tol, "ipopt.acceptable_tol": 1e-6}
+        nx, ng = prob["x"].shape[0], prob["g"].shape[0]
+        if self.verbose:
+            cb = _Progress(nx, ng, label)
+            opts["iteration_callback"] = cb
+        solver = ca.nlpsol("identify", "ipopt", {"x": prob["x"], "f": prob["f"], "g": prob["g"]}, opts)
+        x0 = theta0
+        if self.objective == "l1":
+            r0 = np.asarray(prob["residuals"](theta0)).ravel()
+            x0 = np.concatenate([theta0, np.abs(r0) + 1e-4])
+        sol = solver(x0=x0, lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
+        if self.verbose:
+            sys.stderr.write("\n")
+        stats = solver.stats()
+        theta = np.asarray(sol["x"]).ravel()[: len(theta0)]
+        return theta, stats, float(sol["f"])
+
+    def fit(self, dataset: Dataset, model: CompiledModel | None = None) -> Identification:
+        """Identify the free parameters on the identify-role experiments of ``dataset``."""
+        model = model or compiled()
+        base = dict(self.base) | dict(self.fix)
+        for name, value in self.fix.items():
+            model.params(**{name: value})  # validates name and value
+        self.setups_ = [setup(model, e, self.step, base) for e in dataset.identify]
+        self.validate_setups_ = [setup(model, e, self.step, base) for e in dataset.validate]
+        prob = self.build(model, self.setups_)
+        names, scale = prob["names"], prob["scale"]
+        starts = [prob["theta0"]]
+        rng = np.random.default_rng(self.seed)
+        for _ in range(self.multistart):
+            lo, hi = prob["lbx"][: len(names)], prob["ubx"][: len(names)]
+            lo_log, hi_log = np.log(np.maximum(lo, 1e-6 * hi)), np.log(hi)
+            starts.append(np.exp(rng.uniform(lo_log, hi_log)))
+        best = None
+        t0 = time.perf_counter()
+        for k, th0 in enumerate(starts):
+            label = f"start {k + 1}/{len(starts)}" if len(starts) > 1 else "Ipopt"
+            theta, stats, fval = self._solve(prob, th0, label)
+            if best is None or (stats["success"] and (not best[1]["success"] or fval < best[2])):
+                best = (theta, stats, fval)
+        theta, stats, fval = best
+        self.solve_seconds_ = time.perf_counter() - t0
+        self.status_ = stats["return_status"]
+        self.iterations_ = int(stats["iter_count"])
+        if not stats["success"]:
+            raise FitError(f"Ipopt did not converge: {self.status_} after {self.iterations_} iterations "
+                           f"(objective {fval:.6g}); try --multistart, other --start values or fewer --free")
+        self.names_ = names
+        self.params_ = {n: float(v) for n, v in zip(names, theta * scale)}
+        self.objective_value_ = fval
+        self.model_ = model
+        self._prob = prob
+        self._assess(info=free_bounds(model, names, self.fix, self.bounds, self.start))
+        return self
+
+    def _assess(self, info: dict[str, Bounds]) -> None:
+        from werofi_cg.uncertainty import assess, covariance, error_percent, noise_floor
+
+        jac = self.jacobian()
+        res = self.residuals()
+        groups = [s.sample.shape[0] for s in self.setups_]
+        rates = [1 / float(np.median(np.diff(s.t))) for s in self.setups_]
+        cov = covariance(jac, res, self._prob["w"], groups, rates, self.objective == "l1")
+        self.uncertainty_ = assess(self.names_, self.params_, info, cov)
+        self.noise_floor_percent_, floors = noise_floor(self.setups_)
+        _, val_floors = noise_floor(self.validate_setups_) if self.validate_setups_ else (None, [])
+        self.experiments_ = []
+        sims = self.simulated(self.setups_ + self.validate_setups_)
+        for s, floor, (v, pos) in zip(self.setups_ + self.validate_setups_, floors + val_floors, sims):
+            self.experiments_.append({"name": s.name, "role": s.experiment.role,
+                                      "error_percent": error_percent(s, v), "noise_floor_percent": floor,
+                                      "v_sim": v, "pos_sim": pos, "setup": s})
+        ident = [e for e in self.experiments_ if e["role"] == "identify"]
+        num = sum(np.sum(e["setup"].weights * np.abs(e["setup"].v_meas - e["v_sim"])) for e in ident)
+        den = sum(np.sum(e["setup"].weights * e["setup"].v_meas) for e in ident)
+        self.error_percent_ = float(100 * num / den)
+
+    # ------------------------------------------------------------------ results
+    def full_params(self) -> dict[str, float]:
+        """Every parameter value that differs from the model defaults: fixed, base and fitted."""
+        return dict(self.base) | dict(self.fix) | dict(self.params_)
+
+    def jacobian(self) -> np.ndarray:
+        """d r / d lambda at the optimum, (n_samples, n_free) (residual r = v_meas - v_sim)."""
+        prob = self._prob
+        theta = ca.MX.sym("theta", len(self.names_))
+        r = prob["residuals"](theta)
+        jac = ca.Function("jac_residuals", [theta], [ca.jacobian(r, theta)])
+        th = np.array([self.params_[n] for n in self.names_]) / prob["scale"]
+        return np.asarray(jac(th)) / prob["scale"]
+
+    def simulated(self, setups: list[Setup]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Simulated speed (n,) and marker positions (n, 2) at the fitted parameters."""
+        model, names = self.model_, self.names_
+        lam = ca.DM([self.params_[n] for n in names])
+        idx = [model.index(n) for n in names]
+        out = []
+        for s in setups:
+            v, pos = self._simulated(model, s, ca.MX(lam), idx)
+            f = ca.Function("evaluate", [], [ca.densify(v), ca.densify(pos)])
+            v_val, pos_val = f()
+            out.append((np.asarray(v_val).ravel(), np.asarray(pos_val)))
+        return out
+
+    def residuals(self) -> np.ndarray:
+        th = np.array([self.params_[n] for n in self.names_]) / self._prob["scale"]
+        return np.asarray(self._prob["residuals"](th)).ravel()
