@@ -46,6 +46,7 @@ Objective = Literal["l1", "lsq", "lsq-position"]
 OBJECTIVES = ("l1", "lsq", "lsq-position")
 BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
 SPEED_EPS = 1e-9  # m/s: keeps d|v|/dv finite for a fish at rest
+THREADS = 2  # the machines this runs on have two cores
 
 
 class FitError(RuntimeError):
@@ -150,7 +151,7 @@ class Identification:
     start: dict[str, float] = field(default_factory=dict)
     base: dict[str, float] = field(default_factory=dict)  # other parameter values by name
     max_iter: int = 200
-    tol: float = 1e-8
+    tol: float = 1e-9
     verbose: bool = True
 
     def __post_init__(self) -> None:
@@ -166,21 +167,54 @@ class Identification:
         return names
 
     # ------------------------------------------------------------------ problem
-    def _simulated(self, model: CompiledModel, s: Setup, lam: ca.MX, idx: list[int]) -> tuple[ca.MX, ca.MX]:
-        """Simulated speed and marker positions at the samples of one experiment (MX in lam)."""
-        p = ca.MX(ca.DM(s.p))
-        for k, i in enumerate(idx):
-            p[i] = lam[k]
-        traj = model.function("rk4").mapaccum(s.n_steps)(s.x0, p, s.step)
-        states = ca.horzcat(ca.DM(s.x0), traj)  # 14 x (n_steps + 1)
+    @staticmethod
+    def _group_key(s: Setup) -> tuple:
+        """Experiments with the same sample times share one mapped (parallel) simulation."""
+        return (s.n_steps, s.step, s.sample.shape, s.velocity is None, s.t.tobytes(),
+                s.experiment.t0_s)
+
+    def _simulator(self, model: CompiledModel, s: Setup, idx: list[int]) -> ca.Function:
+        """(lam, x0, p) -> (speed, positions) at the samples of experiments shaped like ``s``."""
+        lam = ca.MX.sym("lam", len(idx))
+        x0 = ca.MX.sym("x0", s.x0.size)
+        p_in = ca.MX.sym("p", s.p.size)
+        where = {i: k for k, i in enumerate(idx)}
+        p = ca.vertcat(*[lam[where[i]] if i in where else p_in[i] for i in range(s.p.size)])
+        traj = model.function("rk4").mapaccum(s.n_steps)(x0, p, s.step)
+        states = ca.horzcat(x0, traj)  # 14 x (n_steps + 1)
         at = ca.mtimes(states, ca.DM(s.sample.T.tocsc()))  # 14 x n_samples
         n = s.sample.shape[0]
-        pos, vel, speed = model.function("marker").map(n)(at, p)
+        pos, _, speed = model.function("marker").map(n)(at, p)
         if s.velocity is None:
-            return speed.T, pos.T
-        d = ca.DM(s.velocity.T.tocsc())
-        vx, vy = ca.mtimes(pos[0, :], d), ca.mtimes(pos[1, :], d)
-        return ca.sqrt(vx**2 + vy**2 + SPEED_EPS**2).T, pos.T
+            v = speed.T
+        else:
+            d = ca.DM(s.velocity.T.tocsc())
+            vx, vy = ca.mtimes(pos[0, :], d), ca.mtimes(pos[1, :], d)
+            v = ca.sqrt(vx**2 + vy**2 + SPEED_EPS**2).T
+        return ca.Function("experiment", [lam, x0, p_in], [v, ca.vec(pos.T)], ["lam", "x0", "p"], ["v", "pos"])
+
+    def _simulated_all(self, model: CompiledModel, setups: list[Setup], lam: ca.MX,
+                       idx: list[int]) -> list[tuple[ca.MX, ca.MX]]:
+        """Simulated speed (n_j,) and positions (n_j, 2) of every experiment, as MX in ``lam``.
+
+        Experiments sampled alike are evaluated by one ``map`` over two threads.
+        """
+        groups: dict[tuple, list[int]] = {}
+        for k, s in enumerate(setups):
+            groups.setdefault(self._group_key(s), []).append(k)
+        out: list = [None] * len(setups)
+        for members in groups.values():
+            first = setups[members[0]]
+            f = self._simulator(model, first, idx)
+            if len(members) > 1:
+                f = f.map(len(members), "thread", THREADS)
+            x0 = ca.DM(np.column_stack([setups[k].x0 for k in members]))
+            p = ca.DM(np.column_stack([setups[k].p for k in members]))
+            v, pos = f(lam, x0, p)
+            n = first.sample.shape[0]
+            for col, k in enumerate(members):
+                out[k] = (v[:, col], ca.reshape(pos[:, col], n, 2))
+        return out
 
     def build(self, model: CompiledModel, setups: list[Setup]) -> dict:
         names = self.free
@@ -190,8 +224,7 @@ class Identification:
         theta = ca.MX.sym("theta", len(names))
         lam = theta * ca.DM(scale)
         res, weights, pos_res = [], [], []
-        for s in setups:
-            v_sim, p_sim = self._simulated(model, s, lam, idx)
+        for s, (v_sim, p_sim) in zip(setups, self._simulated_all(model, setups, lam, idx)):
             res.append(ca.DM(s.v_meas) - v_sim)
             weights.append(s.weights)
             meas = np.column_stack([s.experiment.x, s.experiment.y])
@@ -227,9 +260,13 @@ class Identification:
                 "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals, "n_res": r.shape[0], "w": w}
 
     def _solve(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        opts = {"ipopt.print_level": int(__import__("os").environ.get("WEROFI_IPOPT_PRINT", 0)), "print_time": False, "ipopt.sb": "yes",
                 "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": self.max_iter,
-                "ipopt.tol": self.tol, "ipopt.acceptable_tol": 1e-6}
+                "ipopt.tol": self.tol,
+                # With a limited-memory Hessian Ipopt creeps along poorly determined directions long
+                # after the objective has settled: stop once it changes by < 1e-7 relative for 5 steps.
+                "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 5,
+                "ipopt.acceptable_obj_change_tol": 1e-7}
         nx, ng = prob["x"].shape[0], prob["g"].shape[0]
         if self.verbose:
             cb = _Progress(nx, ng, label)
@@ -325,13 +362,11 @@ class Identification:
         model, names = self.model_, self.names_
         lam = ca.DM([self.params_[n] for n in names])
         idx = [model.index(n) for n in names]
-        out = []
-        for s in setups:
-            v, pos = self._simulated(model, s, ca.MX(lam), idx)
-            f = ca.Function("evaluate", [], [ca.densify(v), ca.densify(pos)])
-            v_val, pos_val = f()
-            out.append((np.asarray(v_val).ravel(), np.asarray(pos_val)))
-        return out
+        sym = ca.MX.sym("lam", len(names))
+        sims = self._simulated_all(model, setups, sym, idx)
+        f = ca.Function("evaluate", [sym], [ca.densify(e) for pair in sims for e in pair])
+        vals = f.call([lam])
+        return [(np.asarray(vals[2 * k]).ravel(), np.asarray(vals[2 * k + 1])) for k in range(len(setups))]
 
     def residuals(self) -> np.ndarray:
         th = np.array([self.params_[n] for n in self.names_]) / self._prob["scale"]
