@@ -29,6 +29,7 @@ derivatives. The Hessian is Ipopt's limited-memory approximation.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -47,6 +48,7 @@ OBJECTIVES = ("l1", "lsq", "lsq-position")
 BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
 SPEED_EPS = 1e-9  # m/s: keeps d|v|/dv finite for a fish at rest
 THREADS = 2  # the machines this runs on have two cores
+IPOPT_PRINT = int(os.environ.get("WEROFI_IPOPT_PRINT", "0"))  # 5: Ipopt's own iteration table
 
 
 class FitError(RuntimeError):
@@ -256,17 +258,40 @@ class Identification:
             g = ca.MX(0, 1)
             lbg = ubg = np.zeros(0)
             lbx, ubx = lb, ub
-        return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "lbx": lbx, "ubx": ubx,
+            res_vec = r if self.objective == "lsq" else ca.vertcat(*pos_res)
+            w_vec = w if self.objective == "lsq" else wp
+            jac = ca.jacobian(res_vec, theta)
+            gn_expr = 2 * ca.mtimes(jac.T, ca.mtimes(ca.diag(ca.DM(w_vec)), jac)) / total_t
+        gn = ca.Function("gauss_newton", [x], [gn_expr]) if self.objective != "l1" else None
+        return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "gn": gn, "lbx": lbx, "ubx": ubx,
                 "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals, "n_res": r.shape[0], "w": w}
 
+    def _hessian(self, prob: dict) -> ca.Function:
+        """Gauss-Newton Hessian of the Lagrangian (lower triangle), Ipopt's ``hess_lag``.
+
+        l1: the residuals' own curvature is dropped (zero); the slack barrier then gives
+        the theta block the curvature J^T Sigma J, a Gauss-Newton step for Eq. 22.
+        lsq: lam_f * 2 J^T W J / T. Exact second derivatives through the simulation would
+        cost more than they save.
+        """
+        x, nx = prob["x"], prob["x"].shape[0]
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", prob["g"].shape[0])
+        p = ca.MX.sym("p", 0)
+        if self.objective == "l1":
+            hess = ca.MX(nx, nx)
+        else:
+            hess = lam_f * prob["gn"](x)
+        return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.tril(hess)],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
     def _solve(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
-        opts = {"ipopt.print_level": int(__import__("os").environ.get("WEROFI_IPOPT_PRINT", 0)), "print_time": False, "ipopt.sb": "yes",
-                "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": self.max_iter,
-                "ipopt.tol": self.tol,
-                # With a limited-memory Hessian Ipopt creeps along poorly determined directions long
-                # after the objective has settled: stop once it changes by < 1e-7 relative for 5 steps.
-                "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 5,
-                "ipopt.acceptable_obj_change_tol": 1e-7}
+        opts = {"ipopt.print_level": IPOPT_PRINT, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol,
+                # Stop once the objective changes by < 1e-9 relative for 5 steps: poorly determined
+                # directions are then the data's limit, not the solver's.
+                "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
+                "ipopt.acceptable_obj_change_tol": 1e-9,
+                "hess_lag": self._hessian(prob)}
         nx, ng = prob["x"].shape[0], prob["g"].shape[0]
         if self.verbose:
             cb = _Progress(nx, ng, label)
@@ -283,12 +308,18 @@ class Identification:
         theta = np.asarray(sol["x"]).ravel()[: len(theta0)]
         return theta, stats, float(sol["f"])
 
+    def check(self, model: CompiledModel | None = None) -> dict[str, Bounds]:
+        """Validate names and values of free, fixed, bounded and started parameters."""
+        model = model or compiled()
+        for name, value in (self.fix | self.base).items():
+            model.params(**{name: value})  # validates name and value
+        return free_bounds(model, self.free, self.fix, self.bounds, self.start)
+
     def fit(self, dataset: Dataset, model: CompiledModel | None = None) -> Identification:
         """Identify the free parameters on the identify-role experiments of ``dataset``."""
         model = model or compiled()
+        self.check(model)
         base = dict(self.base) | dict(self.fix)
-        for name, value in self.fix.items():
-            model.params(**{name: value})  # validates name and value
         self.setups_ = [setup(model, e, self.step, base) for e in dataset.identify]
         self.validate_setups_ = [setup(model, e, self.step, base) for e in dataset.validate]
         prob = self.build(model, self.setups_)

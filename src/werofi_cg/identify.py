@@ -71,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     fit = Identification(extra_free=parse_names(args.free), fix=parse_sets(args.fix), objective=args.objective,
                          step=args.step, multistart=args.multistart, seed=args.seed,
                          bounds=parse_bounds(args.bounds), start=parse_sets(args.start), verbose=not args.quiet)
+    fit.check()
     print(f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "
           f"'{dataset.name}' ({len(dataset.validate)} held out)", file=sys.stderr)
     try:
