@@ -66,7 +66,7 @@ def generate(out: Path) -> dict[str, object]:
         "generator": {"sympy": sp.__version__, "casadi": ca.__version__},
         "state": list(STATE),
         "parameters": [q.as_dict() for q in model.params],
-        "effects": [{"name": e.name, "parameters": [q.name for q in e.parameters],
+        "effects": [{"name": e.name, "parameters": [q.name for q in e.parameters], "reveal": e.reveal,
                      "doc": " ".join((type(e).__doc__ or "").split())} for e in model.effects],
         "functions": [{"name": f.name(), "inputs": f.name_in(), "outputs": f.name_out()} for f in funcs],
         "simulate": "werofi_simulate(x0, p, h, n_steps, traj) in werofi_sim.c",

@@ -33,6 +33,7 @@ class Param:
     upper: float = INF
     start: float | None = None
     minimum: float = -INF
+    typical: float | None = None  # a physically plausible "on" value (effects), for diagnosis
 
     def as_dict(self) -> dict[str, object]:
         def num(v: float | None) -> float | str | None:
@@ -42,7 +43,7 @@ class Param:
             "name": self.name, "unit": self.unit, "default": self.default,
             "description": self.description, "group": self.group,
             "lower": num(self.lower), "upper": num(self.upper),
-            "start": num(self.start), "minimum": num(self.minimum),
+            "start": num(self.start), "minimum": num(self.minimum), "typical": num(self.typical),
         }
 
 

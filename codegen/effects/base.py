@@ -81,13 +81,15 @@ class Effect(abc.ABC):
 
     name: ClassVar[str]
     parameters: ClassVar[tuple[Param, ...]]
+    #: What data would reveal the effect when speed tracks cannot (for the diagnosis report).
+    reveal: ClassVar[str] = "other frequencies, amplitudes and headings"
 
     @abc.abstractmethod
     def terms(self, ctx: Context) -> Terms:
         """The symbolic terms this effect adds to the model."""
 
 
-def effect_param(name: str, unit: str, upper: float, description: str,
+def effect_param(name: str, unit: str, upper: float, description: str, typical: float,
                  lower: float = 0.0, minimum: float = 0.0) -> Param:
-    """An effect parameter: default 0 (off), identification start 0."""
-    return Param(name, unit, 0.0, description, "effect", lower, upper, 0.0, minimum)
+    """An effect parameter: default 0 (off), identification start 0, ``typical`` a plausible value."""
+    return Param(name, unit, 0.0, description, "effect", lower, upper, 0.0, minimum, typical)

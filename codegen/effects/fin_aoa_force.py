@@ -16,7 +16,8 @@ class FinAoaForce(Effect):
     """
 
     name = "fin_aoa_force"
-    parameters = (effect_param("c_n", "-", 10.0, "caudal-fin normal-force coefficient"),)
+    reveal = "runs at other amplitudes and frequencies (5 Hz, 6.5 cm), where its speed signature departs from drag"
+    parameters = (effect_param("c_n", "-", 10.0, "caudal-fin normal-force coefficient", 2.0),)
 
     def terms(self, ctx):
         fin = ctx.links[-1]

@@ -17,7 +17,8 @@ class HeadYawDamping(Effect):
     """
 
     name = "head_yaw_damping"
-    parameters = (effect_param("c_r", "N m s^2", 1.0, "head yaw quadratic damping"),)
+    reveal = "turns and heading-rate data (an IMU yaw rate), which a speed track barely shows"
+    parameters = (effect_param("c_r", "N m s^2", 1.0, "head yaw quadratic damping", 0.05),)
 
     def terms(self, ctx):
         rate = ctx.rate["Theta"]

@@ -16,7 +16,8 @@ class LateralAddedMass(Effect):
     """
 
     name = "lateral_added_mass"
-    parameters = (effect_param("c_my", "-", 10.0, "lateral added-mass coefficient"),)
+    reveal = "start-up transients and high-frequency runs, where lateral accelerations are large"
+    parameters = (effect_param("c_my", "-", 10.0, "lateral added-mass coefficient", 0.5),)
 
     def terms(self, ctx):
         loads = []

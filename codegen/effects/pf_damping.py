@@ -16,7 +16,8 @@ class PfDamping(Effect):
     """
 
     name = "pf_damping"
-    parameters = (effect_param("c_s", "N m s/rad", 0.1, "PF-joint viscous damping"),)
+    reveal = "a tracked fin angle, or high-frequency runs near the fin joint's resonance (~10 Hz)"
+    parameters = (effect_param("c_s", "N m s/rad", 0.1, "PF-joint viscous damping", 0.01),)
 
     def terms(self, ctx):
         deflection_rate = ctx.rate["Phi"] - ctx.rest_rate["Phi"]

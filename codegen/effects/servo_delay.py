@@ -17,7 +17,8 @@ class ServoDelay(Effect):
     """
 
     name = "servo_delay"
-    parameters = (effect_param("d", "s", 0.2, "servo delay"),)
+    reveal = "logged reel angles A1/A2 against the CPG command, or start-up transients"
+    parameters = (effect_param("d", "s", 0.2, "servo delay", 0.03),)
 
     def terms(self, ctx):
         return Terms(reel_phase_lag=tuple(2 * sp.pi * nu * ctx.p["d"] for nu in ctx.nu))

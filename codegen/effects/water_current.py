@@ -1,5 +1,6 @@
 """A uniform, steady water current in the pool."""
 
+import math
 from dataclasses import dataclass
 
 from codegen.effects.base import Effect, Terms, effect_param
@@ -16,9 +17,10 @@ class WaterCurrent(Effect):
     """
 
     name = "water_current"
+    reveal = "straight runs at several headings (a current drifts the fish with the water)"
     parameters = (
-        effect_param("u_cx", "m/s", 0.3, "current along X_w", lower=-0.3, minimum=-1e9),
-        effect_param("u_cy", "m/s", 0.3, "current along Y_w", lower=-0.3, minimum=-1e9),
+        effect_param("u_cx", "m/s", 0.3, "current along X_w", 0.02, lower=-0.3, minimum=-math.inf),
+        effect_param("u_cy", "m/s", 0.3, "current along Y_w", 0.02, lower=-0.3, minimum=-math.inf),
     )
 
     def terms(self, ctx):

@@ -352,6 +352,25 @@ class Identification:
         self._assess(info=free_bounds(model, names, self.fix, self.bounds, self.start))
         return self
 
+    def evaluate(self, dataset: Dataset, params: dict[str, float], model: CompiledModel | None = None,
+                 ) -> Identification:
+        """Set up as after ``fit`` but at given parameter values (e.g. a fit.json), without solving."""
+        model = model or compiled()
+        info = self.check(model)
+        base = dict(self.base) | dict(self.fix)
+        self.setups_ = [setup(model, e, self.step, base) for e in dataset.identify]
+        self.validate_setups_ = [setup(model, e, self.step, base) for e in dataset.validate]
+        prob = self.build(model, self.setups_)
+        self.names_ = prob["names"]
+        self.params_ = {n: float(min(max(params.get(n, info[n].start), info[n].lower), info[n].upper))
+                        for n in self.names_}
+        self.model_, self._prob = model, prob
+        self.status_, self.iterations_, self.solve_seconds_ = "given", 0, 0.0
+        r = self.residuals()
+        self.objective_value_ = float(np.sum(prob["w"] * np.abs(r)) / prob["w"].sum())
+        self._assess(info)
+        return self
+
     def _assess(self, info: dict[str, Bounds]) -> None:
         from werofi_cg.uncertainty import assess, covariance, error_percent, noise_floor
 

@@ -32,6 +32,7 @@ class ParamInfo:
     upper: float
     start: float | None
     minimum: float
+    typical: float | None = None
 
 
 def _num(v: object) -> float | None:
@@ -48,11 +49,12 @@ class CompiledModel:
         self.param_info: dict[str, ParamInfo] = {
             row["name"]: ParamInfo(row["name"], row["unit"], float(row["default"]), row["description"],
                                    row["group"], _num(row["lower"]), _num(row["upper"]),
-                                   _num(row["start"]), _num(row["minimum"]))
+                                   _num(row["start"]), _num(row["minimum"]), _num(row.get("typical")))
             for row in man["parameters"]
         }
         self.param_names: tuple[str, ...] = tuple(self.param_info)
         self.effects: dict[str, tuple[str, ...]] = {e["name"]: tuple(e["parameters"]) for e in man["effects"]}
+        self.effect_reveal: dict[str, str] = {e["name"]: e.get("reveal", "") for e in man["effects"]}
         self.body_length: float = float(man["chain"]["body_length"])
         self.a_ref: float = float(man["amplitude"]["a_ref"])
         self.gamma_ref: tuple[float, float] = tuple(man["amplitude"]["gamma_ref"])

@@ -1,0 +1,179 @@
+"""Which missing effect explains a fit's failure: score tests at the fit, then confirming refits.
+
+Notation (all at the baseline fit lambda^):
+    r        residuals v_meas - v_sim, W = diag(w) the time weights
+    J0       d r / d lambda for the baseline parameters that are not on a bound
+    J_E      d r / d phi for an effect's parameters phi, at phi = 0
+    P        the W-orthogonal projection off the columns of J0:
+             P J_E = J_E - J0 (J0^T W J0)^-1 J0^T W J_E
+
+P J_E is the part of the effect's speed signature that no re-tuning of the baseline
+can mimic. The score test (Lagrange multiplier) of phi = 0 uses it:
+
+    s = (P J_E)^T W r,   LM = s^T V^-1 s  ~ chi2(k) under phi = 0,
+
+with V the Newey-West covariance of the score contributions (the speed estimator's
+correlated noise, see uncertainty.py). The Gauss-Newton step
+delta = -((P J_E)^T W P J_E)^-1 (P J_E)^T W r (kept inside the effect's bounds)
+predicts the residual after the effect is added, r + P J_E delta, and so the
+predicted error. Per effect also: the share ||P J_E phi_t||^2 / ||J_E phi_t||^2 of its
+signature at a typical value phi_t that re-tuning cannot mimic; ``distinguishable``
+when that signature alone would give LM > DETECTABLE; ``absorbed_by`` the baseline
+parameters a fit without the effect shifts to mimic it,
+bias = (J0^T W J0)^-1 J0^T W J_E phi_t.
+
+The best candidates by predicted gain are then refitted with their parameters
+freed. Information criterion for Eq. 22 (Laplace errors) with correlated residuals:
+Delta AIC = 2 n_eff ln(S_after / S_before) + 2 k, S = sum w |r|, n_eff the number of
+samples divided by the residuals' long-run variance inflation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from scipy.stats import chi2
+
+from werofi_cg.fit import Identification
+from werofi_cg.uncertainty import LAG_S
+
+DETECTABLE = 25.0  # LM of a typical effect's own signature: ~5 sigma
+SIGNIFICANT_DAIC = -10.0  # strong evidence (Burnham & Anderson)
+
+
+@dataclass
+class Linearization:
+    names: list[str]  # baseline names, then every effect parameter
+    jac: np.ndarray  # (n, len(names)) d r / d lambda
+    r: np.ndarray
+    w: np.ndarray
+    groups: list[int]
+    rates: list[float]
+
+
+def linearize(fit: Identification) -> Linearization:
+    """Residual Jacobian at the fit with respect to the baseline and every effect parameter at 0."""
+    model = fit.model_
+    effect_params = [p for names in model.effects.values() for p in names
+                     if p not in fit.fix and p not in fit.extra_free]
+    probe = Identification(extra_free=list(fit.extra_free) + effect_params, fix=fit.fix, base=fit.base,
+                           step=fit.step, bounds=fit.bounds, verbose=False)
+    prob = probe.build(model, fit.setups_)
+    names = prob["names"]
+    theta0 = np.array([fit.params_.get(n, 0.0) for n in names]) / prob["scale"]
+    th = ca.MX.sym("theta", len(names))
+    jac_f = ca.Function("residual_jacobian", [th], [ca.jacobian(prob["residuals"](th), th), prob["residuals"](th)])
+    jac, r = jac_f(theta0)
+    groups = [s.sample.shape[0] for s in fit.setups_]
+    rates = [1 / float(np.median(np.diff(s.t))) for s in fit.setups_]
+    return Linearization(names, np.asarray(jac) / prob["scale"], np.asarray(r).ravel(), prob["w"], groups, rates)
+
+
+def _score_cov(g: np.ndarray, groups: list[int], rates: list[float]) -> np.ndarray:
+    """Newey-West covariance of sum_j g_j within experiments (g: n x k score contributions)."""
+    v = np.zeros((g.shape[1], g.shape[1]))
+    start = 0
+    for n, rate in zip(groups, rates):
+        ge = g[start:start + n]
+        lag = max(1, int(round(LAG_S * rate)))
+        v += ge.T @ ge
+        for k in range(1, min(lag, n - 1) + 1):
+            c = ge[:-k].T @ ge[k:]
+            v += (1 - k / (lag + 1)) * (c + c.T)
+        start += n
+    return v
+
+
+def effective_samples(r: np.ndarray, groups: list[int], rates: list[float]) -> float:
+    """Samples / long-run variance inflation of the residuals (>= 1 per experiment)."""
+    n_eff = 0.0
+    start = 0
+    for n, rate in zip(groups, rates):
+        e = r[start:start + n] - r[start:start + n].mean()
+        var = float(e @ e) / n
+        lrv = _score_cov(e[:, None], [n], [rate])[0, 0] / n
+        n_eff += n * var / lrv if lrv > 0 else n
+        start += n
+    return max(n_eff, 1.0)
+
+
+def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
+    """One ranking entry per effect of the library (module docstring), best predicted gain first."""
+    model = fit.model_
+    unc = fit.uncertainty_
+    base_cols = [k for k, n in enumerate(lin.names) if n in fit.names_ and n not in unc.at_bound]
+    j0 = lin.jac[:, base_cols]
+    w, r = lin.w, lin.r
+    a0 = j0.T @ (w[:, None] * j0)
+    a0_inv = np.linalg.pinv(a0)
+    v_meas = np.concatenate([s.v_meas for s in fit.setups_])
+    denom = float(np.sum(w * v_meas))
+    err_before = 100 * float(np.sum(w * np.abs(r))) / denom
+    sigma = dict(zip(fit.names_, unc.sigma))
+    entries = []
+    for effect, params in model.effects.items():
+        params = [p for p in params if p in lin.names]
+        if not params:
+            continue
+        cols = [lin.names.index(p) for p in params]
+        je = lin.jac[:, cols]
+        proj = je - j0 @ (a0_inv @ (j0.T @ (w[:, None] * je)))
+        g = (w * r)[:, None] * proj
+        s = g.sum(axis=0)
+        v = _score_cov(g, lin.groups, lin.rates)
+        # Gauss-Newton step, kept inside the effect's bounds (one-sided effects are >= 0).
+        a_e = proj.T @ (w[:, None] * proj)
+        delta = -np.linalg.lstsq(a_e, s, rcond=None)[0]
+        lo = np.array([model.param_info[p].lower for p in params])
+        hi = np.array([model.param_info[p].upper for p in params])
+        clipped = np.clip(delta, lo, hi)
+        if not np.allclose(clipped, delta):
+            keep = np.isclose(clipped, delta)
+            delta = np.zeros_like(delta)
+            if keep.any():
+                delta[keep] = -np.linalg.lstsq(a_e[np.ix_(keep, keep)], s[keep], rcond=None)[0]
+                delta = np.clip(delta, lo, hi)
+        lm = float(s @ np.linalg.pinv(v) @ s) if np.any(delta != 0) else 0.0
+        r_pred = r + proj @ delta
+        err_pred = 100 * float(np.sum(w * np.abs(r_pred))) / denom
+        typical = np.array([model.param_info[p].typical or 0.0 for p in params])
+        sig_t = je @ typical
+        sig_p = proj @ typical
+        share = float(np.sum(w * sig_p**2) / max(np.sum(w * sig_t**2), 1e-300))
+        g_t = (w * sig_p)[:, None] * proj
+        s_t = g_t.sum(axis=0)
+        lm_t = float(s_t @ np.linalg.pinv(v) @ s_t) if np.any(typical) else 0.0
+        bias = a0_inv @ (j0.T @ (w * sig_t))
+        absorbed = {}
+        for k, col in enumerate(base_cols):
+            name = lin.names[col]
+            if abs(bias[k]) > max(2 * sigma.get(name, 0.0), 0.1 * abs(fit.params_[name])) * 0.25:
+                absorbed[name] = float(bias[k])
+        entries.append({
+            "effect": effect, "parameters_tested": params,
+            "predicted_gain": err_before - err_pred,
+            "predicted_error_percent": err_pred,
+            "predicted_parameters": dict(zip(params, (float(d) for d in delta))),
+            "score_statistic": lm, "p_value": float(chi2.sf(lm, len(params))) if lm > 0 else 1.0,
+            "unmimicable_share": share, "typical": dict(zip(params, typical.tolist())),
+            "distinguishable": bool(lm_t > DETECTABLE), "typical_score": lm_t,
+            "absorbed_by": sorted(absorbed, key=lambda n: -abs(absorbed[n])),
+            "absorbed_bias": absorbed,
+            "would_show_it": model.effect_reveal.get(effect, ""),
+        })
+    entries.sort(key=lambda e: -e["predicted_gain"])
+    return entries
+
+
+def delta_aic(fit_before: Identification, fit_after: Identification, k: int) -> float:
+    """Delta AIC of Eq. 22 (Laplace likelihood) with correlated residuals (module docstring)."""
+    r0, r1 = fit_before.residuals(), fit_after.residuals()
+    w = fit_before._prob["w"]
+    groups = [s.sample.shape[0] for s in fit_before.setups_]
+    rates = [1 / float(np.median(np.diff(s.t))) for s in fit_before.setups_]
+    n_eff = effective_samples(r0, groups, rates)
+    s0, s1 = float(np.sum(w * np.abs(r0))), float(np.sum(w * np.abs(r1)))
+    return 2 * n_eff * math.log(max(s1, 1e-300) / max(s0, 1e-300)) + 2 * k
