@@ -8,7 +8,11 @@ lambdified with NumPy (bench/baseline.py) and integrated with
 timing. It does refuse to time a baseline that computes something else: the
 lambdified right-hand side must agree with the compiled ``ode`` to 1e-9 first.
 
-Results also go to out/bench.json (raw samples, medians and minima).
+The nine-experiment identification (bench/identify_bench.py; ``--only identify``
+runs it alone) is timed against ``scipy.optimize.least_squares`` on the same
+compiled simulator, whose residuals must first equal the CasADi ones to 1e-9.
+
+Results also go to out/bench.json (raw samples, medians and minima), merged into its existing keys.
 """
 
 from __future__ import annotations
@@ -32,8 +36,9 @@ import scipy
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from bench import harness
+from bench import harness, identify_bench
 from bench.baseline import lambdified_rhs
+from bench.table import BLANK, row, table, yes
 from bench.timing import fmt_ratio, fmt_time, from_seconds, measure
 from codegen.chain import WEROFI
 from codegen.derive import derive
@@ -205,36 +210,60 @@ def codegen_timing(repeats: int = 3) -> dict[str, object]:
             "gcc_flags": list(build.CFLAGS), "matches_generated": all(same)}
 
 
-Row = tuple[str, str, str, str, str, str]
-BLANK: Row = ("", "", "", "", "", "")
+def _cpus() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-def _row(label: str, median: float, minimum: float | None, reference: str, ratio: float | None,
-         target: str = "") -> Row:
-    return (label, fmt_time(median), "" if minimum is None else fmt_time(minimum), reference,
-            "" if ratio is None else fmt_ratio(ratio), target)
+def _header(cpus: int) -> None:
+    print()
+    print(f"werofi_cg bench  ({platform.machine()}, {cpus} CPUs, Python {platform.python_version()}, "
+          f"SymPy {sp.__version__}, CasADi {ca.__version__}, SciPy {scipy.__version__}, NumPy {np.__version__})")
+    print("Timings are medians over repeats, minima in (); time.perf_counter, the C harness clock_gettime; raw "
+          "samples in the JSON.\nratio = median baseline / median werofi_cg (> 1: werofi_cg faster); against a "
+          "target, target / measured (> 1: met).\n")
 
 
-def _table(rows: list[Row]) -> str:
-    head: Row = ("measurement", "werofi_cg", "(min)", "baseline / reference (median)", "ratio", "target")
-    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
-    line = "  ".join("-" * w for w in widths)
+def _write_json(path: Path, result: dict[str, object]) -> None:
+    """Merge ``result`` into the JSON at ``path`` (its other keys are kept, e.g. from a full run)."""
+    merged: dict[str, object] = {}
+    if path.exists():
+        try:
+            merged = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            merged = {}
+    merged.update(result)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(merged, indent=1) + "\n")
 
-    def fmt(r: Row) -> str:
-        cells = zip(r, widths, strict=True)
-        return "  ".join(c.rjust(w) if i == 4 else c.ljust(w) for i, (c, w) in enumerate(cells)).rstrip()
 
-    return "\n".join([fmt(head), line, *(fmt(r) if r[0] else "" for r in rows)])
+def _identify_report(ident: dict[str, object]) -> str:
+    notes = identify_bench.notes(ident)
+    return "\n" + identify_bench.param_table(ident) + "\n\n" + "\n".join(notes)
 
 
-def _yes(ok: bool) -> str:
-    return "met" if ok else "NOT met"
+def identify_only(json_path: Path) -> int:
+    """``python -m bench --only identify``: the nine-experiment fit against least_squares, nothing else."""
+    wall = time.perf_counter()
+    model = compiled()
+    print("bench: nine-experiment identification (Ipopt through CasADi vs least_squares) ...", flush=True)
+    ident = identify_bench.run(model)
+    _header(_cpus())
+    print(table(identify_bench.rows(ident)))
+    print(_identify_report(ident))
+    ident["bench_wall_s"] = time.perf_counter() - wall
+    _write_json(json_path, {"identify": ident})
+    print(f"\nwrote {json_path} (key 'identify'; bench took {ident['bench_wall_s']:.0f} s)")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, default=ROOT / "out" / "bench.json", help="where to write the results")
+    parser.add_argument("--only", choices=("identify",),
+                        help="run one part only: identify = the nine-experiment fit against least_squares")
     args = parser.parse_args(argv)
+    if args.only == "identify":
+        return identify_only(args.json)
     wall = time.perf_counter()
     model = compiled()
     p = experiment_params(model, 2.0, 0.085, 0.0)  # the paper's 2 Hz, 8.5 cm swim
@@ -276,7 +305,11 @@ def main(argv: list[str] | None = None) -> int:
     print("bench: python -m codegen and gcc ...", flush=True)
     cgt = codegen_timing()
 
-    # 5. Operation counts.
+    # 5. The nine-experiment identification (bench/identify_bench.py).
+    print("bench: nine-experiment identification (Ipopt through CasADi vs least_squares) ...", flush=True)
+    ident = identify_bench.run(model)
+
+    # 6. Operation counts.
     counts = model.manifest["operation_counts"]
     ns_per_instr = c_ode.median * 1e9 / counts["ode_instructions"]
 
@@ -288,36 +321,32 @@ def main(argv: list[str] | None = None) -> int:
     speedup = ivp_med / swim.median
     total_min = cgt["codegen"]["min_s"] + cgt["gcc"]["min_s"]
     rows = [
-        _row("RHS: ode in C (harness, no Python)", c_ode.median, c_ode.min, lam_ref, lam.median / c_ode.median),
-        _row("RK4 step: werofi_simulate in C (4 RHS)", c_step.median, c_step.min,
-             f"4 x lambdify RHS {fmt_time(4 * lam.median)}", 4 * lam.median / c_step.median),
-        _row("RHS: ode via ca.external from Python", py_ode.median, py_ode.min, lam_ref, lam.median / py_ode.median),
+        row("RHS: ode in C (harness, no Python)", c_ode.median, c_ode.min, lam_ref, lam.median / c_ode.median),
+        row("RK4 step: werofi_simulate in C (4 RHS)", c_step.median, c_step.min,
+            f"4 x lambdify RHS {fmt_time(4 * lam.median)}", 4 * lam.median / c_step.median),
+        row("RHS: ode via ca.external from Python", py_ode.median, py_ode.min, lam_ref, lam.median / py_ode.median),
         BLANK,
-        _row("10 s swim (3000 steps): simulate_steps", swim.median, swim.min, ivp_ref, speedup,
-             f">= 1000x: {_yes(speedup >= TARGETS['swim_speedup_vs_baseline'])}"),
-        _row("10 s swim vs target", swim.median, swim.min, "target 1 ms", TARGETS["swim_10s_s"] / swim.median,
-             f"< 1 ms: {_yes(swim.median < TARGETS['swim_10s_s'])}"),
-        _row("10 s swim in C only (harness)", c_swim.median, c_swim.min, ivp_ref, ivp_med / c_swim.median),
+        row("10 s swim (3000 steps): simulate_steps", swim.median, swim.min, ivp_ref, speedup,
+            f">= 1000x: {yes(speedup >= TARGETS['swim_speedup_vs_baseline'])}"),
+        row("10 s swim vs target", swim.median, swim.min, "target 1 ms", TARGETS["swim_10s_s"] / swim.median,
+            f"< 1 ms: {yes(swim.median < TARGETS['swim_10s_s'])}"),
+        row("10 s swim in C only (harness)", c_swim.median, c_swim.min, ivp_ref, ivp_med / c_swim.median),
         BLANK,
-        _row(f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)", par_med, bat["parallel"]["min_s"],
-             f"same, serial on 1 core {fmt_time(ser_med)}", bat["speedup"], "(parallel speed-up)"),
-        _row("  per swim in the batch", bat["per_swim_parallel_s"], bat["parallel"]["min_s"] / BATCH,
-             f"serial {fmt_time(bat['per_swim_serial_s'])}", bat["speedup"],
-             f"(min/min: {fmt_ratio(bat['speedup_of_minima'])})"),
+        row(f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)", par_med, bat["parallel"]["min_s"],
+            f"same, serial on 1 core {fmt_time(ser_med)}", bat["speedup"], "(parallel speed-up)"),
+        row("  per swim in the batch", bat["per_swim_parallel_s"], bat["parallel"]["min_s"] / BATCH,
+            f"serial {fmt_time(bat['per_swim_serial_s'])}", bat["speedup"],
+            f"(min/min: {fmt_ratio(bat['speedup_of_minima'])})"),
         BLANK,
-        _row("codegen: python -m codegen (subprocess)", cg_med, cgt["codegen"]["min_s"], "target 20 s (make codegen)",
-             TARGETS["codegen_s"] / cg_med),
-        _row("  gcc -O3 of generated C", cc_med, cgt["gcc"]["min_s"], "", None),
-        _row("  make codegen total (codegen + gcc)", total, total_min, "target 20 s", TARGETS["codegen_s"] / total,
-             f"< 20 s: {_yes(total < TARGETS['codegen_s'])}"),
+        row("codegen: python -m codegen (subprocess)", cg_med, cgt["codegen"]["min_s"], "target 20 s (make codegen)",
+            TARGETS["codegen_s"] / cg_med),
+        row("  gcc -O3 of generated C", cc_med, cgt["gcc"]["min_s"], "", None),
+        row("  make codegen total (codegen + gcc)", total, total_min, "target 20 s", TARGETS["codegen_s"] / total,
+            f"< 20 s: {yes(total < TARGETS['codegen_s'])}"),
     ]
-    print()
-    print(f"werofi_cg bench  ({platform.machine()}, {bat['cpus_available']} CPUs, Python {platform.python_version()}, "
-          f"SymPy {sp.__version__}, CasADi {ca.__version__}, SciPy {scipy.__version__}, NumPy {np.__version__})")
-    print("Timings are medians over repeats, minima in (); time.perf_counter, the C harness clock_gettime; raw "
-          "samples in the JSON.\nratio = median baseline / median werofi_cg (> 1: werofi_cg faster); against a "
-          "target, target / measured (> 1: met).\n")
-    print(_table(rows))
+    rows += [BLANK, *identify_bench.rows(ident)]
+    _header(bat["cpus_available"])
+    print(table(rows))
     n_batch, n_cg = len(bat["serial"]["samples_s"]), len(cgt["codegen"]["samples_s"])
     sim_s = ivp["simulated_s"]
     notes = [
@@ -345,6 +374,7 @@ def main(argv: list[str] | None = None) -> int:
         "Targets (issue): a 10 s swim under 1 ms and >= 1000x faster than lambdify + solve_ivp; codegen under 20 s.",
     ]
     print("\n" + "\n".join(notes))
+    print(_identify_report(ident))
 
     result = {
         "environment": {"machine": platform.machine(), "cpus": bat["cpus_available"],
@@ -365,10 +395,10 @@ def main(argv: list[str] | None = None) -> int:
         "operation_counts": counts,
         "ns_per_instruction": ns_per_instr,
         "lambdify_setup_s": lambdify_s,
+        "identify": ident,
         "bench_wall_s": time.perf_counter() - wall,
     }
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(result, indent=1) + "\n")
+    _write_json(args.json, result)
     print(f"\nwrote {args.json} (bench took {result['bench_wall_s']:.0f} s)")
     return 0
 

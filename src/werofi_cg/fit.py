@@ -16,11 +16,12 @@ Objectives (``objective``):
     "lsq"           sum_e sum_j w_ej r_ej^2
     "lsq-position"  sum_e sum_j w_ej |p_meas_ej - p_sim_ej|^2   (marker positions)
 
-The L1 objective is not smooth; Ipopt sees it with one slack per sample,
+The L1 objective is not smooth; Ipopt sees it with two slacks per sample,
 
-    min  sum w_ej s_ej   s.t.  -s_ej <= r_ej(lambda) <= s_ej,
+    min  sum w_ej (a_ej + b_ej)   s.t.  r_ej(lambda) = a_ej - b_ej,  a, b >= 0,
 
-the exact reformulation. The decision vector is ``[theta_1 .. theta_n, s_11 .. s_EN]``.
+the exact reformulation (at the optimum a + b = |r|). The decision vector is
+``[theta_1 .. theta_n, a_11 .. a_EN, b_11 .. b_EN]``.
 Simulations run through the compiled RK4 (``rk4`` external, mapaccum over the
 steps); CasADi differentiates through it with the generated forward/adjoint
 derivatives. The Hessian is Ipopt's limited-memory approximation.
@@ -28,6 +29,7 @@ derivatives. The Hessian is Ipopt's limited-memory approximation.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -239,14 +241,17 @@ class Identification:
         ub = np.array([info[n].upper for n in names]) / scale
         x0 = np.array([info[n].start for n in names]) / scale
         if self.objective == "l1":
-            slack = ca.MX.sym("slack", r.shape[0])
-            x = ca.vertcat(theta, slack)
-            f = ca.dot(ca.DM(w), slack) / total_t
-            g = ca.vertcat(r - slack, r + slack)
-            lbg = np.concatenate([np.full(r.shape[0], -np.inf), np.zeros(r.shape[0])])
-            ubg = np.concatenate([np.zeros(r.shape[0]), np.full(r.shape[0], np.inf)])
-            lbx = np.concatenate([lb, np.zeros(r.shape[0])])
-            ubx = np.concatenate([ub, np.full(r.shape[0], np.inf)])
+            # r = pos - neg with pos, neg >= 0: one equality per sample, so the residuals (and
+            # their Jacobian through the simulation) appear once in the constraints.
+            n_res = r.shape[0]
+            pos, neg = ca.MX.sym("pos", n_res), ca.MX.sym("neg", n_res)
+            x = ca.vertcat(theta, pos, neg)
+            f = ca.dot(ca.DM(w), pos + neg) / total_t
+            g = r - pos + neg
+            lbg = ubg = np.zeros(n_res)
+            lbx = np.concatenate([lb, np.zeros(2 * n_res)])
+            ubx = np.concatenate([ub, np.full(2 * n_res, np.inf)])
+            gn_expr = ca.MX(x.shape[0], x.shape[0])
         else:
             x = theta
             if self.objective == "lsq":
@@ -262,26 +267,23 @@ class Identification:
             w_vec = w if self.objective == "lsq" else wp
             jac = ca.jacobian(res_vec, theta)
             gn_expr = 2 * ca.mtimes(jac.T, ca.mtimes(ca.diag(ca.DM(w_vec)), jac)) / total_t
-        gn = ca.Function("gauss_newton", [x], [gn_expr]) if self.objective != "l1" else None
+        gn = ca.Function("gauss_newton", [x], [gn_expr])
         return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "gn": gn, "lbx": lbx, "ubx": ubx,
                 "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals, "n_res": r.shape[0], "w": w}
 
     def _hessian(self, prob: dict) -> ca.Function:
-        """Gauss-Newton Hessian of the Lagrangian (lower triangle), Ipopt's ``hess_lag``.
+        """Gauss-Newton Hessian of the Lagrangian (upper triangle), Ipopt's ``hess_lag``.
 
-        l1: the residuals' own curvature is dropped (zero); the slack barrier then gives
-        the theta block the curvature J^T Sigma J, a Gauss-Newton step for Eq. 22.
-        lsq: lam_f * 2 J^T W J / T. Exact second derivatives through the simulation would
-        cost more than they save.
+        lsq: lam_f * 2 J^T W J / T. l1: zero, the residuals' curvature dropped; the
+        barrier on the split slacks then gives the theta block the curvature J^T Sigma J,
+        a Gauss-Newton step for Eq. 22. Exact second derivatives through the simulation
+        would cost more than they save.
         """
-        x, nx = prob["x"], prob["x"].shape[0]
+        x = prob["x"]
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", prob["g"].shape[0])
         p = ca.MX.sym("p", 0)
-        if self.objective == "l1":
-            hess = ca.MX(nx, nx)
-        else:
-            hess = lam_f * prob["gn"](x)
-        return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.tril(hess)],
+        hess = lam_f * prob["gn"](x)
+        return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     def _solve(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
@@ -292,6 +294,7 @@ class Identification:
                 "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
                 "ipopt.acceptable_obj_change_tol": 1e-9,
                 "hess_lag": self._hessian(prob)}
+        opts.update({f"ipopt.{k}": v for k, v in json.loads(os.environ.get("WEROFI_IPOPT_OPTS", "{}")).items()})
         nx, ng = prob["x"].shape[0], prob["g"].shape[0]
         if self.verbose:
             cb = _Progress(nx, ng, label)
@@ -300,7 +303,7 @@ class Identification:
         x0 = theta0
         if self.objective == "l1":
             r0 = np.asarray(prob["residuals"](theta0)).ravel()
-            x0 = np.concatenate([theta0, np.abs(r0) + 1e-4])
+            x0 = np.concatenate([theta0, np.maximum(r0, 0) + 1e-4, np.maximum(-r0, 0) + 1e-4])
         sol = solver(x0=x0, lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
         if self.verbose:
             sys.stderr.write("\n")
