@@ -59,7 +59,7 @@ def _records(fit: Identification) -> list[dict]:
                     "v_meas": s.v_meas, "v_sim": e["v_sim"], "x": np.asarray(exp.x), "y": np.asarray(exp.y),
                     "x_sim": e["pos_sim"][:, 0], "y_sim": e["pos_sim"][:, 1], "theta_sim": states[:, 2],
                     "error_percent": e["error_percent"], "noise_floor_percent": e["noise_floor_percent"],
-                    "speed_noise": speed_noise(s)})
+                    "speed_noise": speed_noise(s), "t0_s": exp.t0_s})
     return out
 
 
@@ -74,7 +74,8 @@ def _refit(base: Identification, dataset: Dataset, entry: dict) -> dict:
         info = model.param_info[n]
         start[n] = min(max(v, info.lower), info.upper)
     fit = Identification(extra_free=list(base.extra_free) + params, fix=base.fix, base=base.base, step=base.step,
-                         objective=base.objective, bounds=base.bounds, start=start, verbose=base.verbose)
+                         objective=base.objective, bounds=base.bounds, start=start, verbose=base.verbose,
+                         hessian=base.hessian)
     fit.fit(dataset)
     return {"fit": fit, "delta_aic": delta_aic(base, fit, len(params))}
 
@@ -177,10 +178,11 @@ def write_outputs(out: Path, record: dict, records: list[dict], base: Identifica
                          "-" if r["delta_aic"] is None else f"{r['delta_aic']:.1f}",
                          "yes" if r["distinguishable"] else "no", ", ".join(r["absorbed_by"]) or "-"]
                         for r in record["ranking"]]
-        sections = [("Where the model fails", list(analysis.get("verdict", [])), figures),
+        sections = [*failure.report_sections(analysis, figures),
                     ("Which effect is missing", _sentences(record), [])]
-        tables = {"Effect ranking": [["effect", "predicted gain [pts]", "error before [%]", "error after [%]",
-                                      "Delta AIC", "distinguishable", "absorbed by"], *ranking_rows]}
+        tables = failure.report_tables(analysis) | {
+            "Which effect is missing": [["effect", "predicted gain [pts]", "error before [%]", "error after [%]",
+                                         "Delta AIC", "distinguishable", "absorbed by"], *ranking_rows]}
         write_html(tmp / "diagnosis.html", "werofi_cg diagnosis", sections, tables)
         (tmp / "diagnosis.json").write_text(json.dumps(_jsonable(record), indent=1) + "\n")
         names = [f.name for f in figures] + ["diagnosis.html", "diagnosis.json"]

@@ -24,7 +24,10 @@ the exact reformulation (at the optimum a + b = |r|). The decision vector is
 ``[theta_1 .. theta_n, a_11 .. a_EN, b_11 .. b_EN]``.
 Simulations run through the compiled RK4 (``rk4`` external, mapaccum over the
 steps); CasADi differentiates through it with the generated forward/adjoint
-derivatives. The Hessian is Ipopt's limited-memory approximation.
+derivatives. Hessian (``hessian``): "auto" solves with Ipopt's limited-memory
+approximation (robust from far away and when the model is wrong), then polishes with
+a Gauss-Newton Hessian (``_hessian``), which settles the poorly determined
+directions that limited-memory creeps along.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ OBJECTIVES = ("l1", "lsq", "lsq-position")
 BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
 SPEED_EPS = 1e-9  # m/s: keeps d|v|/dv finite for a fish at rest
 THREADS = 2  # the machines this runs on have two cores
+POLISH_ITER = 40
 IPOPT_PRINT = int(os.environ.get("WEROFI_IPOPT_PRINT", "0"))  # 5: Ipopt's own iteration table
 
 
@@ -155,6 +159,7 @@ class Identification:
     start: dict[str, float] = field(default_factory=dict)
     base: dict[str, float] = field(default_factory=dict)  # other parameter values by name
     max_iter: int = 200
+    hessian: Literal["auto", "gauss-newton", "limited-memory"] = "auto"
     tol: float = 1e-9
     verbose: bool = True
 
@@ -286,14 +291,19 @@ class Identification:
         return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
-    def _solve(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
+    def _solve(self, prob: dict, theta0: np.ndarray, label: str, hessian: str,
+               max_iter: int) -> tuple[np.ndarray, dict, float]:
         opts = {"ipopt.print_level": IPOPT_PRINT, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol,
+                "ipopt.max_iter": max_iter, "ipopt.tol": self.tol,
                 # Stop once the objective changes by < 1e-9 relative for 5 steps: poorly determined
                 # directions are then the data's limit, not the solver's.
                 "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
                 "ipopt.acceptable_obj_change_tol": 1e-9,
-                "hess_lag": self._hessian(prob)}
+                }
+        if hessian == "gauss-newton":
+            opts["hess_lag"] = self._hessian(prob)
+        else:
+            opts["ipopt.hessian_approximation"] = "limited-memory"
         opts.update({f"ipopt.{k}": v for k, v in json.loads(os.environ.get("WEROFI_IPOPT_OPTS", "{}")).items()})
         nx, ng = prob["x"].shape[0], prob["g"].shape[0]
         if self.verbose:
@@ -310,6 +320,22 @@ class Identification:
         stats = solver.stats()
         theta = np.asarray(sol["x"]).ravel()[: len(theta0)]
         return theta, stats, float(sol["f"])
+
+    def _solve_one(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
+        """One start. "auto": limited-memory (robust far from the optimum and for a wrong model),
+        then a Gauss-Newton polish that settles the poorly determined directions; the polish is
+        kept only if it converges to an objective no worse."""
+        if self.hessian != "auto":
+            return self._solve(prob, theta0, label, self.hessian, self.max_iter)
+        theta, stats, fval = self._solve(prob, theta0, label, "limited-memory", self.max_iter)
+        if not stats["success"]:
+            return theta, stats, fval
+        theta2, stats2, fval2 = self._solve(prob, theta, label + " (Gauss-Newton polish)", "gauss-newton",
+                                            POLISH_ITER)
+        if stats2["success"] and fval2 <= fval * (1 + 1e-9):
+            stats2 = dict(stats2) | {"iter_count": stats["iter_count"] + stats2["iter_count"]}
+            return theta2, stats2, fval2
+        return theta, stats, fval
 
     def check(self, model: CompiledModel | None = None) -> dict[str, Bounds]:
         """Validate names and values of free, fixed, bounded and started parameters."""
@@ -337,7 +363,7 @@ class Identification:
         t0 = time.perf_counter()
         for k, th0 in enumerate(starts):
             label = f"start {k + 1}/{len(starts)}" if len(starts) > 1 else "Ipopt"
-            theta, stats, fval = self._solve(prob, th0, label)
+            theta, stats, fval = self._solve_one(prob, th0, label)
             if best is None or (stats["success"] and (not best[1]["success"] or fval < best[2])):
                 best = (theta, stats, fval)
         theta, stats, fval = best
