@@ -51,6 +51,7 @@ class Context:
     rest_rate: dict[str, sp.Expr]
     nu: tuple[sp.Symbol, ...]
     rho: float
+    water_head: sp.Matrix  # the water's velocity, head frame
 
     @staticmethod
     def speed(vx: sp.Expr, vy: sp.Expr) -> sp.Expr:
@@ -106,7 +107,7 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
     rate = {"Theta": xs["dTheta"], "Phi": xs["dPhi"]}
     rate.update({name: sym[1] for name, sym in kin.inputs.items()})
     rest_rate = {coord: ts.dt(rest) for coord, _, rest, _ in kin.springs}
-    ctx = Context(p, kin.links, rate, rest_rate, (p["nu1"], p["nu2"]), chain.rho)
+    ctx = Context(p, kin.links, rate, rest_rate, (p["nu1"], p["nu2"]), chain.rho, sp.Matrix([ucx, ucy]))
 
     loads = list(paper_loads(ctx))
     current = [sp.Integer(0), sp.Integer(0)]

@@ -14,6 +14,7 @@ context ``ctx`` (``derive.Context``) offers the symbols an effect may use:
     ctx.rest_rate[name]     rate of a passive joint's spring rest angle
     ctx.nu                  oscillator frequencies (for phase lags)
     ctx.rho                 water density
+    ctx.water_head          the water's velocity (current) in the head frame
 
 Loads may depend on accelerations (linearly): they then enter the mass matrix,
 as added mass does.

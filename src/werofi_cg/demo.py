@@ -5,6 +5,9 @@
 2. Identifies the eight parameters on the bundled demo set (nine straight runs, two
    held out; it hides a water current the paper's model lacks) and writes the fit
    report into DIR (fit.json, plots), as ``python -m werofi_cg.identify --out DIR``.
+3. Diagnoses that fit (``python -m werofi_cg.diagnose --fit DIR/fit.json``): where it
+   fails, which effect of the library explains it, confirmed by a refit
+   (DIR/diagnosis.html, diagnosis.json).
 """
 
 from __future__ import annotations
@@ -51,10 +54,14 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(plot_turn(out / "turn.png"))
-    from werofi_cg import identify
+    from werofi_cg import diagnose, identify
 
     # The demo's folder is its own: re-running it replaces its results.
-    return identify.main(["--out", str(out), "--force"])
+    code = identify.main(["--out", str(out), "--force"])
+    if code:
+        return code
+    print("\ndiagnosing the fit (python -m werofi_cg.diagnose --fit ...):")
+    return diagnose.main(["--fit", str(out / "fit.json"), "--out", str(out), "--force", "--top", "1"])
 
 
 if __name__ == "__main__":
