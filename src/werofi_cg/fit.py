@@ -16,12 +16,13 @@ Objectives (``objective``):
     "lsq"           sum_e sum_j w_ej r_ej^2
     "lsq-position"  sum_e sum_j w_ej |p_meas_ej - p_sim_ej|^2   (marker positions)
 
-The L1 objective is not smooth; Ipopt sees it with two slacks per sample,
+The L1 objective is not smooth; Ipopt sees it with a slack per sample,
 
-    min  sum w_ej (a_ej + b_ej)   s.t.  r_ej(lambda) = a_ej - b_ej,  a, b >= 0,
+    min  sum w_ej s_ej   s.t.  e_ej = r_ej(lambda),  -s_ej <= e_ej <= s_ej,
 
-the exact reformulation (at the optimum a + b = |r|). The decision vector is
-``[theta_1 .. theta_n, a_11 .. a_EN, b_11 .. b_EN]``.
+the exact reformulation (at the optimum s = |r|); the copy e keeps the residuals,
+and so their Jacobian through the simulation, once in the constraints. The decision
+vector is ``[theta_1 .. theta_n, e_11 .. e_EN, s_11 .. s_EN]``.
 Simulations run through the compiled RK4 (``rk4`` external, mapaccum over the
 steps); CasADi differentiates through it with the generated forward/adjoint
 derivatives. Hessian (``hessian``): "auto" solves with Ipopt's limited-memory
@@ -246,15 +247,16 @@ class Identification:
         ub = np.array([info[n].upper for n in names]) / scale
         x0 = np.array([info[n].start for n in names]) / scale
         if self.objective == "l1":
-            # r = pos - neg with pos, neg >= 0: one equality per sample, so the residuals (and
-            # their Jacobian through the simulation) appear once in the constraints.
+            # e = r(theta) once (so the Jacobian through the simulation is taken once), then the
+            # linear constraints -s <= e <= s.
             n_res = r.shape[0]
-            pos, neg = ca.MX.sym("pos", n_res), ca.MX.sym("neg", n_res)
-            x = ca.vertcat(theta, pos, neg)
-            f = ca.dot(ca.DM(w), pos + neg) / total_t
-            g = r - pos + neg
-            lbg = ubg = np.zeros(n_res)
-            lbx = np.concatenate([lb, np.zeros(2 * n_res)])
+            e, slack = ca.MX.sym("e", n_res), ca.MX.sym("slack", n_res)
+            x = ca.vertcat(theta, e, slack)
+            f = ca.dot(ca.DM(w), slack) / total_t
+            g = ca.vertcat(r - e, e - slack, e + slack)
+            lbg = np.concatenate([np.zeros(n_res), np.full(n_res, -np.inf), np.zeros(n_res)])
+            ubg = np.concatenate([np.zeros(n_res), np.zeros(n_res), np.full(n_res, np.inf)])
+            lbx = np.concatenate([lb, np.full(n_res, -np.inf), np.zeros(n_res)])
             ubx = np.concatenate([ub, np.full(2 * n_res, np.inf)])
             gn_expr = ca.MX(x.shape[0], x.shape[0])
         else:
@@ -280,7 +282,7 @@ class Identification:
         """Gauss-Newton Hessian of the Lagrangian (upper triangle), Ipopt's ``hess_lag``.
 
         lsq: lam_f * 2 J^T W J / T. l1: zero, the residuals' curvature dropped; the
-        barrier on the split slacks then gives the theta block the curvature J^T Sigma J,
+        barrier on the slacks then gives the theta block the curvature J^T Sigma J,
         a Gauss-Newton step for Eq. 22. Exact second derivatives through the simulation
         would cost more than they save.
         """
@@ -313,7 +315,7 @@ class Identification:
         x0 = theta0
         if self.objective == "l1":
             r0 = np.asarray(prob["residuals"](theta0)).ravel()
-            x0 = np.concatenate([theta0, np.maximum(r0, 0) + 1e-4, np.maximum(-r0, 0) + 1e-4])
+            x0 = np.concatenate([theta0, r0, np.abs(r0) + 1e-4])
         sol = solver(x0=x0, lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
         if self.verbose:
             sys.stderr.write("\n")
