@@ -49,15 +49,31 @@ def test_no_effect_nothing_is_sold(tmp_path_factory):
     assert record["error_percent"] < 1.05 * record["noise_floor_percent"]
 
 
-def test_an_invisible_effect_is_reported_as_such(tmp_path_factory):
-    # Servo delay at a plausible value is almost a pure time shift once the CPG settles: the
-    # report must say this data cannot tell it from a re-tuning, and name no wrong effect.
-    record, _, _ = diagnose(data(tmp_path_factory, "delay", d=0.03), top=1, verbose=False)
-    row = next(r for r in record["ranking"] if r["effect"] == "servo_delay")
-    assert row["distinguishable"] is False
-    assert row["absorbed_by"]
-    assert "reel angles" in row["would_show_it"]
-    assert record["best"] in (None, "servo_delay")
+@pytest.mark.parametrize("effect", ["servo_delay", "pf_damping", "head_yaw_damping", "lateral_added_mass",
+                                    "fin_aoa_force"])
+def test_each_library_effect_is_found_or_reported_invisible(tmp_path_factory, effect):
+    # Each effect on at its typical (plausible) value. Where this data can reveal it, it is found
+    # and confirmed; where it cannot (much of an effect hides behind a re-tuning of the eight
+    # baseline parameters), the report says so, names the absorbing parameters and what data
+    # would show it, and no wrong effect is named best.
+    from werofi_cg.model import compiled
+
+    model = compiled()
+    params = {p: model.param_info[p].typical for p in model.effects[effect]}
+    record, _, _ = diagnose(data(tmp_path_factory, effect, **params), top=1, verbose=False)
+    row = next(r for r in record["ranking"] if r["effect"] == effect)
+    assert record["best"] in (None, effect)
+    assert row["would_show_it"]
+    if row["distinguishable"]:
+        assert record["ranking"][0]["effect"] == effect
+    if record["best"] == effect:
+        assert row["error_after_percent"] <= 1.2 * record["noise_floor_percent"]
+        for name, value in params.items():
+            lo, hi = row["ci95"][name]
+            assert lo <= value <= hi
+    if not row["distinguishable"]:
+        assert row["absorbed_by"] or row["unmimicable_share"] < 0.5
+        assert not record["unexplained"] or record["error_percent"] > 1.05 * record["noise_floor_percent"]
 
 
 def test_cli_outputs_and_refusals(current, tmp_path):

@@ -54,7 +54,7 @@ OBJECTIVES = ("l1", "lsq", "lsq-position")
 BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
 SPEED_EPS = 1e-9  # m/s: keeps d|v|/dv finite for a fish at rest
 THREADS = 2  # the machines this runs on have two cores
-POLISH_ITER = 40
+POLISH_ITER = 60
 IPOPT_PRINT = int(os.environ.get("WEROFI_IPOPT_PRINT", "0"))  # 5: Ipopt's own iteration table
 
 
@@ -275,8 +275,14 @@ class Identification:
             jac = ca.jacobian(res_vec, theta)
             gn_expr = 2 * ca.mtimes(jac.T, ca.mtimes(ca.diag(ca.DM(w_vec)), jac)) / total_t
         gn = ca.Function("gauss_newton", [x], [gn_expr])
-        return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "gn": gn, "lbx": lbx, "ubx": ubx,
-                "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals, "n_res": r.shape[0], "w": w}
+        v_all = np.concatenate([s.v_meas for s in setups])
+        mean_v = float(np.sum(w * v_all) / total_t)
+        obj_scale = 1 / max(mean_v, 1e-6) if self.objective == "l1" else 1 / max(mean_v**2, 1e-12)
+        if self.objective == "lsq-position":
+            obj_scale = 1 / max(float(np.mean([np.ptp(s.experiment.x) ** 2 for s in setups])), 1e-12)
+        return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "gn": gn, "obj_scale": obj_scale,
+                "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals,
+                "n_res": r.shape[0], "w": w}
 
     def _hessian(self, prob: dict) -> ca.Function:
         """Gauss-Newton Hessian of the Lagrangian (upper triangle), Ipopt's ``hess_lag``.
@@ -293,14 +299,16 @@ class Identification:
         return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
-    def _solve(self, prob: dict, theta0: np.ndarray, label: str, hessian: str,
-               max_iter: int) -> tuple[np.ndarray, dict, float]:
+    def _solve(self, prob: dict, theta0: np.ndarray, label: str, hessian: str, max_iter: int,
+               obj_change: float = 1e-9) -> tuple[np.ndarray, dict, float]:
         opts = {"ipopt.print_level": IPOPT_PRINT, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.max_iter": max_iter, "ipopt.tol": self.tol,
-                # Stop once the objective changes by < 1e-9 relative for 5 steps: poorly determined
-                # directions are then the data's limit, not the solver's.
-                "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
-                "ipopt.acceptable_obj_change_tol": 1e-9,
+                # Stop once the objective changes by < obj_change relative for 5 steps: poorly
+                # determined directions are then the data's limit, not the solver's.
+                "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 5,
+                "ipopt.acceptable_obj_change_tol": obj_change,
+                # Eq. 22 in units of the mean measured speed: tolerances become relative.
+                "ipopt.obj_scaling_factor": prob["obj_scale"],
                 }
         if hessian == "gauss-newton":
             opts["hess_lag"] = self._hessian(prob)
@@ -329,12 +337,13 @@ class Identification:
         kept only if it converges to an objective no worse."""
         if self.hessian != "auto":
             return self._solve(prob, theta0, label, self.hessian, self.max_iter)
-        theta, stats, fval = self._solve(prob, theta0, label, "limited-memory", self.max_iter)
-        if not stats["success"]:
+        theta, stats, fval = self._solve(prob, theta0, label, "limited-memory", self.max_iter, 1e-6)
+        if not np.all(np.isfinite(theta)):
             return theta, stats, fval
+        # Polish even when limited-memory ran out of iterations: it creeps, it does not diverge.
         theta2, stats2, fval2 = self._solve(prob, theta, label + " (Gauss-Newton polish)", "gauss-newton",
                                             POLISH_ITER)
-        if stats2["success"] and fval2 <= fval * (1 + 1e-9):
+        if stats2["success"] and (not stats["success"] or fval2 <= fval * (1 + 1e-9)):
             stats2 = dict(stats2) | {"iter_count": stats["iter_count"] + stats2["iter_count"]}
             return theta2, stats2, fval2
         return theta, stats, fval
