@@ -38,7 +38,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from werofi_cg.fit import Identification
-from werofi_cg.uncertainty import LAG_S
+from werofi_cg.uncertainty import score_covariance
 
 DETECTABLE = 25.0  # LM of a typical effect's own signature: ~5 sigma
 SIGNIFICANT_DAIC = -10.0  # strong evidence (Burnham & Anderson)
@@ -72,21 +72,6 @@ def linearize(fit: Identification) -> Linearization:
     return Linearization(names, np.asarray(jac) / prob["scale"], np.asarray(r).ravel(), prob["w"], groups, rates)
 
 
-def _score_cov(g: np.ndarray, groups: list[int], rates: list[float]) -> np.ndarray:
-    """Newey-West covariance of sum_j g_j within experiments (g: n x k score contributions)."""
-    v = np.zeros((g.shape[1], g.shape[1]))
-    start = 0
-    for n, rate in zip(groups, rates):
-        ge = g[start:start + n]
-        lag = max(1, int(round(LAG_S * rate)))
-        v += ge.T @ ge
-        for k in range(1, min(lag, n - 1) + 1):
-            c = ge[:-k].T @ ge[k:]
-            v += (1 - k / (lag + 1)) * (c + c.T)
-        start += n
-    return v
-
-
 def effective_samples(r: np.ndarray, groups: list[int], rates: list[float]) -> float:
     """Samples / long-run variance inflation of the residuals (>= 1 per experiment)."""
     n_eff = 0.0
@@ -94,7 +79,7 @@ def effective_samples(r: np.ndarray, groups: list[int], rates: list[float]) -> f
     for n, rate in zip(groups, rates):
         e = r[start:start + n] - r[start:start + n].mean()
         var = float(e @ e) / n
-        lrv = _score_cov(e[:, None], [n], [rate])[0, 0] / n
+        lrv = score_covariance(e[:, None], [n], [rate])[0, 0] / n
         n_eff += n * var / lrv if lrv > 0 else n
         start += n
     return max(n_eff, 1.0)
@@ -123,7 +108,7 @@ def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
         proj = je - j0 @ (a0_inv @ (j0.T @ (w[:, None] * je)))
         g = (w * r)[:, None] * proj
         s = g.sum(axis=0)
-        v = _score_cov(g, lin.groups, lin.rates)
+        v = score_covariance(g, lin.groups, lin.rates)
         # Gauss-Newton step, kept inside the effect's bounds (one-sided effects are >= 0).
         a_e = proj.T @ (w[:, None] * proj)
         delta = -np.linalg.lstsq(a_e, s, rcond=None)[0]

@@ -46,21 +46,26 @@ class Uncertainty:
     warnings: list[str]
 
 
+def score_covariance(g: np.ndarray, groups: list[int], rates: list[float]) -> np.ndarray:
+    """Newey-West (Bartlett) covariance of sum_j g_j within each experiment (g: n x k)."""
+    v = np.zeros((g.shape[1], g.shape[1]))
+    start = 0
+    for n, rate in zip(groups, rates):
+        ge = g[start:start + n]
+        lag = max(1, int(round(LAG_S * rate)))
+        v += ge.T @ ge
+        for k in range(1, min(lag, n - 1) + 1):
+            c = ge[:-k].T @ ge[k:]
+            v += (1 - k / (lag + 1)) * (c + c.T)
+        start += n
+    return v
+
+
 def covariance(jac: np.ndarray, res: np.ndarray, weights: np.ndarray, groups: list[int], rates: list[float],
                l1: bool) -> np.ndarray:
     """Sandwich covariance of the fitted parameters (module docstring)."""
-    wj = jac * weights[:, None]
-    a = jac.T @ wj
-    b = np.zeros_like(a)
-    start = 0
-    for n, rate in zip(groups, rates):
-        g = (weights[start:start + n] * res[start:start + n])[:, None] * jac[start:start + n]
-        lag = max(1, int(round(LAG_S * rate)))
-        b += g.T @ g
-        for k in range(1, min(lag, n - 1) + 1):
-            c = g[:-k].T @ g[k:]
-            b += (1 - k / (lag + 1)) * (c + c.T)
-        start += n
+    a = jac.T @ (jac * weights[:, None])
+    b = score_covariance((weights * res)[:, None] * jac, groups, rates)
     a_inv = np.linalg.pinv(a)
     cov = a_inv @ b @ a_inv
     return cov * (math.pi / 2 if l1 else 1.0)
