@@ -36,7 +36,7 @@ import scipy
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from bench import harness, identify_bench
+from bench import diagnose_bench, harness, identify_bench
 from bench.baseline import lambdified_rhs
 from bench.table import BLANK, row, table, yes
 from bench.timing import fmt_ratio, fmt_time, from_seconds, measure
@@ -245,7 +245,7 @@ def identify_only(json_path: Path) -> int:
     """``python -m bench --only identify``: the nine-experiment fit against least_squares, nothing else."""
     wall = time.perf_counter()
     model = compiled()
-    print("bench: nine-experiment identification (Ipopt through CasADi vs least_squares) ...", flush=True)
+    print("bench: nine-experiment identification (werofi_cg vs least_squares) ...", flush=True)
     ident = identify_bench.run(model)
     _header(_cpus())
     print(table(identify_bench.rows(ident)))
@@ -256,14 +256,30 @@ def identify_only(json_path: Path) -> int:
     return 0
 
 
+def diagnose_only(json_path: Path) -> int:
+    """``python -m bench --only diagnose``: ranking six effects and confirming three, nothing else."""
+    wall = time.perf_counter()
+    diag = diagnose_bench.run()
+    _header(_cpus())
+    print(table(diagnose_bench.rows(diag)))
+    print("\n" + "\n".join(diagnose_bench.notes(diag)))
+    diag["bench_wall_s"] = time.perf_counter() - wall
+    _write_json(json_path, {"diagnose": diag})
+    print(f"\nwrote {json_path} (key 'diagnose'; bench took {diag['bench_wall_s']:.0f} s)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, default=ROOT / "out" / "bench.json", help="where to write the results")
-    parser.add_argument("--only", choices=("identify",),
-                        help="run one part only: identify = the nine-experiment fit against least_squares")
+    parser.add_argument("--only", choices=("identify", "diagnose"),
+                        help="run one part only: identify = the nine-experiment fit against least_squares; "
+                             "diagnose = ranking six effects and confirming three")
     args = parser.parse_args(argv)
     if args.only == "identify":
         return identify_only(args.json)
+    if args.only == "diagnose":
+        return diagnose_only(args.json)
     wall = time.perf_counter()
     model = compiled()
     p = experiment_params(model, 2.0, 0.085, 0.0)  # the paper's 2 Hz, 8.5 cm swim
@@ -306,8 +322,10 @@ def main(argv: list[str] | None = None) -> int:
     cgt = codegen_timing()
 
     # 5. The nine-experiment identification (bench/identify_bench.py).
-    print("bench: nine-experiment identification (Ipopt through CasADi vs least_squares) ...", flush=True)
+    print("bench: nine-experiment identification (werofi_cg vs least_squares) ...", flush=True)
     ident = identify_bench.run(model)
+    print("bench: diagnosis of a hidden current (bench/diagnose_bench.py) ...", flush=True)
+    diag = diagnose_bench.run()
 
     # 6. Operation counts.
     counts = model.manifest["operation_counts"]
@@ -344,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
         row("  make codegen total (codegen + gcc)", total, total_min, "target 20 s", TARGETS["codegen_s"] / total,
             f"< 20 s: {yes(total < TARGETS['codegen_s'])}"),
     ]
-    rows += [BLANK, *identify_bench.rows(ident)]
+    rows += [BLANK, *identify_bench.rows(ident), BLANK, *diagnose_bench.rows(diag)]
     _header(bat["cpus_available"])
     print(table(rows))
     n_batch, n_cg = len(bat["serial"]["samples_s"]), len(cgt["codegen"]["samples_s"])
@@ -375,6 +393,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print("\n" + "\n".join(notes))
     print(_identify_report(ident))
+    print("\n" + "\n".join(diagnose_bench.notes(diag)))
 
     result = {
         "environment": {"machine": platform.machine(), "cpus": bat["cpus_available"],
@@ -396,6 +415,7 @@ def main(argv: list[str] | None = None) -> int:
         "ns_per_instruction": ns_per_instr,
         "lambdify_setup_s": lambdify_s,
         "identify": ident,
+        "diagnose": diag,
         "bench_wall_s": time.perf_counter() - wall,
     }
     _write_json(args.json, result)

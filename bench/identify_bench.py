@@ -4,11 +4,12 @@ Data: ``make_dataset`` with the nine identify runs of ``paper_preset()`` (30 s e
 step 1/300 s, 50 Hz, 1 mm position noise, seed 0) at the parameters TRUTH, written into a
 temporary folder and read back with ``load_dataset``.
 
-werofi_cg: ``Identification(verbose=False).fit(dataset)`` (Eq. 22, the L1 objective with
-slacks, Ipopt through CasADi, simulations through the compiled ``rk4`` differentiated by
-CasADi), and ``objective="lsq"`` for the apples-to-apples comparison; both start from the
-Table III values (the defaults of Identification). The wall time is the whole ``fit()``
-call (set-up, Ipopt, the uncertainty assessment); ``solve_seconds_`` is Ipopt alone.
+werofi_cg: ``Identification(verbose=False).fit(dataset)`` (Eq. 22 by the trust-region
+Gauss-Newton of trust_region.py, simulations through the compiled ``rk4`` differentiated by
+CasADi), ``objective="lsq"`` for the apples-to-apples comparison, and Eq. 22 by Ipopt on the
+whole NLP (``solver="ipopt"``); all start from the Table III values (the defaults of
+Identification). The wall time is the whole ``fit()`` call (set-up, solver, the uncertainty
+assessment); ``solve_seconds_`` is the solver alone.
 
 Baseline: the route without CasADi's derivatives. ``least_squares(method="trf",
 jac="2-point", bounds=MODEL.md Sec. 4, x_scale=start)`` on the same compiled simulator:
@@ -186,9 +187,9 @@ def baseline_fit(model: CompiledModel, dataset: Dataset, names: list[str], info:
     return out
 
 
-def ipopt_fit(dataset: Dataset, objective: str) -> dict[str, object]:
-    """Identification(objective=...).fit(dataset), timed; a failure is recorded, not raised."""
-    fit = Identification(verbose=False, objective=objective)
+def werofi_fit(dataset: Dataset, objective: str, solver: str = "trust-region") -> dict[str, object]:
+    """Identification(objective=..., solver=...).fit(dataset), timed; a failure is recorded, not raised."""
+    fit = Identification(verbose=False, objective=objective, solver=solver)
     start = time.perf_counter()
     try:
         fit.fit(dataset)
@@ -234,16 +235,17 @@ def run(model: CompiledModel) -> dict[str, object]:
     base = baseline_fit(model, dataset, names, info, np_res[0], ident.step)
     load["after least_squares"] = _load()
     fits = {}
-    for objective in ("l1", "lsq"):
-        print(f"bench: identify: Identification(objective={objective!r}).fit (Ipopt) ...", flush=True)
-        fits[objective] = ipopt_fit(dataset, objective)
-        load[f"after Ipopt {objective}"] = _load()
+    for key, objective, solver in (("l1", "l1", "trust-region"), ("lsq", "lsq", "trust-region"),
+                                   ("l1-ipopt", "l1", "ipopt")):
+        print(f"bench: identify: Identification(objective={objective!r}, solver={solver!r}).fit ...", flush=True)
+        fits[key] = werofi_fit(dataset, objective, solver)
+        load[f"after {key}"] = _load()
 
     objectives = {"start": resid.objectives(start_vals), "truth": resid.objectives(truth),
                   "least_squares": resid.objectives(np.array([base["params"][k] for k in names]))}
     for objective, f in fits.items():
         if "params" in f:
-            objectives[f"ipopt_{objective}"] = resid.objectives(np.array([f["params"][k] for k in names]))
+            objectives[f"fit_{objective}"] = resid.objectives(np.array([f["params"][k] for k in names]))
     base_s = float(base.get("extrapolated_s", base["wall_s"]))
     for f in fits.values():
         if "error" not in f:
@@ -260,7 +262,7 @@ def run(model: CompiledModel) -> dict[str, object]:
                        "fd_jacobian_2point_s": fd_jac_s,
                        "samples_s": {"casadi_residuals": ca_res[2], "numpy_residuals": np_res[2],
                                      "numpy_residuals_2threads": np_res2[2], "casadi_jacobian": ca_jac[2]}},
-        "least_squares": base, "ipopt": fits, "objectives_at": objectives,
+        "least_squares": base, "fits": fits, "objectives_at": objectives,
         "fit_py_sha256": source, "ipopt_opts_env": os.environ.get("WEROFI_IPOPT_OPTS"),
         "load_average_1min": load, "cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
     }
@@ -273,7 +275,7 @@ def _fit_row(label: str, f: dict, ref: str, base_s: float, target: str) -> Row:
 
 
 def rows(res: dict) -> list[Row]:
-    base, fits, ev = res["least_squares"], res["ipopt"], res["evaluation"]
+    base, fits, ev = res["least_squares"], res["fits"], res["evaluation"]
     base_s = float(base.get("extrapolated_s", base["wall_s"]))
     tag = " (extrapolated)" if base["capped"] else ""
     ref = f"least_squares trf 2-point {fmt_time(base_s)}{tag}"
@@ -284,14 +286,18 @@ def rows(res: dict) -> list[Row]:
                  f">= 10x: {yes(base_s / l1['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}"),
     ]
     if "error" not in l1:
-        out += [row("  of which Ipopt (solve_seconds_)", l1["solve_s"], None, ref, base_s / l1["solve_s"]),
+        out += [row("  of which the solver (solve_seconds_)", l1["solve_s"], None, ref, base_s / l1["solve_s"]),
                 row("  9-experiment fit vs target", l1["wall_s"], None, "target 10 s",
                     TARGETS["identify_s"] / l1["wall_s"], f"< 10 s: {yes(l1['wall_s'] < TARGETS['identify_s'])}")]
     out.append(_fit_row("9-experiment fit, lsq (same objective)", lsq, ref, base_s,
                         "" if "error" in lsq else
                         f">= 10x: {yes(base_s / lsq['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}"))
     if "error" not in lsq:
-        out.append(row("  of which Ipopt (solve_seconds_)", lsq["solve_s"], None, ref, base_s / lsq["solve_s"]))
+        out.append(row("  of which the solver (solve_seconds_)", lsq["solve_s"], None, ref, base_s / lsq["solve_s"]))
+    ip = fits["l1-ipopt"]
+    if "error" not in ip and "error" not in l1:
+        out.append(row("  l1 fit() against Ipopt on the whole NLP", l1["wall_s"], None,
+                       f"solver='ipopt' {fmt_time(ip['wall_s'])}", ip["wall_s"] / l1["wall_s"]))
     out += [
         row("  residual r(theta): CasADi (map, 2 threads)", ev["casadi_residuals_s"], None,
             f"NumPy + simulate_steps {fmt_time(ev['numpy_residuals_s'])}",
@@ -306,7 +312,7 @@ def rows(res: dict) -> list[Row]:
 def param_table(res: dict) -> str:
     """Truth, start and each fit's value and relative error per parameter."""
     fits = [("least_squares", res["least_squares"])]
-    fits += [(f"Ipopt {k}", f) for k, f in res["ipopt"].items() if "params" in f]
+    fits += [(f"fit {k}", f) for k, f in res["fits"].items() if "params" in f]
     head = ("parameter", "truth", "start", *(c for name, _ in fits for c in (name, "error")))
     body = []
     for k, t in res["truth"].items():
@@ -322,7 +328,7 @@ def param_table(res: dict) -> str:
 
 
 def notes(res: dict) -> list[str]:
-    base, fits, ev, ag, data = (res["least_squares"], res["ipopt"], res["evaluation"], res["agreement"],
+    base, fits, ev, ag, data = (res["least_squares"], res["fits"], res["evaluation"], res["agreement"],
                                 res["data"])
     obj = res["objectives_at"]
     out = [
@@ -342,17 +348,17 @@ def notes(res: dict) -> list[str]:
                    f"as {base['extrapolation']}.")
     for name, f in fits.items():
         if "error" in f:
-            out.append(f"Ipopt {name}: FAILED after {fmt_time(f['wall_s'])}: {f['error']}")
+            out.append(f"fit {name}: FAILED after {fmt_time(f['wall_s'])}: {f['error']}")
         else:
-            out.append(f"Ipopt {name}: {f['status']}, {f['iterations']} iterations "
+            out.append(f"fit {name}: {f['status']}, {f['iterations']} iterations "
                        f"({fmt_time(f['solve_s'] / max(f['iterations'], 1))} each), objective "
                        f"{f['objective_value']:.6g}, error_percent_ {f['error_percent']:.3g}%; fit() "
-                       f"{fmt_time(f['wall_s'])}, Ipopt {fmt_time(f['solve_s'])}.")
+                       f"{fmt_time(f['wall_s'])}, solver {fmt_time(f['solve_s'])}.")
     out.append("Objectives at each point (l1 = sum w|r|/T, lsq = sum w r^2/T): "
                + "; ".join(f"{k} {v['l1']:.6g} / {v['lsq']:.6g}" for k, v in obj.items()) + ".")
     below = []
     for name, key, metric in [("least_squares", "least_squares", "lsq"),
-                              *((f"Ipopt {k}", f"ipopt_{k}", k) for k in fits if f"ipopt_{k}" in obj)]:
+                              *((f"fit {k}", f"fit_{k}", k.split("-")[0]) for k in fits if f"fit_{k}" in obj)]:
         rel = obj[key][metric] / obj["truth"][metric] - 1
         below.append(f"{name} {100 * rel:+.2f}% ({metric})")
     out.append("  objective at each fit relative to the truth's, in the fit's own metric: " + ", ".join(below)
@@ -362,7 +368,7 @@ def notes(res: dict) -> list[str]:
                f"(the baseline above runs serially); the CasADi Jacobian is AD through the generated rk4 derivatives.")
     loads = ", ".join(f"{k} {v:.2f}" for k, v in res["load_average_1min"].items() if v is not None)
     out.append(f"Each fit is timed once (no minimum column). 1-min load average on {res['cpus']} CPUs: {loads}; "
-               "the bench itself adds up to 1 (serial baseline) or 2 (Ipopt's mapped simulations),")
+               "the bench itself adds up to 1 (serial baseline) or 2 (the fits' mapped simulations),")
     out.append("  so a higher load means other processes shared the machine and the single-run times are inflated.")
     ratios = [f"{k} {fmt_ratio(f['speedup_vs_baseline'])}" for k, f in fits.items() if "error" not in f]
     out.append("Targets (issue): the nine-experiment fit under 10 s on this 2-core machine and >= 10x faster than "

@@ -1,4 +1,4 @@
-"""Identification (Eq. 22 through Ipopt): recovers known parameters, honest intervals, refuses bad input."""
+"""Identification (Eq. 22): recovers known parameters, honest intervals, refuses bad input."""
 
 import json
 import subprocess
@@ -71,6 +71,21 @@ def test_true_model_error_equals_noise_floor(noisy):
     assert 100 * num / den == pytest.approx(floor, rel=0.1)
     for s, (v, _), f in zip(setups, sims, per):
         assert error_percent(s, v) == pytest.approx(f, rel=0.2)
+
+
+def test_trust_region_and_ipopt_find_the_same_optimum(tmp_path):
+    # Two independent solvers of Eq. 22: the trust-region Gauss-Newton (exact LP steps) and Ipopt
+    # on the whole NLP (residual copy and slacks). Noisy data, so the optimum is not the truth.
+    ds = load_dataset(make_dataset(tmp_path / "set", [Spec("a", 1.5), Spec("b", 2.5, heading=1.0)], TRUTH,
+                                   noise=0.001, seed=4, duration=6.0))
+    fix = {n: TRUTH[n] for n in ("c_f0", "c_f12", "c_d0", "K_s")}
+    tr = Identification(fix=fix, verbose=False).fit(ds)
+    ip = Identification(fix=fix, solver="ipopt", verbose=False).fit(ds)
+    assert tr.objective_value_ <= ip.objective_value_ * (1 + 1e-6)
+    assert ip.objective_value_ <= tr.objective_value_ * (1 + 1e-4)
+    for name in tr.names_:
+        assert tr.params_[name] == pytest.approx(ip.params_[name], rel=2e-3), name
+    assert tr.params_ != {n: TRUTH[n] for n in tr.names_}
 
 
 def run(*args: str) -> subprocess.CompletedProcess:

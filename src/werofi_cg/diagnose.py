@@ -63,7 +63,9 @@ def _records(fit: Identification) -> list[dict]:
     return out
 
 
-def _refit(base: Identification, dataset: Dataset, entry: dict) -> dict:
+def refit_with(base: Identification, dataset: Dataset, entry: dict) -> dict:
+    """The baseline refitted with ``entry``'s effect parameters freed, from the baseline and the score
+    test's predicted step; its Delta AIC against the baseline."""
     model = base.model_
     params = entry["parameters_tested"]
     start = {}
@@ -100,7 +102,7 @@ def diagnose(dataset: Dataset, fit_params: dict[str, float] | None = None, top: 
             if verbose:
                 sys.stderr.write(f"refitting with {entry['effect']} ({', '.join(entry['parameters_tested'])})\n")
             try:
-                refit = _refit(base, dataset, entry)
+                refit = refit_with(base, dataset, entry)
             except FitError as exc:
                 entry["refit_error"] = str(exc)
         row = {"effect": entry["effect"], "predicted_gain": entry["predicted_gain"],

@@ -44,6 +44,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from werofi_cg import trust_region
 from werofi_cg.dataset import Dataset
 from werofi_cg.errors import UsageError
 from werofi_cg.experiment import Setup, setup
@@ -51,6 +52,7 @@ from werofi_cg.model import CompiledModel, compiled
 
 Objective = Literal["l1", "lsq", "lsq-position"]
 OBJECTIVES = ("l1", "lsq", "lsq-position")
+SOLVERS = ("trust-region", "ipopt")
 BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
 SPEED_EPS = 1e-9  # m/s: keeps d|v|/dv finite for a fish at rest
 THREADS = 2  # the machines this runs on have two cores
@@ -59,7 +61,7 @@ IPOPT_PRINT = int(os.environ.get("WEROFI_IPOPT_PRINT", "0"))  # 5: Ipopt's own i
 
 
 class FitError(RuntimeError):
-    """Ipopt did not converge: the message says why."""
+    """The solver did not converge: the message says why."""
 
 
 @dataclass(frozen=True)
@@ -67,11 +69,14 @@ class Bounds:
     lower: float
     upper: float
     start: float
+    nominal: float = 0.0  # the parameter's natural size: Table III's start, or an effect's typical value
 
     @property
     def scale(self) -> float:
-        if self.start != 0.0:
-            return abs(self.start)
+        """lambda = scale * theta. From the parameter's natural size, not from the start: a start on a
+        tiny lower bound (a previous fit's) would make theta steps of O(1) meaningless."""
+        if self.nominal != 0.0:
+            return abs(self.nominal)
         span = self.upper - self.lower
         return span / 2 if math.isfinite(span) and span > 0 else 1.0
 
@@ -92,7 +97,8 @@ def free_bounds(model: CompiledModel, free: list[str], fix: dict[str, float],
             raise UsageError(f"--bounds {name}: lower {lo:g} must be below upper {hi:g}")
         if not lo <= s <= hi:
             raise UsageError(f"--start {name}={s:g} is outside its bounds [{lo:g}, {hi:g}]")
-        out[name] = Bounds(float(lo), float(hi), float(s))
+        nominal = info.start if info.start else (info.typical or 0.0)
+        out[name] = Bounds(float(lo), float(hi), float(s), float(nominal))
     for name in fix:
         if name in out:
             raise UsageError(f"--fix {name}: the parameter is also free")
@@ -160,13 +166,16 @@ class Identification:
     start: dict[str, float] = field(default_factory=dict)
     base: dict[str, float] = field(default_factory=dict)  # other parameter values by name
     max_iter: int = 200
-    hessian: Literal["auto", "gauss-newton", "limited-memory"] = "auto"
+    solver: Literal["trust-region", "ipopt"] = "trust-region"
+    hessian: Literal["auto", "gauss-newton", "limited-memory"] = "auto"  # Ipopt only
     tol: float = 1e-9
     verbose: bool = True
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:
             raise UsageError(f"--objective {self.objective}: expected one of {', '.join(OBJECTIVES)}")
+        if self.solver not in SOLVERS:
+            raise UsageError(f"--solver {self.solver}: expected one of {', '.join(SOLVERS)}")
         if not (self.step > 0 and math.isfinite(self.step)):
             raise UsageError(f"--step must be a positive number, got {self.step!r}")
 
@@ -275,6 +284,13 @@ class Identification:
             jac = ca.jacobian(res_vec, theta)
             gn_expr = 2 * ca.mtimes(jac.T, ca.mtimes(ca.diag(ca.DM(w_vec)), jac)) / total_t
         gn = ca.Function("gauss_newton", [x], [gn_expr])
+        # The trust-region solver's view: one residual vector and its weights per objective.
+        pos = self.objective == "lsq-position"
+        tr_res = ca.vertcat(*pos_res) if pos else r
+        tr_w = np.concatenate([np.concatenate([ws, ws]) for ws in weights]) if pos else w
+        tr = {"kind": "l1" if self.objective == "l1" else "lsq", "c": tr_w / total_t,
+              "residuals": residuals if not pos else ca.Function("position_residuals", [theta], [tr_res]),
+              "jacobian": ca.Function("residual_jacobian", [theta], [ca.jacobian(tr_res, theta), tr_res])}
         v_all = np.concatenate([s.v_meas for s in setups])
         mean_v = float(np.sum(w * v_all) / total_t)
         obj_scale = 1 / max(mean_v, 1e-6) if self.objective == "l1" else 1 / max(mean_v**2, 1e-12)
@@ -282,7 +298,7 @@ class Identification:
             obj_scale = 1 / max(float(np.mean([np.ptp(s.experiment.x) ** 2 for s in setups])), 1e-12)
         return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "gn": gn, "obj_scale": obj_scale,
                 "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals,
-                "n_res": r.shape[0], "w": w}
+                "n_res": r.shape[0], "w": w, "tr": tr}
 
     def _hessian(self, prob: dict) -> ca.Function:
         """Gauss-Newton Hessian of the Lagrangian (upper triangle), Ipopt's ``hess_lag``.
@@ -331,10 +347,31 @@ class Identification:
         theta = np.asarray(sol["x"]).ravel()[: len(theta0)]
         return theta, stats, float(sol["f"])
 
+    def _trust_region(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
+        tr = prob["tr"]
+        n = len(theta0)
+
+        def residuals(theta: np.ndarray) -> np.ndarray:
+            return np.asarray(tr["residuals"](theta)).ravel()
+
+        def jacobian(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            jac, r = tr["jacobian"](theta)
+            return np.asarray(jac), np.asarray(r).ravel()
+
+        res = trust_region.minimize(tr["kind"], residuals, jacobian, theta0, prob["lbx"][:n], prob["ubx"][:n],
+                                    tr["c"], tol=self.tol, max_iter=self.max_iter, label=label,
+                                    verbose=self.verbose)
+        stats = {"success": res.success, "return_status": res.status, "iter_count": res.iterations,
+                 "jacobians": res.jacobians}
+        return res.theta, stats, res.objective
+
     def _solve_one(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
-        """One start. "auto": limited-memory (robust far from the optimum and for a wrong model),
-        then a Gauss-Newton polish that settles the poorly determined directions; the polish is
-        kept only if it converges to an objective no worse."""
+        """One start. "trust-region": trust_region.py. Ipopt with hessian "auto": limited-memory
+        (robust far from the optimum and for a wrong model), then a Gauss-Newton polish that settles
+        the poorly determined directions; the polish is kept only if it converges to an objective
+        no worse."""
+        if self.solver == "trust-region":
+            return self._trust_region(prob, theta0, label)
         if self.hessian != "auto":
             return self._solve(prob, theta0, label, self.hessian, self.max_iter)
         theta, stats, fval = self._solve(prob, theta0, label, "limited-memory", self.max_iter, 1e-6)
@@ -373,7 +410,7 @@ class Identification:
         best = None
         t0 = time.perf_counter()
         for k, th0 in enumerate(starts):
-            label = f"start {k + 1}/{len(starts)}" if len(starts) > 1 else "Ipopt"
+            label = f"start {k + 1}/{len(starts)}" if len(starts) > 1 else self.solver
             theta, stats, fval = self._solve_one(prob, th0, label)
             if best is None or (stats["success"] and (not best[1]["success"] or fval < best[2])):
                 best = (theta, stats, fval)
@@ -382,7 +419,7 @@ class Identification:
         self.status_ = stats["return_status"]
         self.iterations_ = int(stats["iter_count"])
         if not stats["success"]:
-            raise FitError(f"Ipopt did not converge: {self.status_} after {self.iterations_} iterations "
+            raise FitError(f"{self.solver} did not converge: {self.status_} after {self.iterations_} iterations "
                            f"(objective {fval:.6g}); try --multistart, other --start values or fewer --free")
         self.names_ = names
         self.params_ = {n: float(v) for n, v in zip(names, theta * scale)}

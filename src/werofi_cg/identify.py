@@ -16,7 +16,7 @@ from pathlib import Path
 from werofi_cg.cli import Parser, run
 from werofi_cg.dataset import load_dataset
 from werofi_cg.errors import UsageError
-from werofi_cg.fit import OBJECTIVES, FitError, Identification
+from werofi_cg.fit import OBJECTIVES, SOLVERS, FitError, Identification
 from werofi_cg.report import check_out, summary, write_fit
 from werofi_cg.simulate import parse_sets
 from werofi_cg.synth import DEMO
@@ -54,6 +54,9 @@ def build_parser() -> Parser:
     ap.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI", help="override bounds")
     ap.add_argument("--objective", choices=OBJECTIVES, default="l1",
                     help="l1: Eq. 22 (default); lsq: squared speed error; lsq-position: squared position error")
+    ap.add_argument("--solver", choices=SOLVERS, default="trust-region",
+                    help="trust-region: Gauss-Newton with exact LP/least-squares steps, one simulation Jacobian "
+                         "per step (default); ipopt: the whole NLP by Ipopt (slower, a cross-check)")
     ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts (default 0)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random starts")
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
@@ -69,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     out = check_out(Path(args.out), args.force)
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
     fit = Identification(extra_free=parse_names(args.free), fix=parse_sets(args.fix), objective=args.objective,
-                         step=args.step, multistart=args.multistart, seed=args.seed,
+                         step=args.step, solver=args.solver, multistart=args.multistart, seed=args.seed,
                          bounds=parse_bounds(args.bounds), start=parse_sets(args.start), verbose=not args.quiet)
     fit.check()
     print(f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "

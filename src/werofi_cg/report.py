@@ -50,8 +50,8 @@ def fit_record(fit) -> dict:
         "warnings": list(unc.warnings),
         "fixed": dict(fit.fix),
         "other_parameters": dict(fit.base),
-        "solver": {"status": fit.status_, "iterations": fit.iterations_, "seconds": round(fit.solve_seconds_, 3),
-                   "step": fit.step, "multistart": fit.multistart},
+        "solver": {"method": fit.solver, "status": fit.status_, "iterations": fit.iterations_,
+                   "seconds": round(fit.solve_seconds_, 3), "step": fit.step, "multistart": fit.multistart},
     }
 
 
@@ -132,7 +132,7 @@ def write_fit(out: Path, fit, force: bool) -> list[Path]:
 def summary(fit) -> str:
     """A short text summary of a fit for the terminal."""
     unc = fit.uncertainty_
-    lines = [f"Ipopt: {fit.status_} in {fit.iterations_} iterations, {fit.solve_seconds_:.1f} s "
+    lines = [f"{fit.solver}: {fit.status_} in {fit.iterations_} iterations, {fit.solve_seconds_:.1f} s "
              f"(objective {fit.objective}: {fit.objective_value_:.6g})", "",
              f"{'parameter':10s} {'value':>10s}   95% interval"]
     for n in fit.names_:
