@@ -65,7 +65,11 @@ def test_each_library_effect_is_found_or_reported_invisible(tmp_path_factory, ef
     assert record["best"] in (None, effect)
     assert row["would_show_it"]
     if row["distinguishable"]:
+        # Calibration: "distinguishable" promises that a refit confirms the effect at this value.
         assert record["ranking"][0]["effect"] == effect
+        assert record["best"] == effect and row["delta_aic"] < -10
+    else:
+        assert row["detection_probability"] < 0.9
     if record["best"] == effect:
         assert row["error_after_percent"] <= 1.2 * record["noise_floor_percent"]
         for name, value in params.items():

@@ -95,7 +95,8 @@ def diagnose(dataset: Dataset, fit_params: dict[str, float] | None = None, top: 
     floor = base.noise_floor_percent_
     before = base.error_percent_
     excess = before - floor
-    entries, best, best_aic = [], None, 0.0
+    significant_excess = excess > EXCESS_REL * floor
+    entries, best, best_aic, any_explains = [], None, 0.0, False
     for k, entry in enumerate(ranking):
         refit = None
         if k < top and (entry["predicted_gain"] > 0 or entry["p_value"] < 0.01):
@@ -117,20 +118,25 @@ def diagnose(dataset: Dataset, fit_params: dict[str, float] | None = None, top: 
                     "baseline_after": {n: f.params_[n] for n in base.names_}}
             explained = (before - f.error_percent_) >= EXPLAINS * excess if excess > 0 else False
             row["explains_half_the_excess"] = bool(explained)
-            if refit["delta_aic"] < SIGNIFICANT_DAIC and explained and refit["delta_aic"] < best_aic:
+            any_explains |= explained
+            # Detection rests on significance over all samples (an effect much of which a re-tuning
+            # absorbs may leave the error at the floor); where the error is clearly above the floor,
+            # the named effect must also account for at least half of that excess.
+            if (refit["delta_aic"] < SIGNIFICANT_DAIC and (explained or not significant_excess)
+                    and refit["delta_aic"] < best_aic):
                 best, best_aic = entry["effect"], refit["delta_aic"]
         else:
             row |= {"error_after_percent": entry["predicted_error_percent"], "refitted": False,
                     "parameters": entry["predicted_parameters"], "ci95": {}, "delta_aic": None,
                     "explains_half_the_excess": False}
         row |= {k2: entry[k2] for k2 in ("score_statistic", "p_value", "unmimicable_share", "distinguishable",
+                                         "typical_score", "typical_delta_aic", "detection_probability",
                                          "absorbed_by", "absorbed_bias", "would_show_it", "typical")}
         if "refit_error" in entry:
             row["refit_error"] = entry["refit_error"]
         entries.append(row)
-    significant_excess = excess > EXCESS_REL * floor
     record = {"ranking": entries, "best": best,
-              "unexplained": bool(significant_excess and best is None),
+              "unexplained": bool(significant_excess and not any_explains),
               "noise_floor_percent": floor, "error_percent": before,
               "excess_percent_points": excess, "at_bound": list(base.uncertainty_.at_bound),
               "baseline": dict(base.params_)}
@@ -147,6 +153,10 @@ def _sentences(record: dict) -> list[str]:
         out.append(f"The missing effect is most likely {record['best']}: adding it brings the error from "
                    f"{err:.2f}% to {row['error_after_percent']:.2f}% (noise floor {floor:.2f}%), "
                    f"Delta AIC {row['delta_aic']:.1f}; {pars}.")
+        if record["excess_percent_points"] <= EXCESS_REL * floor:
+            out.append("The error was already near its noise floor: the evidence is the likelihood over all "
+                       "samples, not the error percentage; much of the effect was absorbed by re-tuned "
+                       "baseline parameters, which are biased without it (see baseline_after).")
     elif record["unexplained"]:
         out.append(f"No effect of the library explains at least half of the excess error ({err:.2f}% against a "
                    f"noise floor of {floor:.2f}%): the model misses something that is not in the library. "

@@ -18,7 +18,12 @@ delta = -((P J_E)^T W P J_E)^-1 (P J_E)^T W r (kept inside the effect's bounds)
 predicts the residual after the effect is added, r + P J_E delta, and so the
 predicted error. Per effect also: the share ||P J_E phi_t||^2 / ||J_E phi_t||^2 of its
 signature at a typical value phi_t that re-tuning cannot mimic; ``distinguishable``
-when that signature alone would give LM > DETECTABLE; ``absorbed_by`` the baseline
+when data with the effect at phi_t would pass the refit's own test with probability >=
+DETECT: this residual, cleared of the signature's direction, stands for the noise; carrying
+-P J_E phi_t on top, the Laplace likelihood ratio (below) of taking it out is the
+noncentrality lambda of the refit's LR ~ chi2(k, lambda), and
+P(LR > -SIGNIFICANT_DAIC + 2k) is ``detection_probability``; ``typical_score`` is that
+signature's LM statistic. ``absorbed_by`` the baseline
 parameters a fit without the effect shifts to mimic it,
 bias = (J0^T W J0)^-1 J0^T W J_E phi_t.
 
@@ -35,13 +40,13 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.stats import chi2
+from scipy.stats import chi2, ncx2
 
 from werofi_cg.fit import Identification
 from werofi_cg.uncertainty import score_covariance
 
-DETECTABLE = 25.0  # LM of a typical effect's own signature: ~5 sigma
 SIGNIFICANT_DAIC = -10.0  # strong evidence (Burnham & Anderson)
+DETECT = 0.9  # distinguishable: a refit would confirm the effect at its typical value this often
 
 
 @dataclass
@@ -98,6 +103,7 @@ def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
     denom = float(np.sum(w * v_meas))
     err_before = 100 * float(np.sum(w * np.abs(r))) / denom
     sigma = dict(zip(fit.names_, unc.sigma))
+    n_eff = effective_samples(r, lin.groups, lin.rates)
     entries = []
     for effect, params in model.effects.items():
         params = [p for p in params if p in lin.names]
@@ -131,6 +137,17 @@ def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
         g_t = (w * sig_p)[:, None] * proj
         s_t = g_t.sum(axis=0)
         lm_t = float(s_t @ np.linalg.pinv(v) @ s_t) if np.any(typical) else 0.0
+        # The refit's own criterion on data that had the effect at its typical value: the residual,
+        # cleared of any trace of this signature, stands for the noise; with the effect it would carry
+        # -sig_p on top, which the refit takes out. Its likelihood-ratio statistic is the
+        # noncentrality of the refit's LR, hence the chance that the refit confirms the effect.
+        k_e = len(params)
+        along = float(np.sum(w * r * sig_p)) / max(float(np.sum(w * sig_p**2)), 1e-300)
+        noise = r - along * sig_p
+        s_noise = float(np.sum(w * np.abs(noise)))
+        s_with = float(np.sum(w * np.abs(noise - sig_p)))
+        lr_t = max(2 * n_eff * math.log(max(s_with, 1e-300) / max(s_noise, 1e-300)), 0.0)
+        p_detect = float(ncx2.sf(-SIGNIFICANT_DAIC + 2 * k_e, k_e, lr_t)) if lr_t > 0 else 0.0
         bias = a0_inv @ (j0.T @ (w * sig_t))
         absorbed = {}
         for k, col in enumerate(base_cols):
@@ -144,7 +161,8 @@ def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
             "predicted_parameters": dict(zip(params, (float(d) for d in delta))),
             "score_statistic": lm, "p_value": float(chi2.sf(lm, len(params))) if lm > 0 else 1.0,
             "unmimicable_share": share, "typical": dict(zip(params, typical.tolist())),
-            "distinguishable": bool(lm_t > DETECTABLE), "typical_score": lm_t,
+            "distinguishable": bool(p_detect >= DETECT), "detection_probability": p_detect,
+            "typical_score": lm_t, "typical_delta_aic": 2 * k_e - lr_t,
             "absorbed_by": sorted(absorbed, key=lambda n: -abs(absorbed[n])),
             "absorbed_bias": absorbed,
             "would_show_it": model.effect_reveal.get(effect, ""),
