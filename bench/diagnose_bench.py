@@ -8,7 +8,9 @@ Timed (werofi_cg): ``diagnose(dataset, fit_params=<baseline fit>, top=3)``, what
 ``python -m werofi_cg.diagnose DATA --fit FIT.json`` does after reading the fit: set up
 and evaluate the baseline, score every library effect (one Jacobian with respect to all
 effect parameters), refit the three best candidates, compute Delta AIC and the failure
-records. The baseline fit is timed separately and is not part of it.
+records. diagnose refits only candidates with a predicted gain (or a significant score), so
+a second row times the ranking followed by refits of the top three whatever their gain.
+The baseline fit is timed separately and is not part of either.
 
 Baseline (same run): the brute-force route without the score test, a confirming refit of
 every library effect (``diagnose.refit_with`` per effect, from the same baseline fit).
@@ -51,6 +53,11 @@ def run() -> dict[str, object]:
     t0 = time.perf_counter()
     record, _, _ = diagnose(dataset, fit_params=dict(base.params_), top=3, verbose=False)
     diagnose_s = time.perf_counter() - t0
+    print("bench: diagnose: ranking, then the top three refitted whatever their predicted gain ...", flush=True)
+    t0 = time.perf_counter()
+    probe = Identification(verbose=False).evaluate(dataset, dict(base.params_))
+    forced = [refit_with(probe, dataset, entry) for entry in score_tests(probe, linearize(probe))[:3]]
+    forced_s = time.perf_counter() - t0
     print("bench: diagnose: baseline route, a refit of every effect ...", flush=True)
     t0 = time.perf_counter()
     every = [refit_with(base, dataset, entry) for entry in score_tests(base, linearize(base))]
@@ -58,7 +65,8 @@ def run() -> dict[str, object]:
     refitted = [r["effect"] for r in record["ranking"] if r["refitted"]]
     return {"data": DATA | {"hidden": CURRENT, "experiments": [e.name for e in dataset.identify]},
             "baseline_fit_s": fit_s, "baseline_fit_status": base.status_, "baseline_fit_iterations": base.iterations_,
-            "diagnose_s": diagnose_s, "refit_every_effect_s": brute_s, "effects": len(every),
+            "diagnose_s": diagnose_s, "forced_top3_s": forced_s, "refit_every_effect_s": brute_s,
+            "effects": len(every), "forced_top3_delta_aic": [f["delta_aic"] for f in forced],
             "refitted": refitted, "best": record["best"], "unexplained": record["unexplained"],
             "ranking": [r["effect"] for r in record["ranking"]], "target_s": TARGET_S,
             "error_percent": record["error_percent"], "noise_floor_percent": record["noise_floor_percent"],
@@ -72,6 +80,9 @@ def rows(res: dict) -> list[Row]:
         row("baseline fit, 9 experiments (trust region)", res["baseline_fit_s"], None, "", None),
         row(f"diagnose: rank {res['effects']} effects + refit top 3", d, None,
             f"refit all {res['effects']} effects {brute:.1f} s", brute / d, f"< 60 s: {yes(d < TARGET_S)}"),
+        row("  rank + refit the top 3 even without predicted gain", res["forced_top3_s"], None,
+            f"refit all {res['effects']} effects {brute:.1f} s", brute / res["forced_top3_s"],
+            f"< 60 s: {yes(res['forced_top3_s'] < TARGET_S)}"),
     ]
 
 

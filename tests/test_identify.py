@@ -88,6 +88,15 @@ def test_trust_region_and_ipopt_find_the_same_optimum(tmp_path):
     assert tr.params_ != {n: TRUTH[n] for n in tr.names_}
 
 
+def test_a_fit_is_reproducible_to_the_last_bit(tmp_path):
+    ds = load_dataset(make_dataset(tmp_path / "set", [Spec("a", 2.0), Spec("b", 3.0, heading=2.0)], TRUTH,
+                                   noise=0.001, seed=8, duration=6.0))
+    first = Identification(verbose=False).fit(ds)
+    second = Identification(verbose=False).fit(ds)
+    assert first.params_ == second.params_
+    assert first.uncertainty_.ci95 == second.uncertainty_.ci95
+
+
 def run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "werofi_cg.identify", *args], cwd=ROOT, capture_output=True,
                           text=True)

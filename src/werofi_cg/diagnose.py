@@ -166,10 +166,15 @@ def _sentences(record: dict) -> list[str]:
                    "explained, and no effect is claimed.")
     for row in record["ranking"]:
         if not row["distinguishable"]:
-            absorbed = ", ".join(row["absorbed_by"]) or "the baseline parameters"
-            out.append(f"{row['effect']}: at a typical value this data cannot tell it from a re-tuning of "
-                       f"{absorbed} (only {100 * row['unmimicable_share']:.1f}% of its signature is its own); "
-                       f"it would show in {row['would_show_it']}.")
+            chance = f"a refit would confirm it with probability {row['detection_probability']:.2f}"
+            if row["unmimicable_share"] < 0.5:
+                absorbed = ", ".join(row["absorbed_by"]) or "the baseline parameters"
+                why = (f"this data cannot tell it from a re-tuning of {absorbed} (only "
+                       f"{100 * row['unmimicable_share']:.1f}% of its signature is its own; {chance})")
+            else:
+                why = (f"its speed signature is too weak for this data's noise ({chance}, although "
+                       f"{100 * row['unmimicable_share']:.0f}% of the signature is its own)")
+            out.append(f"{row['effect']}: at a typical value {why}; it would show in {row['would_show_it']}.")
     return out
 
 

@@ -173,8 +173,8 @@ def minimize(kind: Kind, residuals: Callable[[np.ndarray], np.ndarray],
             radius = min(GROW * radius, DELTA_MAX)
         accept = theta + delta if rho > ETA else None
         if kind == "l1" and size > 0.99 * min(radius, np.max(hi - lo) / 2):
-            # The LP step stopped at the radius: try the reweighted least-squares step, halved
-            # until it does better than the LP step.
+            # The LP step reached the radius, or did poorly and the radius shrank below it: try
+            # the reweighted least-squares step, halved until it does better than the LP step.
             quad = irls_step(jac, r, c, np.maximum(lb - theta, -DELTA_MAX), np.minimum(ub - theta, DELTA_MAX))
             for _ in range(IRLS_HALVINGS):
                 f_quad = trial(theta + quad)
