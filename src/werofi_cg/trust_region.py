@@ -17,9 +17,9 @@ so "predicted decrease below tol * F" is first-order stationarity of the bounded
 problem and the stopping test.
 
 Why not an interior-point method on the whole NLP (``solver="ipopt"`` in fit.py): Eq. 22
-is an LP once linearised, and an interior point needs 30-80 iterations (each a
-simulation Jacobian) to drive the complementarity of one slack per sample, where this
-method needs 5-10 Jacobians and solves the LPs with fixed J in milliseconds.
+is an LP once linearised, and an interior point spends many iterations (each a
+simulation Jacobian) driving the complementarity of one slack per sample: 176 against
+this method's 11 on the nine-run bench (README), whose LPs with fixed J take milliseconds.
 
 The L1 model in its dual form
 -----------------------------
