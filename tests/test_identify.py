@@ -95,6 +95,10 @@ def test_a_fit_is_reproducible_to_the_last_bit(tmp_path):
     second = Identification(verbose=False).fit(ds)
     assert first.params_ == second.params_
     assert first.uncertainty_.ci95 == second.uncertainty_.ci95
+    # The intervals use the solver's last Jacobian: it is the one a fresh AD evaluation gives.
+    kept = first.jacobian()
+    first._jac_cache = None
+    assert np.array_equal(kept, first.jacobian())
 
 
 def run(*args: str) -> subprocess.CompletedProcess:

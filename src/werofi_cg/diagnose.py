@@ -193,13 +193,15 @@ def write_outputs(out: Path, record: dict, records: list[dict], base: Identifica
         ranking_rows = [[r["effect"], f"{r['predicted_gain']:+.2f}", f"{r['error_before_percent']:.2f}",
                          f"{r['error_after_percent']:.2f}" + ("" if r["refitted"] else " (predicted)"),
                          "-" if r["delta_aic"] is None else f"{r['delta_aic']:.1f}",
-                         "yes" if r["distinguishable"] else "no", ", ".join(r["absorbed_by"]) or "-"]
+                         ("yes" if r["distinguishable"] else "no") + f" ({r['detection_probability']:.2f})",
+                         ", ".join(r["absorbed_by"]) or "-"]
                         for r in record["ranking"]]
         sections = [*failure.report_sections(analysis, figures),
                     ("Which effect is missing", _sentences(record), [])]
         tables = failure.report_tables(analysis) | {
             "Which effect is missing": [["effect", "predicted gain [pts]", "error before [%]", "error after [%]",
-                                         "Delta AIC", "distinguishable", "absorbed by"], *ranking_rows]}
+                                         "Delta AIC", "distinguishable (P detect)", "absorbed by"],
+                                        *ranking_rows]}
         write_html(tmp / "diagnosis.html", "werofi_cg diagnosis", sections, tables)
         (tmp / "diagnosis.json").write_text(json.dumps(_jsonable(record), indent=1) + "\n")
         names = [f.name for f in figures] + ["diagnosis.html", "diagnosis.json"]

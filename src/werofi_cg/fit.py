@@ -1,10 +1,11 @@
-"""Identification of the model's parameters from measured swims: Eq. 22 as an Ipopt NLP.
+"""Identification of the model's parameters from measured swims: Eq. 22.
 
 Notation
 --------
     lambda      the free parameters (names in ``free``), lambda_k = scale_k * theta_k
-    theta       the decision variables, O(1) by construction (scale_k: start value, or
-                the bound range for parameters that start at 0)
+    theta       the decision variables, O(1) by construction (scale_k: the parameter's
+                natural size, Table III's start or an effect's typical value; else half
+                the bound range)
     e, j        experiment e, sample j at time t_ej, trapezoid weight w_ej [s]
     r_ej        v_meas_ej - v_sim_ej(lambda), speeds as DATA.md says: both estimated
                 by the same linear estimator from positions, or (when the CSV has a
@@ -16,19 +17,23 @@ Objectives (``objective``):
     "lsq"           sum_e sum_j w_ej r_ej^2
     "lsq-position"  sum_e sum_j w_ej |p_meas_ej - p_sim_ej|^2   (marker positions)
 
-The L1 objective is not smooth; Ipopt sees it with a slack per sample,
+Simulations run through the compiled RK4 (``rk4`` external, mapaccum over the
+steps); CasADi differentiates through it with the generated forward/adjoint
+derivatives.
+
+Solvers (``solver``): "trust-region" (default, trust_region.py) takes one simulation
+Jacobian per step and solves the linearised objective exactly. "ipopt" solves the
+whole NLP; the L1 objective is not smooth, so Ipopt sees it with a slack per sample,
 
     min  sum w_ej s_ej   s.t.  e_ej = r_ej(lambda),  -s_ej <= e_ej <= s_ej,
 
 the exact reformulation (at the optimum s = |r|); the copy e keeps the residuals,
 and so their Jacobian through the simulation, once in the constraints. The decision
-vector is ``[theta_1 .. theta_n, e_11 .. e_EN, s_11 .. s_EN]``.
-Simulations run through the compiled RK4 (``rk4`` external, mapaccum over the
-steps); CasADi differentiates through it with the generated forward/adjoint
-derivatives. Hessian (``hessian``): "auto" solves with Ipopt's limited-memory
-approximation (robust from far away and when the model is wrong), then polishes with
-a Gauss-Newton Hessian (``_hessian``), which settles the poorly determined
-directions that limited-memory creeps along.
+vector is ``[theta_1 .. theta_n, e_11 .. e_EN, s_11 .. s_EN]``. Ipopt's Hessian
+(``hessian``): "auto" solves with the limited-memory approximation (robust from far
+away and when the model is wrong), then polishes with a Gauss-Newton Hessian
+(``_hessian``), which settles the poorly determined directions that limited-memory
+creeps along.
 """
 
 from __future__ import annotations
@@ -356,7 +361,10 @@ class Identification:
 
         def jacobian(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             jac, r = tr["jacobian"](theta)
-            return np.asarray(jac), np.asarray(r).ravel()
+            jac = np.asarray(jac)
+            if self.objective != "lsq-position":  # the speed residuals' Jacobian: kept for _assess
+                self._jac_cache = (theta.copy(), jac)
+            return jac, np.asarray(r).ravel()
 
         res = trust_region.minimize(tr["kind"], residuals, jacobian, theta0, prob["lbx"][:n], prob["ubx"][:n],
                                     tr["c"], tol=self.tol, max_iter=self.max_iter, label=label,
@@ -395,6 +403,7 @@ class Identification:
     def fit(self, dataset: Dataset, model: CompiledModel | None = None) -> Identification:
         """Identify the free parameters on the identify-role experiments of ``dataset``."""
         model = model or compiled()
+        self._jac_cache = None
         self.check(model)
         base = dict(self.base) | dict(self.fix)
         self.setups_ = [setup(model, e, self.step, base) for e in dataset.identify]
@@ -433,6 +442,7 @@ class Identification:
                  ) -> Identification:
         """Set up as after ``fit`` but at given parameter values (e.g. a fit.json), without solving."""
         model = model or compiled()
+        self._jac_cache = None
         info = self.check(model)
         base = dict(self.base) | dict(self.fix)
         self.setups_ = [setup(model, e, self.step, base) for e in dataset.identify]
@@ -478,10 +488,13 @@ class Identification:
     def jacobian(self) -> np.ndarray:
         """d r / d lambda at the optimum, (n_samples, n_free) (residual r = v_meas - v_sim)."""
         prob = self._prob
+        th = np.array([self.params_[n] for n in self.names_]) / prob["scale"]
+        cached = getattr(self, "_jac_cache", None)
+        if cached is not None and cached[0].shape == th.shape and np.allclose(cached[0], th, rtol=1e-14, atol=0):
+            return cached[1] / prob["scale"]  # the solver's last Jacobian was taken at the optimum
         theta = ca.MX.sym("theta", len(self.names_))
         r = prob["residuals"](theta)
         jac = ca.Function("jac_residuals", [theta], [ca.jacobian(r, theta)])
-        th = np.array([self.params_[n] for n in self.names_]) / prob["scale"]
         return np.asarray(jac(th)) / prob["scale"]
 
     def simulated(self, setups: list[Setup]) -> list[tuple[np.ndarray, np.ndarray]]:
