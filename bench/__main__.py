@@ -10,7 +10,10 @@ lambdified right-hand side must agree with the compiled ``ode`` to 1e-9 first.
 
 The nine-experiment identification (bench/identify_bench.py; ``--only identify``
 runs it alone) is timed against ``scipy.optimize.least_squares`` on the same
-compiled simulator, whose residuals must first equal the CasADi ones to 1e-9.
+compiled simulator, whose residuals must first equal the CasADi ones to 1e-9; Ipopt on
+the whole NLP is timed next to the default trust region. The diagnosis
+(bench/diagnose_bench.py; ``--only diagnose``) ranks six effects and refits the top three
+on nine runs with a hidden current, against refitting every effect.
 
 Results also go to out/bench.json (raw samples, medians and minima), merged into its existing keys.
 """
