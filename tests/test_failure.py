@@ -13,19 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from werofi_cg.estimator import estimate_speed, velocity_operator
+from werofi_cg.estimator import estimate_speed, trapezoid_weights, velocity_operator
 from werofi_cg.failure import analyse, fit_circle, ljung_box, plots, report_sections, report_tables
 from werofi_cg.html_report import write_html
 
 RATE = 50.0  # Hz, a camera
 SIGMA_POS = 0.001  # m of position noise
 
-
-def _weights(t: np.ndarray) -> np.ndarray:
-    w = np.zeros_like(t)
-    w[:-1] += np.diff(t) / 2
-    w[1:] += np.diff(t) / 2
-    return w
 
 
 def record(name: str, x: np.ndarray, y: np.ndarray, t: np.ndarray, f: float, *, x_sim: np.ndarray | None = None,
@@ -45,7 +39,7 @@ def record(name: str, x: np.ndarray, y: np.ndarray, t: np.ndarray, f: float, *, 
         v_meas = v_meas + extra
     d = velocity_operator(t)
     noise = SIGMA_POS * np.sqrt(np.asarray(d.multiply(d).sum(axis=1)).ravel())
-    w = _weights(t)
+    w = trapezoid_weights(t)
     vx, vy = np.gradient(x_sim, t), np.gradient(y_sim, t)
     return {"name": name, "role": role, "frequency_hz": f, "amplitude_m": 0.085, "bias_rad": bias,
             "heading0_rad": heading, "t": t, "v_meas": v_meas, "v_sim": v_sim, "x": xm, "y": ym,
@@ -66,7 +60,7 @@ def straight(name: str, f: float, heading: float = 0.0, duration: float = 20.0, 
 def overall(recs: list[dict]) -> tuple[float, float]:
     """Overall error and floor as the fit computes them: over the identify runs, time-weighted."""
     ident = [r for r in recs if r["role"] == "identify"]
-    w = [_weights(r["t"]) for r in ident]
+    w = [trapezoid_weights(r["t"]) for r in ident]
     den = sum(np.sum(wi * r["v_meas"]) for wi, r in zip(w, ident))
     err = sum(np.sum(wi * np.abs(r["v_meas"] - r["v_sim"])) for wi, r in zip(w, ident))
     floor = sum(np.sum(wi * math.sqrt(2 / math.pi) * r["speed_noise"]) for wi, r in zip(w, ident))

@@ -83,6 +83,15 @@ def velocity_operator(t: np.ndarray) -> sps.csr_matrix:
     return (back @ _uniform_operator(n, float(grid[1] - grid[0])) @ forward).tocsr()
 
 
+def trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    """Each sample's share [s] of a time integral: sum_j w_j e_j ~ integral e dt (Eq. 22's error)."""
+    dt = np.diff(t)
+    w = np.zeros_like(t)
+    w[:-1] += dt / 2
+    w[1:] += dt / 2
+    return w
+
+
 def estimate_speed(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Estimate a marker's resultant speed from its sampled track.
 

@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from werofi_cg.dataset import Experiment
-from werofi_cg.estimator import estimate_speed, velocity_operator
+from werofi_cg.estimator import estimate_speed, trapezoid_weights, velocity_operator
 from werofi_cg.model import CompiledModel
 from werofi_cg.swim import experiment_params, initial_state
 
@@ -43,14 +43,6 @@ class Setup:
     @property
     def name(self) -> str:
         return self.experiment.name
-
-
-def trapezoid_weights(t: np.ndarray) -> np.ndarray:
-    dt = np.diff(t)
-    w = np.zeros_like(t)
-    w[:-1] += dt / 2
-    w[1:] += dt / 2
-    return w
 
 
 def setup(model: CompiledModel, exp: Experiment, step: float, params: dict[str, float]) -> Setup:

@@ -68,7 +68,7 @@ from scipy import optimize, stats
 from scipy.ndimage import uniform_filter1d
 
 # The speed estimator's window (numpy/scipy only, no CasADi): its smoothing sets the decimation.
-from werofi_cg.estimator import SPEED_WINDOW_S
+from werofi_cg.estimator import SPEED_WINDOW_S, trapezoid_weights
 
 STARTUP_S = 3.0  # s: the fish accelerates from rest; the brief's start-up cut
 PHASE_BINS = 20
@@ -171,15 +171,6 @@ def _clean(obj: Any) -> Any:
     if isinstance(obj, float | np.floating):
         return float(obj) if math.isfinite(obj) else None
     return obj
-
-
-def _weights(t: np.ndarray) -> np.ndarray:
-    """Trapezoid weights [s], as the fit's error uses them."""
-    w = np.zeros_like(t)
-    dt = np.diff(t)
-    w[:-1] += dt / 2
-    w[1:] += dt / 2
-    return w
 
 
 def segment(t: np.ndarray, f: float) -> tuple[np.ndarray, int, int]:
@@ -723,7 +714,7 @@ def analyse(records: list[Record], at_bound: list[str], error_percent: float, no
     for rec in recs:
         t, f = rec["t"], rec["frequency_hz"]
         r = rec["v_meas"] - rec["v_sim"]
-        w = _weights(t)
+        w = trapezoid_weights(t)
         after = t >= STARTUP_S
         rms = float(np.sqrt(np.mean(r[after] ** 2))) if after.any() else None
         noise = float(np.sqrt(np.mean(rec["speed_noise"][after] ** 2))) if after.any() else None
@@ -804,7 +795,11 @@ def _figure(width: float, height: float) -> Any:
     return fig
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _save(fig: Any, path: Path, title: str | None = None) -> Path:
+    """Lay out (under ``title``) and write ``fig`` atomically to ``path``."""
+    if title is not None:
+        fig.suptitle(title)
+    fig.tight_layout()
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".png")
     os.close(fd)
     try:
@@ -815,6 +810,13 @@ def _save(fig: Any, path: Path) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _label_panel(ax: Any, xlabel: str, ylabel: str) -> None:
+    """Axis labels of one small panel in a grid of experiments."""
+    ax.set_xlabel(xlabel, fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.tick_params(labelsize=7)
 
 
 def _grid(n: int, cols: int = 3) -> tuple[int, int]:
@@ -834,7 +836,6 @@ def _plot_errors(a: dict[str, Any], path: Path) -> Path:
     ax.set_xlabel("speed error [%]")
     ax.set_title("Error (bars; blue identify, orange validate) against the noise floor (ticks)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
-    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -862,7 +863,6 @@ def _plot_trends(a: dict[str, Any], path: Path) -> Path:
         ax.set_ylabel("error - noise floor [points]")
         if k == 0:
             ax.legend(fontsize=8)
-    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -880,12 +880,8 @@ def _plot_residuals(recs: list[Record], path: Path) -> Path:
             lim = 1.15 * max(float(np.percentile(np.abs(r[after]), 99.5)), 2.5 * float(s[after].max()), 1e-9)
             ax.set_ylim(-lim, lim)
         ax.set_title(f"{rec['name']} ({rec['role']}, {rec['frequency_hz']:g} Hz)", fontsize=9)
-        ax.set_xlabel("t [s]", fontsize=8)
-        ax.set_ylabel("r [m/s]", fontsize=8)
-        ax.tick_params(labelsize=7)
-    fig.suptitle("Residual speed v_meas - v_sim (shaded red: start-up, not tested)")
-    fig.tight_layout()
-    return _save(fig, path)
+        _label_panel(ax, "t [s]", "r [m/s]")
+    return _save(fig, path, "Residual speed v_meas - v_sim (shaded red: start-up, not tested)")
 
 
 def _plot_phase(a: dict[str, Any], path: Path) -> Path:
@@ -906,12 +902,9 @@ def _plot_phase(a: dict[str, Any], path: Path) -> Path:
         elif "skipped" in p:
             title += " (skipped)"
         ax.set_title(title, fontsize=9)
-        ax.set_xlabel("tail-beat phase", fontsize=8)
-        ax.set_ylabel("r [m/s]", fontsize=8)
-        ax.tick_params(labelsize=7)
-    fig.suptitle(f"Residual averaged over the tail-beat phase ({PHASE_BINS} bins, ±2 SE, after {STARTUP_S:g} s)")
-    fig.tight_layout()
-    return _save(fig, path)
+        _label_panel(ax, "tail-beat phase", "r [m/s]")
+    return _save(fig, path, f"Residual averaged over the tail-beat phase ({PHASE_BINS} bins, ±2 SE, "
+                            f"after {STARTUP_S:g} s)")
 
 
 def _plot_harmonics(a: dict[str, Any], path: Path) -> Path:
@@ -938,7 +931,6 @@ def _plot_harmonics(a: dict[str, Any], path: Path) -> Path:
     ax.set_title(f"Residual at harmonics of the beat frequency: z = amplitude / noise (* p < {HARMONIC_P:g})",
                  fontsize=10)
     fig.colorbar(im, ax=ax, label="z")
-    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -959,12 +951,8 @@ def _plot_whiteness(a: dict[str, Any], path: Path) -> Path:
         else:
             ax.set_title(f"{w['name']} (skipped)", fontsize=9)
         ax.axhline(0, color="0.6", lw=0.8)
-        ax.set_xlabel("lag [s]", fontsize=8)
-        ax.set_ylabel("autocorrelation", fontsize=8)
-        ax.tick_params(labelsize=7)
-    fig.suptitle("Autocorrelation of the decimated residual after start-up (dashed: ±1.96/sqrt(n))")
-    fig.tight_layout()
-    return _save(fig, path)
+        _label_panel(ax, "lag [s]", "autocorrelation")
+    return _save(fig, path, "Autocorrelation of the decimated residual after start-up (dashed: ±1.96/sqrt(n))")
 
 
 def _plot_turns(a: dict[str, Any], recs: list[Record], path: Path) -> Path:
@@ -987,9 +975,7 @@ def _plot_turns(a: dict[str, Any], recs: list[Record], path: Path) -> Path:
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.legend(fontsize=8)
-    fig.suptitle("Turns: marker tracks and fitted circles (dotted)")
-    fig.tight_layout()
-    return _save(fig, path)
+    return _save(fig, path, "Turns: marker tracks and fitted circles (dotted)")
 
 
 def plots(analysis: dict[str, Any], records: list[Record], outdir: Path) -> list[Path]:

@@ -260,6 +260,12 @@ class Identification:
         lb = np.array([info[n].lower for n in names]) / scale
         ub = np.array([info[n].upper for n in names]) / scale
         x0 = np.array([info[n].start for n in names]) / scale
+        # The objective's residual vector (speeds, or marker positions) and its time weights.
+        pos = self.objective == "lsq-position"
+        res_vec = ca.vertcat(*pos_res) if pos else r
+        w_vec = np.concatenate([np.concatenate([ws, ws]) for ws in weights]) if pos else w
+        res_jac = ca.jacobian(res_vec, theta)
+        speed_jacobian = ca.Function("residual_jacobian", [theta], [ca.jacobian(r, theta) if pos else res_jac, r])
         if self.objective == "l1":
             # e = r(theta) once (so the Jacobian through the simulation is taken once), then the
             # linear constraints -s <= e <= s.
@@ -275,27 +281,16 @@ class Identification:
             gn_expr = ca.MX(x.shape[0], x.shape[0])
         else:
             x = theta
-            if self.objective == "lsq":
-                f = ca.dot(ca.DM(w), r**2) / total_t
-            else:
-                pr = ca.vertcat(*pos_res)
-                wp = np.concatenate([np.concatenate([ws, ws]) for ws in weights])
-                f = ca.dot(ca.DM(wp), pr**2) / total_t
+            f = ca.dot(ca.DM(w_vec), res_vec**2) / total_t
             g = ca.MX(0, 1)
             lbg = ubg = np.zeros(0)
             lbx, ubx = lb, ub
-            res_vec = r if self.objective == "lsq" else ca.vertcat(*pos_res)
-            w_vec = w if self.objective == "lsq" else wp
-            jac = ca.jacobian(res_vec, theta)
-            gn_expr = 2 * ca.mtimes(jac.T, ca.mtimes(ca.diag(ca.DM(w_vec)), jac)) / total_t
+            gn_expr = 2 * ca.mtimes(res_jac.T, ca.mtimes(ca.diag(ca.DM(w_vec)), res_jac)) / total_t
         gn = ca.Function("gauss_newton", [x], [gn_expr])
-        # The trust-region solver's view: one residual vector and its weights per objective.
-        pos = self.objective == "lsq-position"
-        tr_res = ca.vertcat(*pos_res) if pos else r
-        tr_w = np.concatenate([np.concatenate([ws, ws]) for ws in weights]) if pos else w
-        tr = {"kind": "l1" if self.objective == "l1" else "lsq", "c": tr_w / total_t,
-              "residuals": residuals if not pos else ca.Function("position_residuals", [theta], [tr_res]),
-              "jacobian": ca.Function("residual_jacobian", [theta], [ca.jacobian(tr_res, theta), tr_res])}
+        # The trust-region solver's view: one residual vector, its weights and its Jacobian.
+        tr = {"kind": "l1" if self.objective == "l1" else "lsq", "c": w_vec / total_t,
+              "residuals": ca.Function("position_residuals", [theta], [res_vec]) if pos else residuals,
+              "jacobian": ca.Function("objective_jacobian", [theta], [res_jac, res_vec]) if pos else speed_jacobian}
         v_all = np.concatenate([s.v_meas for s in setups])
         mean_v = float(np.sum(w * v_all) / total_t)
         obj_scale = 1 / max(mean_v, 1e-6) if self.objective == "l1" else 1 / max(mean_v**2, 1e-12)
@@ -303,7 +298,7 @@ class Identification:
             obj_scale = 1 / max(float(np.mean([np.ptp(s.experiment.x) ** 2 for s in setups])), 1e-12)
         return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "gn": gn, "obj_scale": obj_scale,
                 "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals,
-                "n_res": r.shape[0], "w": w, "tr": tr}
+                "n_res": r.shape[0], "w": w, "tr": tr, "speed_jacobian": speed_jacobian}
 
     def _hessian(self, prob: dict) -> ca.Function:
         """Gauss-Newton Hessian of the Lagrangian (upper triangle), Ipopt's ``hess_lag``.
@@ -459,12 +454,11 @@ class Identification:
         return self
 
     def _assess(self, info: dict[str, Bounds]) -> None:
-        from werofi_cg.uncertainty import assess, covariance, error_percent, noise_floor
+        from werofi_cg.uncertainty import assess, blocks, covariance, error_percent, noise_floor
 
         jac = self.jacobian()
         res = self.residuals()
-        groups = [s.sample.shape[0] for s in self.setups_]
-        rates = [1 / float(np.median(np.diff(s.t))) for s in self.setups_]
+        groups, rates = blocks(self.setups_)
         cov = covariance(jac, res, self._prob["w"], groups, rates, self.objective == "l1")
         self.uncertainty_ = assess(self.names_, self.params_, info, cov)
         self.noise_floor_percent_, floors = noise_floor(self.setups_)
@@ -492,10 +486,7 @@ class Identification:
         cached = getattr(self, "_jac_cache", None)
         if cached is not None and cached[0].shape == th.shape and np.allclose(cached[0], th, rtol=1e-14, atol=0):
             return cached[1] / prob["scale"]  # the solver's last Jacobian was taken at the optimum
-        theta = ca.MX.sym("theta", len(self.names_))
-        r = prob["residuals"](theta)
-        jac = ca.Function("jac_residuals", [theta], [ca.jacobian(r, theta)])
-        return np.asarray(jac(th)) / prob["scale"]
+        return np.asarray(prob["speed_jacobian"](th)[0]) / prob["scale"]
 
     def simulated(self, setups: list[Setup]) -> list[tuple[np.ndarray, np.ndarray]]:
         """Simulated speed (n,) and marker positions (n, 2) at the fitted parameters."""

@@ -38,12 +38,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from scipy.stats import chi2, ncx2
 
 from werofi_cg.fit import Identification
-from werofi_cg.uncertainty import score_covariance
+from werofi_cg.uncertainty import blocks, score_covariance
 
 SIGNIFICANT_DAIC = -10.0  # strong evidence (Burnham & Anderson)
 DETECT = 0.9  # distinguishable: a refit would confirm the effect at its typical value this often
@@ -69,11 +68,8 @@ def linearize(fit: Identification) -> Linearization:
     prob = probe.build(model, fit.setups_)
     names = prob["names"]
     theta0 = np.array([fit.params_.get(n, 0.0) for n in names]) / prob["scale"]
-    th = ca.MX.sym("theta", len(names))
-    jac_f = ca.Function("residual_jacobian", [th], [ca.jacobian(prob["residuals"](th), th), prob["residuals"](th)])
-    jac, r = jac_f(theta0)
-    groups = [s.sample.shape[0] for s in fit.setups_]
-    rates = [1 / float(np.median(np.diff(s.t))) for s in fit.setups_]
+    jac, r = prob["speed_jacobian"](theta0)
+    groups, rates = blocks(fit.setups_)
     return Linearization(names, np.asarray(jac) / prob["scale"], np.asarray(r).ravel(), prob["w"], groups, rates)
 
 
@@ -175,8 +171,7 @@ def delta_aic(fit_before: Identification, fit_after: Identification, k: int) -> 
     """Delta AIC of Eq. 22 (Laplace likelihood) with correlated residuals (module docstring)."""
     r0, r1 = fit_before.residuals(), fit_after.residuals()
     w = fit_before._prob["w"]
-    groups = [s.sample.shape[0] for s in fit_before.setups_]
-    rates = [1 / float(np.median(np.diff(s.t))) for s in fit_before.setups_]
+    groups, rates = blocks(fit_before.setups_)
     n_eff = effective_samples(r0, groups, rates)
     s0, s1 = float(np.sum(w * np.abs(r0))), float(np.sum(w * np.abs(r1)))
     return 2 * n_eff * math.log(max(s1, 1e-300) / max(s0, 1e-300)) + 2 * k

@@ -154,7 +154,6 @@ def minimize(kind: Kind, residuals: Callable[[np.ndarray], np.ndarray],
         return Result(theta, float("nan"), "stalled", 0, n_jac)
     f = objective(kind, c, r)
     radius, status, t0 = DELTA0, "max_iterations", time.perf_counter()
-    pred = np.inf
     it = 0
     history: list[float] = []
     for it in range(1, max_iter + 1):

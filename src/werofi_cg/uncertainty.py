@@ -46,6 +46,11 @@ class Uncertainty:
     warnings: list[str]
 
 
+def blocks(setups: list[Setup]) -> tuple[list[int], list[float]]:
+    """Samples and sampling rate [Hz] of each experiment: the blocks score_covariance works within."""
+    return [s.sample.shape[0] for s in setups], [1 / float(np.median(np.diff(s.t))) for s in setups]
+
+
 def score_covariance(g: np.ndarray, groups: list[int], rates: list[float]) -> np.ndarray:
     """Newey-West (Bartlett) covariance of sum_j g_j within each experiment (g: n x k)."""
     v = np.zeros((g.shape[1], g.shape[1]))
