@@ -84,8 +84,15 @@ def random_params(model: CompiledModel, rng: np.random.Generator) -> np.ndarray:
 
 def random_state(rng: np.random.Generator) -> np.ndarray:
     # Angles large enough that beta/2 falls on both sides of the sinc series switch-over (0.5).
-    x = np.concatenate([rng.uniform(-1, 1, 4), rng.uniform(-2, 2, 4), rng.uniform(-np.pi, np.pi, 2),
-                        rng.uniform(0, 1.2, 2), rng.uniform(-3, 3, 2)])
+    x = np.concatenate(
+        [
+            rng.uniform(-1, 1, 4),
+            rng.uniform(-2, 2, 4),
+            rng.uniform(-np.pi, np.pi, 2),
+            rng.uniform(0, 1.2, 2),
+            rng.uniform(-3, 3, 2),
+        ]
+    )
     return x
 
 
@@ -101,8 +108,10 @@ def check_agreement(model: CompiledModel, rhs: Rhs, p: np.ndarray, x_fixed: np.n
         errors[label] = _rel_err(np.asarray(ode(x, pk)).ravel(), rhs(0.0, x, pk))
     worst = max(errors.values())
     if not worst <= AGREE_TOL:
-        raise SystemExit(f"bench: the lambdified baseline disagrees with the compiled ode "
-                         f"(max relative difference {worst:.3g} > {AGREE_TOL:g}); not timing it: {errors}")
+        raise SystemExit(
+            f"bench: the lambdified baseline disagrees with the compiled ode "
+            f"(max relative difference {worst:.3g} > {AGREE_TOL:g}); not timing it: {errors}"
+        )
     return {"tolerance": AGREE_TOL, "max_rel_diff": worst, "cases": errors}
 
 
@@ -114,8 +123,9 @@ def mean_marker_speed(model: CompiledModel, states: np.ndarray, p: np.ndarray, l
     return float(np.sum((v[1:] + v[:-1]) / 2) * STEP / last)
 
 
-def baseline_swim(model: CompiledModel, rhs: Rhs, x0: np.ndarray, p: np.ndarray,
-                  compiled_states: np.ndarray) -> dict[str, object]:
+def baseline_swim(
+    model: CompiledModel, rhs: Rhs, x0: np.ndarray, p: np.ndarray, compiled_states: np.ndarray
+) -> dict[str, object]:
     """solve_ivp on the lambdified RHS over 10 s (or a shorter swim scaled to 10 s), and its agreement."""
     probe_t = 1.0  # also the warm-up
     start = time.perf_counter()
@@ -141,13 +151,21 @@ def baseline_swim(model: CompiledModel, rhs: Rhs, x0: np.ndarray, p: np.ndarray,
     u_rk4 = mean_marker_speed(model, rk4_states, p, last)
     pos_ivp, pos_rk4 = ivp_states[-1, :2], rk4_states[-1, :2]
     return {
-        "settings": IVP, "simulated_s": t_end, "scaled_to_10s": scale != 1.0, "scale": scale,
-        "projected_10s_s": projected, "nfev": int(sol.nfev),
-        "timing": from_seconds([t * scale for t in times]).as_dict(), "raw_seconds": times,
-        "final_position_ivp": pos_ivp.tolist(), "final_position_rk4": pos_rk4.tolist(),
+        "settings": IVP,
+        "simulated_s": t_end,
+        "scaled_to_10s": scale != 1.0,
+        "scale": scale,
+        "projected_10s_s": projected,
+        "nfev": int(sol.nfev),
+        "timing": from_seconds([t * scale for t in times]).as_dict(),
+        "raw_seconds": times,
+        "final_position_ivp": pos_ivp.tolist(),
+        "final_position_rk4": pos_rk4.tolist(),
         "final_position_diff_m": float(np.linalg.norm(pos_ivp - pos_rk4)),
         "distance_swum_m": float(np.linalg.norm(pos_rk4 - x0[:2])),
-        "mean_speed_window_s": last, "mean_speed_ivp": u_ivp, "mean_speed_rk4": u_rk4,
+        "mean_speed_window_s": last,
+        "mean_speed_ivp": u_ivp,
+        "mean_speed_rk4": u_rk4,
         "mean_speed_rel_diff": abs(u_ivp - u_rk4) / abs(u_ivp),
     }
 
@@ -181,18 +199,29 @@ def batch(model: CompiledModel, repeats: int = 5) -> dict[str, object]:
     same = all(np.array_equal(a[0], b[0]) for a, b in zip(res_ser[-1], res_par[-1], strict=True))
     failures = sum(1 for _, failed in res_par[-1] if failed)
     s_ser, s_par = from_seconds(t_ser), from_seconds(t_par)
-    return {"swims": BATCH, "frequencies_hz": [1.0, 3.0], "threads": 2,
-            "serial": s_ser.as_dict(), "parallel": s_par.as_dict(),
-            "speedup": s_ser.median / s_par.median, "speedup_of_minima": s_ser.min / s_par.min,
-            "per_swim_parallel_s": s_par.median / BATCH,
-            "per_swim_serial_s": s_ser.median / BATCH, "results_identical": same, "failed_swims": failures,
-            "cpus_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()}
+    return {
+        "swims": BATCH,
+        "frequencies_hz": [1.0, 3.0],
+        "threads": 2,
+        "serial": s_ser.as_dict(),
+        "parallel": s_par.as_dict(),
+        "speedup": s_ser.median / s_par.median,
+        "speedup_of_minima": s_ser.min / s_par.min,
+        "per_swim_parallel_s": s_par.median / BATCH,
+        "per_swim_serial_s": s_ser.median / BATCH,
+        "results_identical": same,
+        "failed_swims": failures,
+        "cpus_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+    }
 
 
 def codegen_timing(repeats: int = 3) -> dict[str, object]:
     """Wall time of ``python -m codegen --out <tmp>`` (a fresh process, imports included) and of gcc on its output."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
-               PYTHONHASHSEED="0")  # as the Makefile sets it, so the output is reproducible
+    env = dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
+        PYTHONHASHSEED="0",
+    )  # as the Makefile sets it, so the output is reproducible
     cc = os.environ.get("CC", "gcc")
     cg, comp, same = [], [], []
     reference = json.loads((ROOT / "generated" / "manifest.json").read_text()).get("c_sha256")
@@ -200,17 +229,41 @@ def codegen_timing(repeats: int = 3) -> dict[str, object]:
         with tempfile.TemporaryDirectory(prefix="werofi_codegen_") as tmp:
             out = Path(tmp)
             start = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "codegen", "--out", str(out)], cwd=ROOT, env=env,
-                           check=True, capture_output=True, text=True)
+            subprocess.run(
+                [sys.executable, "-m", "codegen", "--out", str(out)],
+                cwd=ROOT,
+                env=env,
+                check=True,
+                capture_output=True,
+                text=True,
+            )
             cg.append(time.perf_counter() - start)
             start = time.perf_counter()
-            subprocess.run([cc, *build.CFLAGS, f"-I{out}", str(out / "werofi.c"), str(out / "werofi_sim.c"),
-                            "-o", str(out / "libwerofi.so"), "-lm"], check=True, capture_output=True, text=True)
+            subprocess.run(
+                [
+                    cc,
+                    *build.CFLAGS,
+                    f"-I{out}",
+                    str(out / "werofi.c"),
+                    str(out / "werofi_sim.c"),
+                    "-o",
+                    str(out / "libwerofi.so"),
+                    "-lm",
+                ],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
             comp.append(time.perf_counter() - start)
             same.append(json.loads((out / "manifest.json").read_text()).get("c_sha256") == reference)
     s_cg, s_cc = from_seconds(cg), from_seconds(comp)
-    return {"codegen": s_cg.as_dict(), "gcc": s_cc.as_dict(), "total_median_s": s_cg.median + s_cc.median,
-            "gcc_flags": list(build.CFLAGS), "matches_generated": all(same)}
+    return {
+        "codegen": s_cg.as_dict(),
+        "gcc": s_cc.as_dict(),
+        "total_median_s": s_cg.median + s_cc.median,
+        "gcc_flags": list(build.CFLAGS),
+        "matches_generated": all(same),
+    }
 
 
 def _cpus() -> int:
@@ -219,11 +272,15 @@ def _cpus() -> int:
 
 def _header(cpus: int) -> None:
     print()
-    print(f"werofi_cg bench  ({platform.machine()}, {cpus} CPUs, Python {platform.python_version()}, "
-          f"SymPy {sp.__version__}, CasADi {ca.__version__}, SciPy {scipy.__version__}, NumPy {np.__version__})")
-    print("Timings are medians over repeats, minima in (); time.perf_counter, the C harness clock_gettime; raw "
-          "samples in the JSON.\nratio = median baseline / median werofi_cg (> 1: werofi_cg faster); against a "
-          "target, target / measured (> 1: met).\n")
+    print(
+        f"werofi_cg bench  ({platform.machine()}, {cpus} CPUs, Python {platform.python_version()}, "
+        f"SymPy {sp.__version__}, CasADi {ca.__version__}, SciPy {scipy.__version__}, NumPy {np.__version__})"
+    )
+    print(
+        "Timings are medians over repeats, minima in (); time.perf_counter, the C harness clock_gettime; raw "
+        "samples in the JSON.\nratio = median baseline / median werofi_cg (> 1: werofi_cg faster); against a "
+        "target, target / measured (> 1: met).\n"
+    )
 
 
 def _write_json(path: Path, result: dict[str, object]) -> None:
@@ -275,9 +332,12 @@ def diagnose_only(json_path: Path) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, default=ROOT / "out" / "bench.json", help="where to write the results")
-    parser.add_argument("--only", choices=("identify", "diagnose"),
-                        help="run one part only: identify = the nine-experiment fit against least_squares; "
-                             "diagnose = ranking six effects and confirming three")
+    parser.add_argument(
+        "--only",
+        choices=("identify", "diagnose"),
+        help="run one part only: identify = the nine-experiment fit against least_squares; "
+        "diagnose = ranking six effects and confirming three",
+    )
     args = parser.parse_args(argv)
     if args.only == "identify":
         return identify_only(args.json)
@@ -343,27 +403,66 @@ def main(argv: list[str] | None = None) -> int:
     total_min = cgt["codegen"]["min_s"] + cgt["gcc"]["min_s"]
     rows = [
         row("RHS: ode in C (harness, no Python)", c_ode.median, c_ode.min, lam_ref, lam.median / c_ode.median),
-        row("RK4 step: werofi_simulate in C (4 RHS)", c_step.median, c_step.min,
-            f"4 x lambdify RHS {fmt_time(4 * lam.median)}", 4 * lam.median / c_step.median),
+        row(
+            "RK4 step: werofi_simulate in C (4 RHS)",
+            c_step.median,
+            c_step.min,
+            f"4 x lambdify RHS {fmt_time(4 * lam.median)}",
+            4 * lam.median / c_step.median,
+        ),
         row("RHS: ode via ca.external from Python", py_ode.median, py_ode.min, lam_ref, lam.median / py_ode.median),
         BLANK,
-        row("10 s swim (3000 steps): simulate_steps", swim.median, swim.min, ivp_ref, speedup,
-            f">= 1000x: {yes(speedup >= TARGETS['swim_speedup_vs_baseline'])}"),
-        row("10 s swim vs target", swim.median, swim.min, "target 1 ms", TARGETS["swim_10s_s"] / swim.median,
-            f"< 1 ms: {yes(swim.median < TARGETS['swim_10s_s'])}"),
+        row(
+            "10 s swim (3000 steps): simulate_steps",
+            swim.median,
+            swim.min,
+            ivp_ref,
+            speedup,
+            f">= 1000x: {yes(speedup >= TARGETS['swim_speedup_vs_baseline'])}",
+        ),
+        row(
+            "10 s swim vs target",
+            swim.median,
+            swim.min,
+            "target 1 ms",
+            TARGETS["swim_10s_s"] / swim.median,
+            f"< 1 ms: {yes(swim.median < TARGETS['swim_10s_s'])}",
+        ),
         row("10 s swim in C only (harness)", c_swim.median, c_swim.min, ivp_ref, ivp_med / c_swim.median),
         BLANK,
-        row(f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)", par_med, bat["parallel"]["min_s"],
-            f"same, serial on 1 core {fmt_time(ser_med)}", bat["speedup"], "(parallel speed-up)"),
-        row("  per swim in the batch", bat["per_swim_parallel_s"], bat["parallel"]["min_s"] / BATCH,
-            f"serial {fmt_time(bat['per_swim_serial_s'])}", bat["speedup"],
-            f"(min/min: {fmt_ratio(bat['speedup_of_minima'])})"),
+        row(
+            f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)",
+            par_med,
+            bat["parallel"]["min_s"],
+            f"same, serial on 1 core {fmt_time(ser_med)}",
+            bat["speedup"],
+            "(parallel speed-up)",
+        ),
+        row(
+            "  per swim in the batch",
+            bat["per_swim_parallel_s"],
+            bat["parallel"]["min_s"] / BATCH,
+            f"serial {fmt_time(bat['per_swim_serial_s'])}",
+            bat["speedup"],
+            f"(min/min: {fmt_ratio(bat['speedup_of_minima'])})",
+        ),
         BLANK,
-        row("codegen: python -m codegen (subprocess)", cg_med, cgt["codegen"]["min_s"], "target 20 s (make codegen)",
-            TARGETS["codegen_s"] / cg_med),
+        row(
+            "codegen: python -m codegen (subprocess)",
+            cg_med,
+            cgt["codegen"]["min_s"],
+            "target 20 s (make codegen)",
+            TARGETS["codegen_s"] / cg_med,
+        ),
         row("  gcc -O3 of generated C", cc_med, cgt["gcc"]["min_s"], "", None),
-        row("  make codegen total (codegen + gcc)", total, total_min, "target 20 s", TARGETS["codegen_s"] / total,
-            f"< 20 s: {yes(total < TARGETS['codegen_s'])}"),
+        row(
+            "  make codegen total (codegen + gcc)",
+            total,
+            total_min,
+            "target 20 s",
+            TARGETS["codegen_s"] / total,
+            f"< 20 s: {yes(total < TARGETS['codegen_s'])}",
+        ),
     ]
     rows += [BLANK, *identify_bench.rows(ident), BLANK, *diagnose_bench.rows(diag)]
     _header(bat["cpus_available"])
@@ -399,19 +498,36 @@ def main(argv: list[str] | None = None) -> int:
     print("\n" + "\n".join(diagnose_bench.notes(diag)))
 
     result = {
-        "environment": {"machine": platform.machine(), "cpus": bat["cpus_available"],
-                        "python": platform.python_version(), "sympy": sp.__version__, "casadi": ca.__version__,
-                        "scipy": scipy.__version__, "numpy": np.__version__,
-                        "c_sha256": model.manifest.get("c_sha256")},
+        "environment": {
+            "machine": platform.machine(),
+            "cpus": bat["cpus_available"],
+            "python": platform.python_version(),
+            "sympy": sp.__version__,
+            "casadi": ca.__version__,
+            "scipy": scipy.__version__,
+            "numpy": np.__version__,
+            "c_sha256": model.manifest.get("c_sha256"),
+        },
         "targets": TARGETS,
         "agreement": agreement | {"harness_vs_external": harness_err},
-        "rhs": {"c_ode": c_ode.as_dict(), "c_rk4_step": c_step.as_dict(), "python_external_ode": py_ode.as_dict(),
-                "lambdify": lam.as_dict(), "speedup_c_ode_vs_lambdify": lam.median / c_ode.median,
-                "speedup_c_rk4_step_vs_4_lambdify": 4 * lam.median / c_step.median,
-                "harness_compile_s": hres.compile_s},
-        "swim_10s": {"simulate_steps": swim.as_dict(), "c_only": c_swim.as_dict(), "solve_ivp": ivp,
-                     "speedup_vs_solve_ivp": ivp_med / swim.median,
-                     "speedup_c_only_vs_solve_ivp": ivp_med / c_swim.median, "steps": N_STEPS, "step_s": STEP},
+        "rhs": {
+            "c_ode": c_ode.as_dict(),
+            "c_rk4_step": c_step.as_dict(),
+            "python_external_ode": py_ode.as_dict(),
+            "lambdify": lam.as_dict(),
+            "speedup_c_ode_vs_lambdify": lam.median / c_ode.median,
+            "speedup_c_rk4_step_vs_4_lambdify": 4 * lam.median / c_step.median,
+            "harness_compile_s": hres.compile_s,
+        },
+        "swim_10s": {
+            "simulate_steps": swim.as_dict(),
+            "c_only": c_swim.as_dict(),
+            "solve_ivp": ivp,
+            "speedup_vs_solve_ivp": ivp_med / swim.median,
+            "speedup_c_only_vs_solve_ivp": ivp_med / c_swim.median,
+            "steps": N_STEPS,
+            "step_s": STEP,
+        },
         "batch": bat,
         "codegen": cgt,
         "operation_counts": counts,

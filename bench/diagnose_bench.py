@@ -36,9 +36,17 @@ TARGET_S = 60.0  # the issue's target for ranking six effects and confirming thr
 
 def make_data(folder: Path) -> Dataset:
     runs = [s for s in paper_preset() if s.role == "identify"]
-    out = make_dataset(folder / "nine-current", runs, TRUTH | CURRENT, noise=DATA["noise_m"], seed=DATA["seed"],
-                       rate=DATA["rate_hz"], duration=DATA["duration_s"], step=DATA["step_s"],
-                       name="bench-nine-current")
+    out = make_dataset(
+        folder / "nine-current",
+        runs,
+        TRUTH | CURRENT,
+        noise=DATA["noise_m"],
+        seed=DATA["seed"],
+        rate=DATA["rate_hz"],
+        duration=DATA["duration_s"],
+        step=DATA["step_s"],
+        name="bench-nine-current",
+    )
     return load_dataset(out)
 
 
@@ -63,33 +71,58 @@ def run() -> dict[str, object]:
     every = [refit_with(base, dataset, entry) for entry in score_tests(base, linearize(base))]
     brute_s = time.perf_counter() - t0
     refitted = [r["effect"] for r in record["ranking"] if r["refitted"]]
-    return {"data": DATA | {"hidden": CURRENT, "experiments": [e.name for e in dataset.identify]},
-            "baseline_fit_s": fit_s, "baseline_fit_status": base.status_, "baseline_fit_iterations": base.iterations_,
-            "diagnose_s": diagnose_s, "forced_top3_s": forced_s, "refit_every_effect_s": brute_s,
-            "effects": len(every), "forced_top3_delta_aic": [f["delta_aic"] for f in forced],
-            "refitted": refitted, "best": record["best"], "unexplained": record["unexplained"],
-            "ranking": [r["effect"] for r in record["ranking"]], "target_s": TARGET_S,
-            "error_percent": record["error_percent"], "noise_floor_percent": record["noise_floor_percent"],
-            "error_after_best_percent": next((r["error_after_percent"] for r in record["ranking"]
-                                              if r["effect"] == record["best"]), None)}
+    return {
+        "data": DATA | {"hidden": CURRENT, "experiments": [e.name for e in dataset.identify]},
+        "baseline_fit_s": fit_s,
+        "baseline_fit_status": base.status_,
+        "baseline_fit_iterations": base.iterations_,
+        "diagnose_s": diagnose_s,
+        "forced_top3_s": forced_s,
+        "refit_every_effect_s": brute_s,
+        "effects": len(every),
+        "forced_top3_delta_aic": [f["delta_aic"] for f in forced],
+        "refitted": refitted,
+        "best": record["best"],
+        "unexplained": record["unexplained"],
+        "ranking": [r["effect"] for r in record["ranking"]],
+        "target_s": TARGET_S,
+        "error_percent": record["error_percent"],
+        "noise_floor_percent": record["noise_floor_percent"],
+        "error_after_best_percent": next(
+            (r["error_after_percent"] for r in record["ranking"] if r["effect"] == record["best"]), None
+        ),
+    }
 
 
 def rows(res: dict) -> list[Row]:
     d, brute = res["diagnose_s"], res["refit_every_effect_s"]
     return [
         row("baseline fit, 9 experiments (trust region)", res["baseline_fit_s"], None, "", None),
-        row(f"diagnose: rank {res['effects']} effects + refit top 3", d, None,
-            f"refit all {res['effects']} effects {brute:.1f} s", brute / d, f"< 60 s: {yes(d < TARGET_S)}"),
-        row("  rank + refit the top 3 even without predicted gain", res["forced_top3_s"], None,
-            f"refit all {res['effects']} effects {brute:.1f} s", brute / res["forced_top3_s"],
-            f"< 60 s: {yes(res['forced_top3_s'] < TARGET_S)}"),
+        row(
+            f"diagnose: rank {res['effects']} effects + refit top 3",
+            d,
+            None,
+            f"refit all {res['effects']} effects {brute:.1f} s",
+            brute / d,
+            f"< 60 s: {yes(d < TARGET_S)}",
+        ),
+        row(
+            "  rank + refit the top 3 even without predicted gain",
+            res["forced_top3_s"],
+            None,
+            f"refit all {res['effects']} effects {brute:.1f} s",
+            brute / res["forced_top3_s"],
+            f"< 60 s: {yes(res['forced_top3_s'] < TARGET_S)}",
+        ),
     ]
 
 
 def notes(res: dict) -> list[str]:
     after = res["error_after_best_percent"]
-    return [f"Diagnosis data: nine paper_preset() runs with a hidden current {res['data']['hidden']}; ranking "
-            f"{', '.join(res['ranking'])}; refitted {', '.join(res['refitted'])}; best {res['best']} (error "
-            f"{res['error_percent']:.2f}% -> {after if after is None else f'{after:.2f}'}%, noise floor "
-            f"{res['noise_floor_percent']:.2f}%). Baseline fit: {res['baseline_fit_status']} in "
-            f"{res['baseline_fit_iterations']} iterations."]
+    return [
+        f"Diagnosis data: nine paper_preset() runs with a hidden current {res['data']['hidden']}; ranking "
+        f"{', '.join(res['ranking'])}; refitted {', '.join(res['refitted'])}; best {res['best']} (error "
+        f"{res['error_percent']:.2f}% -> {after if after is None else f'{after:.2f}'}%, noise floor "
+        f"{res['noise_floor_percent']:.2f}%). Baseline fit: {res['baseline_fit_status']} in "
+        f"{res['baseline_fit_iterations']} iterations."
+    ]

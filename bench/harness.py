@@ -84,8 +84,16 @@ def _literal(v: np.ndarray) -> str:
     return ", ".join(f"{float(a):.17g}" for a in v)
 
 
-def run(generated: Path, x: np.ndarray, x0: np.ndarray, p: np.ndarray, h: float, steps: int,
-        calls: int = 20000, repeats: int = 41) -> HarnessResult:
+def run(
+    generated: Path,
+    x: np.ndarray,
+    x0: np.ndarray,
+    p: np.ndarray,
+    h: float,
+    steps: int,
+    calls: int = 20000,
+    repeats: int = 41,
+) -> HarnessResult:
     """Compile and run the harness: ``ode`` at ``x`` (``calls`` per repeat), ``werofi_simulate`` from ``x0``.
 
     Each of the ``repeats`` rounds times ``calls`` ode calls, then one simulate call of ``steps`` steps.
@@ -93,13 +101,30 @@ def run(generated: Path, x: np.ndarray, x0: np.ndarray, p: np.ndarray, h: float,
     cc = os.environ.get("CC", "gcc")
     if shutil.which(cc) is None:
         raise RuntimeError(f"no C compiler '{cc}' on PATH")
-    src = SOURCE % {"x": _literal(x), "x0": _literal(x0), "p": _literal(p), "h": h, "steps": steps,
-                    "calls": calls, "repeats": repeats, "warm": calls // 10}
+    src = SOURCE % {
+        "x": _literal(x),
+        "x0": _literal(x0),
+        "p": _literal(p),
+        "h": h,
+        "steps": steps,
+        "calls": calls,
+        "repeats": repeats,
+        "warm": calls // 10,
+    }
     with tempfile.TemporaryDirectory(prefix="werofi_bench_") as tmp:
         main_c, exe = Path(tmp) / "harness.c", Path(tmp) / "harness"
         main_c.write_text(src)
-        cmd = [cc, "-O3", f"-I{generated}", str(main_c), str(generated / "werofi.c"),
-               str(generated / "werofi_sim.c"), "-o", str(exe), "-lm"]
+        cmd = [
+            cc,
+            "-O3",
+            f"-I{generated}",
+            str(main_c),
+            str(generated / "werofi.c"),
+            str(generated / "werofi_sim.c"),
+            "-o",
+            str(exe),
+            "-lm",
+        ]
         start = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True, text=True)
         compile_s = time.perf_counter() - start

@@ -66,8 +66,17 @@ TARGETS = {"identify_s": 10.0, "identify_speedup_vs_baseline": 10.0}
 def make_data(folder: Path) -> Dataset:
     """The nine identify runs of paper_preset() at TRUTH, written into ``folder`` and read back."""
     runs = [s for s in paper_preset() if s.role == "identify"]
-    out = make_dataset(folder / "nine", runs, TRUTH, noise=DATA["noise_m"], seed=DATA["seed"], rate=DATA["rate_hz"],
-                       duration=DATA["duration_s"], step=DATA["step_s"], name="bench-nine")
+    out = make_dataset(
+        folder / "nine",
+        runs,
+        TRUTH,
+        noise=DATA["noise_m"],
+        seed=DATA["seed"],
+        rate=DATA["rate_hz"],
+        duration=DATA["duration_s"],
+        step=DATA["step_s"],
+        name="bench-nine",
+    )
     return load_dataset(out)
 
 
@@ -110,8 +119,10 @@ class NumpyResiduals:
 
     def objectives(self, lam: np.ndarray) -> dict[str, float]:
         r = self(np.asarray(lam, dtype=float))
-        return {"l1": float(np.dot(self.w, np.abs(r)) / self.total_t),
-                "lsq": float(np.dot(self.w, r**2) / self.total_t)}
+        return {
+            "l1": float(np.dot(self.w, np.abs(r)) / self.total_t),
+            "lsq": float(np.dot(self.w, r**2) / self.total_t),
+        }
 
 
 def _median_time(fn: Callable[[], object], repeats: int = 3) -> tuple[float, float, list[float]]:
@@ -143,8 +154,10 @@ def check_agreement(prob: dict, resid: NumpyResiduals, points: dict[str, np.ndar
         diffs[label] = float(np.max(np.abs(resid(lam) - r_ca)))
     worst = max(diffs.values())
     if not worst <= AGREE_TOL:
-        raise SystemExit(f"bench: the NumPy residual of the least_squares baseline disagrees with the CasADi "
-                         f"residuals (max |difference| {worst:.3g} > {AGREE_TOL:g} m/s); not timing it: {diffs}")
+        raise SystemExit(
+            f"bench: the NumPy residual of the least_squares baseline disagrees with the CasADi "
+            f"residuals (max |difference| {worst:.3g} > {AGREE_TOL:g} m/s); not timing it: {diffs}"
+        )
     return {"tolerance_m_per_s": AGREE_TOL, "max_abs_diff": worst, "points": diffs, "samples": prob["n_res"]}
 
 
@@ -153,8 +166,9 @@ def _errors(params: dict[str, float]) -> dict[str, float]:
     return {n: 100.0 * (params[n] - TRUTH[n]) / TRUTH[n] for n in params}
 
 
-def baseline_fit(model: CompiledModel, dataset: Dataset, names: list[str], info: dict[str, Bounds],
-                 per_eval_s: float, step: float) -> dict[str, object]:
+def baseline_fit(
+    model: CompiledModel, dataset: Dataset, names: list[str], info: dict[str, Bounds], per_eval_s: float, step: float
+) -> dict[str, object]:
     """least_squares on the NumPy residual; max_nfev capped when the projection exceeds the budget."""
     n = len(names)
     start_vals = np.array([info[k].start for k in names])
@@ -166,18 +180,34 @@ def baseline_fit(model: CompiledModel, dataset: Dataset, names: list[str], info:
     t0 = time.perf_counter()
     setups = [setup(model, e, step, {}) for e in dataset.identify]
     resid = NumpyResiduals(model, setups, names)
-    sol = least_squares(resid.weighted, start_vals, jac="2-point", bounds=(lo, hi), method="trf",
-                        x_scale=start_vals, max_nfev=max_nfev)
+    sol = least_squares(
+        resid.weighted, start_vals, jac="2-point", bounds=(lo, hi), method="trf", x_scale=start_vals, max_nfev=max_nfev
+    )
     wall = time.perf_counter() - t0
     capped = max_nfev < default_nfev and sol.status == 0
     params = {k: float(v) for k, v in zip(names, sol.x)}
     out: dict[str, object] = {
-        "settings": LSQ | {"ftol": 1e-8, "xtol": 1e-8, "gtol": 1e-8, "max_nfev": max_nfev,
-                           "default_max_nfev": default_nfev, "threads": 1},
-        "wall_s": wall, "status": int(sol.status), "success": bool(sol.success), "message": sol.message,
-        "nfev": int(sol.nfev), "njev": int(sol.njev), "residual_calls": resid.calls,
-        "residual_seconds": resid.seconds, "per_residual_s": resid.seconds / max(resid.calls, 1),
-        "objective_lsq": float(2 * sol.cost), "params": params, "errors_percent": _errors(params),
+        "settings": LSQ
+        | {
+            "ftol": 1e-8,
+            "xtol": 1e-8,
+            "gtol": 1e-8,
+            "max_nfev": max_nfev,
+            "default_max_nfev": default_nfev,
+            "threads": 1,
+        },
+        "wall_s": wall,
+        "status": int(sol.status),
+        "success": bool(sol.success),
+        "message": sol.message,
+        "nfev": int(sol.nfev),
+        "njev": int(sol.njev),
+        "residual_calls": resid.calls,
+        "residual_seconds": resid.seconds,
+        "per_residual_s": resid.seconds / max(resid.calls, 1),
+        "objective_lsq": float(2 * sol.cost),
+        "params": params,
+        "errors_percent": _errors(params),
         "active_bounds": [k for k, a in zip(names, sol.active_mask) if a != 0],
         "capped": capped,
     }
@@ -194,12 +224,23 @@ def werofi_fit(dataset: Dataset, objective: str, solver: str = "trust-region") -
     try:
         fit.fit(dataset)
     except Exception as exc:  # a failed fit is a result of the bench, not a crash of it
-        return {"objective": objective, "wall_s": time.perf_counter() - start,
-                "error": " ".join(f"{type(exc).__name__}: {exc}".split())}
+        return {
+            "objective": objective,
+            "wall_s": time.perf_counter() - start,
+            "error": " ".join(f"{type(exc).__name__}: {exc}".split()),
+        }
     wall = time.perf_counter() - start
-    return {"objective": objective, "wall_s": wall, "solve_s": fit.solve_seconds_, "iterations": fit.iterations_,
-            "status": fit.status_, "objective_value": fit.objective_value_, "error_percent": fit.error_percent_,
-            "params": dict(fit.params_), "errors_percent": _errors(fit.params_)}
+    return {
+        "objective": objective,
+        "wall_s": wall,
+        "solve_s": fit.solve_seconds_,
+        "iterations": fit.iterations_,
+        "status": fit.status_,
+        "objective_value": fit.objective_value_,
+        "error_percent": fit.error_percent_,
+        "params": dict(fit.params_),
+        "errors_percent": _errors(fit.params_),
+    }
 
 
 def run(model: CompiledModel) -> dict[str, object]:
@@ -230,19 +271,24 @@ def run(model: CompiledModel) -> dict[str, object]:
     ca_jac = _median_time(lambda: jac_fn(theta0), repeats=2)
     fd_jac_s = (len(names) + 1) * np_res[0]  # 2-point: f(x) and one step per parameter
 
-    print(f"bench: identify: least_squares baseline (trf, 2-point; budget {BASELINE_BUDGET_S:.0f} s) ...",
-          flush=True)
+    print(f"bench: identify: least_squares baseline (trf, 2-point; budget {BASELINE_BUDGET_S:.0f} s) ...", flush=True)
     base = baseline_fit(model, dataset, names, info, np_res[0], ident.step)
     load["after least_squares"] = _load()
     fits = {}
-    for key, objective, solver in (("l1", "l1", "trust-region"), ("lsq", "lsq", "trust-region"),
-                                   ("l1-ipopt", "l1", "ipopt")):
+    for key, objective, solver in (
+        ("l1", "l1", "trust-region"),
+        ("lsq", "lsq", "trust-region"),
+        ("l1-ipopt", "l1", "ipopt"),
+    ):
         print(f"bench: identify: Identification(objective={objective!r}, solver={solver!r}).fit ...", flush=True)
         fits[key] = werofi_fit(dataset, objective, solver)
         load[f"after {key}"] = _load()
 
-    objectives = {"start": resid.objectives(start_vals), "truth": resid.objectives(truth),
-                  "least_squares": resid.objectives(np.array([base["params"][k] for k in names]))}
+    objectives = {
+        "start": resid.objectives(start_vals),
+        "truth": resid.objectives(truth),
+        "least_squares": resid.objectives(np.array([base["params"][k] for k in names])),
+    }
     for objective, f in fits.items():
         if "params" in f:
             objectives[f"fit_{objective}"] = resid.objectives(np.array([f["params"][k] for k in names]))
@@ -252,19 +298,38 @@ def run(model: CompiledModel) -> dict[str, object]:
             f["speedup_vs_baseline"] = base_s / f["wall_s"]
             f["solve_speedup_vs_baseline"] = base_s / f["solve_s"]
     return {
-        "data": DATA | {"experiments": [e.name for e in dataset.identify], "samples": int(prob["n_res"]),
-                        "rk4_steps_per_experiment": [s.n_steps for s in setups], "synth_s": synth_s},
-        "truth": TRUTH, "start": dict(zip(names, start_vals.tolist())),
+        "data": DATA
+        | {
+            "experiments": [e.name for e in dataset.identify],
+            "samples": int(prob["n_res"]),
+            "rk4_steps_per_experiment": [s.n_steps for s in setups],
+            "synth_s": synth_s,
+        },
+        "truth": TRUTH,
+        "start": dict(zip(names, start_vals.tolist())),
         "bounds": {k: [info[k].lower, info[k].upper] for k in names},
-        "targets": TARGETS, "agreement": agreement,
-        "evaluation": {"casadi_residuals_s": ca_res[0], "numpy_residuals_s": np_res[0],
-                       "numpy_residuals_2threads_s": np_res2[0], "casadi_jacobian_s": ca_jac[0],
-                       "fd_jacobian_2point_s": fd_jac_s,
-                       "samples_s": {"casadi_residuals": ca_res[2], "numpy_residuals": np_res[2],
-                                     "numpy_residuals_2threads": np_res2[2], "casadi_jacobian": ca_jac[2]}},
-        "least_squares": base, "fits": fits, "objectives_at": objectives,
-        "fit_py_sha256": source, "ipopt_opts_env": os.environ.get("WEROFI_IPOPT_OPTS"),
-        "load_average_1min": load, "cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "targets": TARGETS,
+        "agreement": agreement,
+        "evaluation": {
+            "casadi_residuals_s": ca_res[0],
+            "numpy_residuals_s": np_res[0],
+            "numpy_residuals_2threads_s": np_res2[0],
+            "casadi_jacobian_s": ca_jac[0],
+            "fd_jacobian_2point_s": fd_jac_s,
+            "samples_s": {
+                "casadi_residuals": ca_res[2],
+                "numpy_residuals": np_res[2],
+                "numpy_residuals_2threads": np_res2[2],
+                "casadi_jacobian": ca_jac[2],
+            },
+        },
+        "least_squares": base,
+        "fits": fits,
+        "objectives_at": objectives,
+        "fit_py_sha256": source,
+        "ipopt_opts_env": os.environ.get("WEROFI_IPOPT_OPTS"),
+        "load_average_1min": load,
+        "cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
     }
 
 
@@ -281,30 +346,65 @@ def rows(res: dict) -> list[Row]:
     ref = f"least_squares trf 2-point {fmt_time(base_s)}{tag}"
     l1, lsq = fits["l1"], fits["lsq"]
     out = [
-        _fit_row("9-experiment fit, l1 (Eq. 22): fit()", l1, ref, base_s,
-                 "" if "error" in l1 else
-                 f">= 10x: {yes(base_s / l1['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}"),
+        _fit_row(
+            "9-experiment fit, l1 (Eq. 22): fit()",
+            l1,
+            ref,
+            base_s,
+            "" if "error" in l1 else f">= 10x: {yes(base_s / l1['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}",
+        ),
     ]
     if "error" not in l1:
-        out += [row("  of which the solver (solve_seconds_)", l1["solve_s"], None, ref, base_s / l1["solve_s"]),
-                row("  9-experiment fit vs target", l1["wall_s"], None, "target 10 s",
-                    TARGETS["identify_s"] / l1["wall_s"], f"< 10 s: {yes(l1['wall_s'] < TARGETS['identify_s'])}")]
-    out.append(_fit_row("9-experiment fit, lsq (same objective)", lsq, ref, base_s,
-                        "" if "error" in lsq else
-                        f">= 10x: {yes(base_s / lsq['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}"))
+        out += [
+            row("  of which the solver (solve_seconds_)", l1["solve_s"], None, ref, base_s / l1["solve_s"]),
+            row(
+                "  9-experiment fit vs target",
+                l1["wall_s"],
+                None,
+                "target 10 s",
+                TARGETS["identify_s"] / l1["wall_s"],
+                f"< 10 s: {yes(l1['wall_s'] < TARGETS['identify_s'])}",
+            ),
+        ]
+    out.append(
+        _fit_row(
+            "9-experiment fit, lsq (same objective)",
+            lsq,
+            ref,
+            base_s,
+            ""
+            if "error" in lsq
+            else f">= 10x: {yes(base_s / lsq['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}",
+        )
+    )
     if "error" not in lsq:
         out.append(row("  of which the solver (solve_seconds_)", lsq["solve_s"], None, ref, base_s / lsq["solve_s"]))
     ip = fits["l1-ipopt"]
     if "error" not in ip and "error" not in l1:
-        out.append(row("  l1 fit() against Ipopt on the whole NLP", l1["wall_s"], None,
-                       f"solver='ipopt' {fmt_time(ip['wall_s'])}", ip["wall_s"] / l1["wall_s"]))
+        out.append(
+            row(
+                "  l1 fit() against Ipopt on the whole NLP",
+                l1["wall_s"],
+                None,
+                f"solver='ipopt' {fmt_time(ip['wall_s'])}",
+                ip["wall_s"] / l1["wall_s"],
+            )
+        )
     out += [
-        row("  residual r(theta): CasADi (map, 2 threads)", ev["casadi_residuals_s"], None,
+        row(
+            "  residual r(theta): CasADi (map, 2 threads)",
+            ev["casadi_residuals_s"],
+            None,
             f"NumPy + simulate_steps {fmt_time(ev['numpy_residuals_s'])}",
-            ev["numpy_residuals_s"] / ev["casadi_residuals_s"]),
-        row("  dr/dtheta: CasADi AD through rk4", ev["casadi_jacobian_s"], None,
+            ev["numpy_residuals_s"] / ev["casadi_residuals_s"],
+        ),
+        row(
+            "  dr/dtheta: CasADi AD through rk4",
+            ev["casadi_jacobian_s"],
+            None,
             f"2-point FD, {len(res['start']) + 1} residuals {fmt_time(ev['fd_jacobian_2point_s'])}",
-            ev["fd_jacobian_2point_s"] / ev["casadi_jacobian_s"]),
+            ev["fd_jacobian_2point_s"] / ev["casadi_jacobian_s"],
+        ),
     ]
     return out
 
@@ -328,8 +428,7 @@ def param_table(res: dict) -> str:
 
 
 def notes(res: dict) -> list[str]:
-    base, fits, ev, ag, data = (res["least_squares"], res["fits"], res["evaluation"], res["agreement"],
-                                res["data"])
+    base, fits, ev, ag, data = (res["least_squares"], res["fits"], res["evaluation"], res["agreement"], res["data"])
     obj = res["objectives_at"]
     out = [
         f"Identification data: {len(data['experiments'])} identify runs of paper_preset() ({data['duration_s']:g} s "
@@ -343,34 +442,52 @@ def notes(res: dict) -> list[str]:
         f"{base['residual_calls']} residual evaluations at {fmt_time(base['per_residual_s'])} each.",
     ]
     if base["capped"]:
-        out.append(f"  CAPPED at max_nfev {base['settings']['max_nfev']} (projected past {BASELINE_BUDGET_S:.0f} s): "
-                   f"ran {fmt_time(base['wall_s'])}; the ratios use {fmt_time(base['extrapolated_s'])}, extrapolated "
-                   f"as {base['extrapolation']}.")
+        out.append(
+            f"  CAPPED at max_nfev {base['settings']['max_nfev']} (projected past {BASELINE_BUDGET_S:.0f} s): "
+            f"ran {fmt_time(base['wall_s'])}; the ratios use {fmt_time(base['extrapolated_s'])}, extrapolated "
+            f"as {base['extrapolation']}."
+        )
     for name, f in fits.items():
         if "error" in f:
             out.append(f"fit {name}: FAILED after {fmt_time(f['wall_s'])}: {f['error']}")
         else:
-            out.append(f"fit {name}: {f['status']}, {f['iterations']} iterations "
-                       f"({fmt_time(f['solve_s'] / max(f['iterations'], 1))} each), objective "
-                       f"{f['objective_value']:.6g}, error_percent_ {f['error_percent']:.3g}%; fit() "
-                       f"{fmt_time(f['wall_s'])}, solver {fmt_time(f['solve_s'])}.")
-    out.append("Objectives at each point (l1 = sum w|r|/T, lsq = sum w r^2/T): "
-               + "; ".join(f"{k} {v['l1']:.6g} / {v['lsq']:.6g}" for k, v in obj.items()) + ".")
+            out.append(
+                f"fit {name}: {f['status']}, {f['iterations']} iterations "
+                f"({fmt_time(f['solve_s'] / max(f['iterations'], 1))} each), objective "
+                f"{f['objective_value']:.6g}, error_percent_ {f['error_percent']:.3g}%; fit() "
+                f"{fmt_time(f['wall_s'])}, solver {fmt_time(f['solve_s'])}."
+            )
+    out.append(
+        "Objectives at each point (l1 = sum w|r|/T, lsq = sum w r^2/T): "
+        + "; ".join(f"{k} {v['l1']:.6g} / {v['lsq']:.6g}" for k, v in obj.items())
+        + "."
+    )
     below = []
-    for name, key, metric in [("least_squares", "least_squares", "lsq"),
-                              *((f"fit {k}", f"fit_{k}", k.split("-")[0]) for k in fits if f"fit_{k}" in obj)]:
+    for name, key, metric in [
+        ("least_squares", "least_squares", "lsq"),
+        *((f"fit {k}", f"fit_{k}", k.split("-")[0]) for k in fits if f"fit_{k}" in obj),
+    ]:
         rel = obj[key][metric] / obj["truth"][metric] - 1
         below.append(f"{name} {100 * rel:+.2f}% ({metric})")
-    out.append("  objective at each fit relative to the truth's, in the fit's own metric: " + ", ".join(below)
-               + " (<= 0: the fit explains the noisy data as well as the truth does; parameter errors are then the "
-               "data's, not the solver's).")
-    out.append(f"Per evaluation: NumPy residual on 2 threads {fmt_time(ev['numpy_residuals_2threads_s'])} "
-               f"(the baseline above runs serially); the CasADi Jacobian is AD through the generated rk4 derivatives.")
+    out.append(
+        "  objective at each fit relative to the truth's, in the fit's own metric: "
+        + ", ".join(below)
+        + " (<= 0: the fit explains the noisy data as well as the truth does; parameter errors are then the "
+        "data's, not the solver's)."
+    )
+    out.append(
+        f"Per evaluation: NumPy residual on 2 threads {fmt_time(ev['numpy_residuals_2threads_s'])} "
+        f"(the baseline above runs serially); the CasADi Jacobian is AD through the generated rk4 derivatives."
+    )
     loads = ", ".join(f"{k} {v:.2f}" for k, v in res["load_average_1min"].items() if v is not None)
-    out.append(f"Each fit is timed once (no minimum column). 1-min load average on {res['cpus']} CPUs: {loads}; "
-               "the bench itself adds up to 1 (serial baseline) or 2 (the fits' mapped simulations),")
+    out.append(
+        f"Each fit is timed once (no minimum column). 1-min load average on {res['cpus']} CPUs: {loads}; "
+        "the bench itself adds up to 1 (serial baseline) or 2 (the fits' mapped simulations),"
+    )
     out.append("  so a higher load means other processes shared the machine and the single-run times are inflated.")
     ratios = [f"{k} {fmt_ratio(f['speedup_vs_baseline'])}" for k, f in fits.items() if "error" not in f]
-    out.append("Targets (issue): the nine-experiment fit under 10 s on this 2-core machine and >= 10x faster than "
-               f"the least_squares baseline; measured baseline / fit(): {', '.join(ratios) or 'n/a'}.")
+    out.append(
+        "Targets (issue): the nine-experiment fit under 10 s on this 2-core machine and >= 10x faster than "
+        f"the least_squares baseline; measured baseline / fit(): {', '.join(ratios) or 'n/a'}."
+    )
     return out

@@ -9,10 +9,15 @@ BLANK: Row = ("", "", "", "", "", "")
 HEAD: Row = ("measurement", "werofi_cg", "(min)", "baseline / reference (median)", "ratio", "target")
 
 
-def row(label: str, median: float, minimum: float | None, reference: str, ratio: float | None,
-        target: str = "") -> Row:
-    return (label, fmt_time(median), "" if minimum is None else fmt_time(minimum), reference,
-            "" if ratio is None else fmt_ratio(ratio), target)
+def row(label: str, median: float, minimum: float | None, reference: str, ratio: float | None, target: str = "") -> Row:
+    return (
+        label,
+        fmt_time(median),
+        "" if minimum is None else fmt_time(minimum),
+        reference,
+        "" if ratio is None else fmt_ratio(ratio),
+        target,
+    )
 
 
 def table(rows: list[tuple[str, ...]], head: tuple[str, ...] = HEAD, right: tuple[int, ...] = (4,)) -> str:

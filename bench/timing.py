@@ -24,8 +24,13 @@ class Sample:
         return min(self.seconds)
 
     def as_dict(self) -> dict[str, object]:
-        return {"median_s": self.median, "min_s": self.min, "repeats": len(self.seconds),
-                "calls_per_repeat": self.number, "samples_s": self.seconds}
+        return {
+            "median_s": self.median,
+            "min_s": self.min,
+            "repeats": len(self.seconds),
+            "calls_per_repeat": self.number,
+            "samples_s": self.seconds,
+        }
 
 
 def measure(fn: Callable[[], object], number: int = 1, repeats: int = 7, warmup: int = 1) -> Sample:

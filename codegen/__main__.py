@@ -55,10 +55,12 @@ def generate(out: Path) -> dict[str, object]:
             os.chdir(cwd)
         c_code = (Path(tmp) / f"{NAME}.c").read_text()
         h_code = (Path(tmp) / f"{NAME}.h").read_text()
-    layout = ("/* werofi_cg generated model (do not edit; run `make codegen`).\n"
-              f" * state x[{len(STATE)}]: {', '.join(STATE)}\n"
-              f" * parameters p[{len(model.params)}]: {', '.join(q.name for q in model.params)}\n"
-              " */\n")
+    layout = (
+        "/* werofi_cg generated model (do not edit; run `make codegen`).\n"
+        f" * state x[{len(STATE)}]: {', '.join(STATE)}\n"
+        f" * parameters p[{len(model.params)}]: {', '.join(q.name for q in model.params)}\n"
+        " */\n"
+    )
     c_code, h_code = layout + c_code, layout + h_code
     sim_h, sim_c = sources(next(f for f in funcs if f.name() == "rk4"), layout)
     manifest = {
@@ -66,14 +68,34 @@ def generate(out: Path) -> dict[str, object]:
         "generator": {"sympy": sp.__version__, "casadi": ca.__version__},
         "state": list(STATE),
         "parameters": [q.as_dict() for q in model.params],
-        "effects": [{"name": e.name, "parameters": [q.name for q in e.parameters], "reveal": e.reveal,
-                     "doc": " ".join((type(e).__doc__ or "").split())} for e in model.effects],
+        "effects": [
+            {
+                "name": e.name,
+                "parameters": [q.name for q in e.parameters],
+                "reveal": e.reveal,
+                "doc": " ".join((type(e).__doc__ or "").split()),
+            }
+            for e in model.effects
+        ],
         "functions": [{"name": f.name(), "inputs": f.name_in(), "outputs": f.name_out()} for f in funcs],
         "simulate": "werofi_simulate(x0, p, h, n_steps, traj) in werofi_sim.c",
-        "chain": {"body_length": model.chain.body_length, "rho": model.chain.rho,
-                  "links": [{"name": lk.name, "mass": lk.mass, "length": lk.length, "width": lk.width,
-                             "cm": lk.cm, "area_x": lk.area_x, "area_y": lk.area_y,
-                             "yaw_inertia": lk.yaw_inertia} for lk in model.chain.links]},
+        "chain": {
+            "body_length": model.chain.body_length,
+            "rho": model.chain.rho,
+            "links": [
+                {
+                    "name": lk.name,
+                    "mass": lk.mass,
+                    "length": lk.length,
+                    "width": lk.width,
+                    "cm": lk.cm,
+                    "area_x": lk.area_x,
+                    "area_y": lk.area_y,
+                    "yaw_inertia": lk.yaw_inertia,
+                }
+                for lk in model.chain.links
+            ],
+        },
         "amplitude": {"a_ref": A_REF, "gamma_ref": list(GAMMA_REF)},
         "operation_counts": counts,
         "c_sha256": hashlib.sha256((c_code + sim_c).encode()).hexdigest(),
@@ -95,9 +117,11 @@ def main(argv: list[str] | None = None) -> int:
     manifest = generate(args.out)
     counts = manifest["operation_counts"]
     seconds = time.perf_counter() - start
-    print(f"codegen: wrote {args.out}/ ({NAME}.c, {NAME}.h, {NAME}_sim.c, {NAME}_sim.h, manifest.json) "
-          f"in {seconds:.1f} s; M,F after SymPy CSE: {counts['sympy_ops_M_F']} ops; ode: {counts['ode_instructions']} "
-          "CasADi instructions")
+    print(
+        f"codegen: wrote {args.out}/ ({NAME}.c, {NAME}.h, {NAME}_sim.c, {NAME}_sim.h, manifest.json) "
+        f"in {seconds:.1f} s; M,F after SymPy CSE: {counts['sympy_ops_M_F']} ops; ode: {counts['ode_instructions']} "
+        "CasADi instructions"
+    )
     return 0
 
 

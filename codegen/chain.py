@@ -107,11 +107,10 @@ WEROFI = Chain(
     name="WE-Rofi",
     links=(
         Link("L0", 2.2842, 0.2630, 0.0900, 0.1315, 117.00 * CM2, 342.00 * CM2, "c_f0", "c_d0"),
-        Link("L1", 0.0750, 0.0800, 0.0640, None, 53.76 * CM2, 67.20 * CM2, "c_f12", "c_d12",
-             ArcJoint("beta1")),
-        Link("L2", 0.0393, 0.0800, 0.0420, None, 22.68 * CM2, 43.20 * CM2, "c_f12", "c_d12",
-             ArcJoint("beta2")),
-        Link("L3", 0.0615, 0.1355, 0.0320, 0.0677, 12.80 * CM2, 53.40 * CM2, "c_f3", "c_d3",
-             PassiveJoint("Phi", "K_s")),
+        Link("L1", 0.0750, 0.0800, 0.0640, None, 53.76 * CM2, 67.20 * CM2, "c_f12", "c_d12", ArcJoint("beta1")),
+        Link("L2", 0.0393, 0.0800, 0.0420, None, 22.68 * CM2, 43.20 * CM2, "c_f12", "c_d12", ArcJoint("beta2")),
+        Link(
+            "L3", 0.0615, 0.1355, 0.0320, 0.0677, 12.80 * CM2, 53.40 * CM2, "c_f3", "c_d3", PassiveJoint("Phi", "K_s")
+        ),
     ),
 )

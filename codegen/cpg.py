@@ -28,8 +28,7 @@ class CpgTerms:
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]  # named CPG rates used by ``reel``
 
 
-def cpg(state: dict[str, sp.Symbol], p: dict[str, sp.Symbol],
-        lags: tuple[sp.Expr, sp.Expr]) -> CpgTerms:
+def cpg(state: dict[str, sp.Symbol], p: dict[str, sp.Symbol], lags: tuple[sp.Expr, sp.Expr]) -> CpgTerms:
     """Right-hand side and reel angles (with two time derivatives) of the 2-oscillator CPG."""
     xi = (state["xi1"], state["xi2"])
     chi = (state["chi1"], state["chi2"])
@@ -40,8 +39,7 @@ def cpg(state: dict[str, sp.Symbol], p: dict[str, sp.Symbol],
     gamma, b, alpha = (p["gamma1"], p["gamma2"]), (p["b1"], p["b2"]), p["alpha"]
 
     dxi = tuple(
-        2 * sp.pi * nu[i]
-        + sum(chi[i] * delta[i][j] * sp.sin(xi[j] - xi[i] - mu[i][j]) for j in range(2) if j != i)
+        2 * sp.pi * nu[i] + sum(chi[i] * delta[i][j] * sp.sin(xi[j] - xi[i] - mu[i][j]) for j in range(2) if j != i)
         for i in range(2)
     )
     ddchi = tuple(alpha * (alpha / 4 * (gamma[i] - chi[i]) - dchi[i]) for i in range(2))

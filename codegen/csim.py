@@ -62,7 +62,11 @@ int werofi_simulate(const double *x0, const double *p, double h, long n_steps, d
 def sources(rk4: ca.Function, layout_comment: str) -> tuple[str, str]:
     """(werofi_sim.h, werofi_sim.c) for the generated ``rk4``."""
     nx, np_ = rk4.nnz_in(0), rk4.nnz_in(1)
-    sizes = {"sz_arg": max(rk4.sz_arg(), 1), "sz_res": max(rk4.sz_res(), 1),
-             "sz_iw": max(rk4.sz_iw(), 1), "sz_w": max(rk4.sz_w(), 1)}
+    sizes = {
+        "sz_arg": max(rk4.sz_arg(), 1),
+        "sz_res": max(rk4.sz_res(), 1),
+        "sz_iw": max(rk4.sz_iw(), 1),
+        "sz_w": max(rk4.sz_w(), 1),
+    }
     header = layout_comment + HEADER.format(nx=nx, np=np_)
     return header, layout_comment + SOURCE.format(**sizes)

@@ -167,13 +167,14 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
         beta, dbeta, ddbeta = kin.inputs[chain.links[i].joint.beta]
         half = beta / 2
         lh = sp.Float(chain.links[i].length)
-        defs += [(l_, lh * sinc0(half)),
-                 (dl, lh * sinc1(half) * dbeta / 2),
-                 (ddl, lh * (sinc2(half) * dbeta**2 / 4 + sinc1(half) * ddbeta / 2))]
+        defs += [
+            (l_, lh * sinc0(half)),
+            (dl, lh * sinc1(half) * dbeta / 2),
+            (ddl, lh * (sinc2(half) * dbeta**2 / 4 + sinc1(half) * ddbeta / 2)),
+        ]
     defs.extend(kin.scalars.definitions)
 
-    kinetic = sum((lk.mass * (lk.w.T * lk.w)[0] + lk.link.yaw_inertia * lk.omega**2) / 2
-                  for lk in kin.links)
+    kinetic = sum((lk.mass * (lk.w.T * lk.w)[0] + lk.link.yaw_inertia * lk.omega**2) / 2 for lk in kin.links)
     total = sum(lk.mass for lk in kin.links)
     lin_mom = sum((lk.mass * lk.w for lk in kin.links), sp.zeros(2, 1))
     first = sum((lk.mass * lk.rho for lk in kin.links), sp.zeros(2, 1))
@@ -181,12 +182,30 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
     def cross(a: sp.Matrix, b: sp.Matrix) -> sp.Expr:
         return a[0] * b[1] - a[1] * b[0]
 
-    ang_mom = (sum(lk.mass * cross(lk.rho, lk.w) + lk.link.yaw_inertia * lk.omega for lk in kin.links)
-               - cross(first, lin_mom) / total)
+    ang_mom = (
+        sum(lk.mass * cross(lk.rho, lk.w) + lk.link.yaw_inertia * lk.omega for lk in kin.links)
+        - cross(first, lin_mom) / total
+    )
     marker = sp.Matrix([p["marker_x"], p["marker_y"]])
     head_rot = rot(c, s)
     pos = sp.Matrix([xs["X"], xs["Y"]]) + head_rot * marker
     vel = sp.Matrix([xs["dX"], xs["dY"]]) + xs["dTheta"] * head_rot * perp(marker)
-    return Model(chain, effects, params, x, list(p.values()), defs, mass, force, terms.rhs,
-                 kinetic, potential, lin_mom, ang_mom, pos, vel,
-                 tuple(r[0] for r in terms.reel), kin.tail_tip)
+    return Model(
+        chain,
+        effects,
+        params,
+        x,
+        list(p.values()),
+        defs,
+        mass,
+        force,
+        terms.rhs,
+        kinetic,
+        potential,
+        lin_mom,
+        ang_mom,
+        pos,
+        vel,
+        tuple(r[0] for r in terms.reel),
+        kin.tail_tip,
+    )

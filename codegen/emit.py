@@ -67,8 +67,8 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
         for j in range(i, n):
             mass[i, j] = mass[j, i] = sx[k]
             k += 1
-    force = ca.vertcat(*sx[k:k + n])
-    cpg_rhs = ca.vertcat(*sx[k + n:])
+    force = ca.vertcat(*sx[k : k + n])
+    cpg_rhs = ca.vertcat(*sx[k + n :])
     z = ldl_solve(mass, force)
     c, s = ca.cos(x[2]), ca.sin(x[2])
     ddq = ca.vertcat(c * z[0] - s * z[1], s * z[0] + c * z[1], z[2], z[3])
@@ -82,18 +82,26 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
 
     pos, vel = [tr(e) for e in model.marker_pos], [tr(e) for e in model.marker_vel]
     vel = ca.vertcat(*vel)
-    marker = ca.Function("marker", [x, p], [ca.vertcat(*pos), vel, ca.norm_2(vel)],
-                         ["x", "p"], ["pos", "vel", "speed"], opts)
-    energy = ca.Function("energy", [x, p], [tr(model.kinetic), tr(model.potential)],
-                         ["x", "p"], ["T", "V"], opts)
+    marker = ca.Function(
+        "marker", [x, p], [ca.vertcat(*pos), vel, ca.norm_2(vel)], ["x", "p"], ["pos", "vel", "speed"], opts
+    )
+    energy = ca.Function("energy", [x, p], [tr(model.kinetic), tr(model.potential)], ["x", "p"], ["T", "V"], opts)
     mom_h = [tr(e) for e in model.momentum_head]
     mom = ca.vertcat(c * mom_h[0] - s * mom_h[1], s * mom_h[0] + c * mom_h[1])
-    momentum = ca.Function("momentum", [x, p], [mom, tr(model.angular_momentum)],
-                           ["x", "p"], ["P", "H"], opts)
+    momentum = ca.Function("momentum", [x, p], [mom, tr(model.angular_momentum)], ["x", "p"], ["P", "H"], opts)
     beta = [tr(sym) for sym, _ in model.definitions if sym.name in ("beta1", "beta2")]
-    shape = ca.Function("shape", [x, p], [ca.vertcat(*[tr(a) for a in model.reel]), ca.vertcat(*beta),
-                                          ca.vertcat(*[tr(e) for e in model.tail_tip_head])],
-                        ["x", "p"], ["A", "beta", "tip"], opts)
+    shape = ca.Function(
+        "shape",
+        [x, p],
+        [
+            ca.vertcat(*[tr(a) for a in model.reel]),
+            ca.vertcat(*beta),
+            ca.vertcat(*[tr(e) for e in model.tail_tip_head]),
+        ],
+        ["x", "p"],
+        ["A", "beta", "tip"],
+        opts,
+    )
 
     # RK4 in MX calls ode four times, so the C holds ode (and its derivatives) once.
     xm, pm, hm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0]), ca.MX.sym("h")
@@ -101,10 +109,8 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
     k2 = ode(xm + hm / 2 * k1, pm)
     k3 = ode(xm + hm / 2 * k2, pm)
     k4 = ode(xm + hm * k3, pm)
-    rk4 = ca.Function("rk4", [xm, pm, hm], [xm + hm / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
-                      ["x", "p", "h"], ["xf"])
-    counts = {"sympy_ops_M_F": sympy_ops, "ode_instructions": ode.n_instructions(),
-              "ode_nodes": ode.n_nodes()}
+    rk4 = ca.Function("rk4", [xm, pm, hm], [xm + hm / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], ["x", "p", "h"], ["xf"])
+    counts = {"sympy_ops_M_F": sympy_ops, "ode_instructions": ode.n_instructions(), "ode_nodes": ode.n_nodes()}
     # Derivatives for CasADi's AD through the compiled code (identification, sensitivities):
     # an external function finds fwd<n>_<name> and adj1_<name> in the library and batches
     # n directions by the largest available n (8 covers the baseline parameters in one pass).

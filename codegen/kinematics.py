@@ -77,8 +77,7 @@ class TimeScalars:
         Only for quantities that are not differentiated afterwards (their rates are unknown here).
         """
         if isinstance(expr, sp.MatrixBase):
-            return sp.Matrix([self.name(f"{label}_{'xy'[k] if expr.rows == 2 else k}", e)
-                              for k, e in enumerate(expr)])
+            return sp.Matrix([self.name(f"{label}_{'xy'[k] if expr.rows == 2 else k}", e) for k, e in enumerate(expr)])
         if expr.is_Atom:
             return expr
         sym = sp.Symbol(label)
@@ -210,12 +209,33 @@ def chain_kinematics(chain: Chain) -> ChainKinematics:
         rel_vel = drho_n + sum((j * u for j, u in zip(jac, speeds[3:])), sp.zeros(2, 1))
         w = ts.name(f"w{i}", sp.Matrix([ux, uy]) + dtheta * perp(rho_n) + rel_vel)
         a0 = ts.name(f"a0_{i}", 2 * dtheta * perp(rel_vel) - dtheta**2 * rho_n + ddrho_n)
-        a = (sp.Matrix([ax, ay]) + ddtheta * perp(rho_n)
-             + sum((j * z for j, z in zip(jac, unknowns[3:])), sp.zeros(2, 1)) + a0)
+        a = (
+            sp.Matrix([ax, ay])
+            + ddtheta * perp(rho_n)
+            + sum((j * z for j, z in zip(jac, unknowns[3:])), sp.zeros(2, 1))
+            + a0
+        )
         partials = [sp.Matrix([1, 0]), sp.Matrix([0, 1]), perp(rho_n), *jac]
         omega_partials = [sp.Integer(0), sp.Integer(0), sp.Integer(1), *(dpsi.diff(u) for u in speeds[3:])]
-        links.append(LinkKinematics(i, link, c, s, dpsi, ddpsi, start, rho_n, w, a,
-                                    dtheta + dpsi, ddtheta + ddpsi, length, partials, omega_partials))
+        links.append(
+            LinkKinematics(
+                i,
+                link,
+                c,
+                s,
+                dpsi,
+                ddpsi,
+                start,
+                rho_n,
+                w,
+                a,
+                dtheta + dpsi,
+                ddtheta + ddpsi,
+                length,
+                partials,
+                omega_partials,
+            )
+        )
         start = start + length * sp.Matrix([c, s])
     for lk in links:  # a passive joint further down the chain does not move earlier links
         lk.partials += [sp.zeros(2, 1)] * (len(speeds) - len(lk.partials))

@@ -40,10 +40,16 @@ class Param:
             return None if v is None else (repr(v) if math.isinf(v) else v)
 
         return {
-            "name": self.name, "unit": self.unit, "default": self.default,
-            "description": self.description, "group": self.group,
-            "lower": num(self.lower), "upper": num(self.upper),
-            "start": num(self.start), "minimum": num(self.minimum), "typical": num(self.typical),
+            "name": self.name,
+            "unit": self.unit,
+            "default": self.default,
+            "description": self.description,
+            "group": self.group,
+            "lower": num(self.lower),
+            "upper": num(self.upper),
+            "start": num(self.start),
+            "minimum": num(self.minimum),
+            "typical": num(self.typical),
         }
 
 
@@ -109,5 +115,4 @@ def layout(effect_params: tuple[Param, ...]) -> tuple[Param, ...]:
 
 
 #: The state vector of every generated function, in order.
-STATE = ("X", "Y", "Theta", "Phi", "dX", "dY", "dTheta", "dPhi",
-         "xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
+STATE = ("X", "Y", "Theta", "Phi", "dX", "dY", "dTheta", "dPhi", "xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")

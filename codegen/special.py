@@ -70,6 +70,8 @@ def casadi_sinc(x: ca.SX, deriv: int) -> ca.SX:
     return ca.if_else(small, _series(x, deriv), closed)
 
 
-CASADI_FUNCTIONS = {"sinc0": lambda x: casadi_sinc(x, 0),
-                    "sinc1": lambda x: casadi_sinc(x, 1),
-                    "sinc2": lambda x: casadi_sinc(x, 2)}
+CASADI_FUNCTIONS = {
+    "sinc0": lambda x: casadi_sinc(x, 0),
+    "sinc1": lambda x: casadi_sinc(x, 1),
+    "sinc2": lambda x: casadi_sinc(x, 2),
+}

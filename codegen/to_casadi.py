@@ -15,8 +15,15 @@ import sympy as sp
 from codegen.special import CASADI_FUNCTIONS
 
 _UNARY = {
-    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
-    sp.Abs: ca.fabs, sp.sign: ca.sign, sp.tanh: ca.tanh, sp.atan: ca.atan,
+    sp.sin: ca.sin,
+    sp.cos: ca.cos,
+    sp.tan: ca.tan,
+    sp.exp: ca.exp,
+    sp.log: ca.log,
+    sp.Abs: ca.fabs,
+    sp.sign: ca.sign,
+    sp.tanh: ca.tanh,
+    sp.atan: ca.atan,
 }
 
 
@@ -52,7 +59,7 @@ class Translator:
             return out
         if isinstance(e, sp.Mul):
             num = [a for a in e.args if not (a.is_Pow and a.exp.is_negative)]
-            den = [a.base ** -a.exp for a in e.args if a.is_Pow and a.exp.is_negative]
+            den = [a.base**-a.exp for a in e.args if a.is_Pow and a.exp.is_negative]
             out = ca.SX(1.0)
             for a in num:
                 out = out * self(a) if not (a == -1) else -out

@@ -20,9 +20,18 @@ def call(model: CompiledModel, name: str, *args):
 
 def random_state(rng: np.random.Generator, beta_zero: bool = False) -> np.ndarray:
     """A random but physical state: moving fish, CPG mid-swing (or at a straight tail)."""
-    x = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi, 1), rng.uniform(-0.4, 0.4, 1),
-                        rng.uniform(-0.3, 0.3, 2), rng.uniform(-1, 1, 2),
-                        rng.uniform(0, 2 * np.pi, 2), rng.uniform(0, 0.7, 2), rng.uniform(-1, 1, 2)])
+    x = np.concatenate(
+        [
+            rng.uniform(-1, 1, 2),
+            rng.uniform(-np.pi, np.pi, 1),
+            rng.uniform(-0.4, 0.4, 1),
+            rng.uniform(-0.3, 0.3, 2),
+            rng.uniform(-1, 1, 2),
+            rng.uniform(0, 2 * np.pi, 2),
+            rng.uniform(0, 0.7, 2),
+            rng.uniform(-1, 1, 2),
+        ]
+    )
     if beta_zero:
         x[10:12] = 0.0  # chi = 0 and b = 0 give A = 0, beta = 0
     return x

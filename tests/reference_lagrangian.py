@@ -25,27 +25,75 @@ from collections.abc import Callable
 
 import numpy as np
 
-STATE = ("X", "Y", "Theta", "Phi", "dX", "dY", "dTheta", "dPhi",
-         "xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
-PARAMS = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s",
-          "c_s", "u_cx", "u_cy", "c_r", "c_my", "d", "c_n",
-          "nu1", "nu2", "delta12", "delta21", "mu12", "mu21", "gamma1",
-          "gamma2", "alpha", "b1", "b2", "k1", "k2", "marker_x", "marker_y")
+STATE = ("X", "Y", "Theta", "Phi", "dX", "dY", "dTheta", "dPhi", "xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
+PARAMS = (
+    "c_m",
+    "c_f0",
+    "c_f12",
+    "c_f3",
+    "c_d0",
+    "c_d12",
+    "c_d3",
+    "K_s",
+    "c_s",
+    "u_cx",
+    "u_cy",
+    "c_r",
+    "c_my",
+    "d",
+    "c_n",
+    "nu1",
+    "nu2",
+    "delta12",
+    "delta21",
+    "mu12",
+    "mu21",
+    "gamma1",
+    "gamma2",
+    "alpha",
+    "b1",
+    "b2",
+    "k1",
+    "k2",
+    "marker_x",
+    "marker_y",
+)
 
 DEFAULTS: dict[str, float] = {
     # Table III identified values.
-    "c_m": 0.0100, "c_f0": 0.0123, "c_f12": 0.5949, "c_f3": 1.0000,
-    "c_d0": 2.1413, "c_d12": 10.00, "c_d3": 0.7232, "K_s": 1.5867,
+    "c_m": 0.0100,
+    "c_f0": 0.0123,
+    "c_f12": 0.5949,
+    "c_f3": 1.0000,
+    "c_d0": 2.1413,
+    "c_d12": 10.00,
+    "c_d3": 0.7232,
+    "K_s": 1.5867,
     # Sec. 7 effects, all off.
-    "c_s": 0.0, "u_cx": 0.0, "u_cy": 0.0, "c_r": 0.0, "c_my": 0.0,
-    "d": 0.0, "c_n": 0.0,
+    "c_s": 0.0,
+    "u_cx": 0.0,
+    "u_cy": 0.0,
+    "c_r": 0.0,
+    "c_my": 0.0,
+    "d": 0.0,
+    "c_n": 0.0,
     # Table I CPG at f = 2 Hz, amplitude 8.5 cm, straight swimming.
-    "nu1": 2.0, "nu2": 2.0, "delta12": -0.41, "delta21": 0.64,
-    "mu12": 1.76, "mu21": 1.06, "gamma1": 0.66, "gamma2": 0.57,
-    "alpha": 20.0, "b1": 0.0, "b2": 0.0,
-    "k1": 0.67, "k2": 0.67,
+    "nu1": 2.0,
+    "nu2": 2.0,
+    "delta12": -0.41,
+    "delta21": 0.64,
+    "mu12": 1.76,
+    "mu21": 1.06,
+    "gamma1": 0.66,
+    "gamma2": 0.57,
+    "alpha": 20.0,
+    "b1": 0.0,
+    "b2": 0.0,
+    "k1": 0.67,
+    "k2": 0.67,
     # Marker at the head CM.
-    "marker_x": 0.1315, "marker_y": 0.0,
+    "marker_x": 0.1315,
+    "marker_y": 0.0,
 }
 
 RHO = 1000.0
@@ -113,9 +161,15 @@ def _pose(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p1 = p0 + ARC[0] * e[..., 0, :]
     p2 = p1 + l1[..., None] * e[..., 1, :]
     p3 = p2 + l2[..., None] * e[..., 2, :]
-    r = np.stack([p0 + LC0 * e[..., 0, :], p1 + 0.5 * l1[..., None] * e[..., 1, :],
-                  p2 + 0.5 * l2[..., None] * e[..., 2, :], p3 + LC3 * e[..., 3, :]],
-                 axis=-2)
+    r = np.stack(
+        [
+            p0 + LC0 * e[..., 0, :],
+            p1 + 0.5 * l1[..., None] * e[..., 1, :],
+            p2 + 0.5 * l2[..., None] * e[..., 2, :],
+            p3 + LC3 * e[..., 3, :],
+        ],
+        axis=-2,
+    )
     return r, th
 
 
@@ -142,8 +196,7 @@ def _momenta(s: np.ndarray, ds: np.ndarray) -> np.ndarray:
     return 0.5 * (_kinetic(s, ds + _EQ) - _kinetic(s, ds - _EQ))
 
 
-def _along(f: Callable[[np.ndarray], np.ndarray], s: np.ndarray,
-           u: np.ndarray) -> np.ndarray:
+def _along(f: Callable[[np.ndarray], np.ndarray], s: np.ndarray, u: np.ndarray) -> np.ndarray:
     """d/dt f(s + t u) at t = 0 by Richardson-extrapolated central differences.
 
     Parameters
@@ -208,8 +261,7 @@ def _split(x: np.ndarray, p: dict[str, float]) -> tuple[np.ndarray, ...]:
     """Build extended s, ds and ddbeta from the 14-state (beta from the CPG)."""
     x = np.asarray(x, dtype=float)
     beta, dbeta, ddbeta = _beta_rates(x[8:14], p)
-    return (np.concatenate([x[0:4], beta]), np.concatenate([x[4:8], dbeta]),
-            ddbeta)
+    return (np.concatenate([x[0:4], beta]), np.concatenate([x[4:8], dbeta]), ddbeta)
 
 
 def xdot(x: np.ndarray, p: dict[str, float]) -> np.ndarray:
@@ -239,8 +291,7 @@ def xdot(x: np.ndarray, p: dict[str, float]) -> np.ndarray:
     # Velocity-dependent part of d/dt dL/d(dq): D_s p [ds].
     dp_s = _along(lambda pts: _momenta(pts, np.broadcast_to(ds, pts.shape)), s, ds)
     # dL/dq_k, k = X, Y, Theta, Phi.
-    dl_q = _along(lambda pts: _lagrangian(pts, np.broadcast_to(ds, pts.shape), k_s),
-                  s, _EQ)
+    dl_q = _along(lambda pts: _lagrangian(pts, np.broadcast_to(ds, pts.shape), k_s), s, _EQ)
     # Velocity part of the CM accelerations, D_s v_i [ds] (4, 2).
     acc_v = _along(lambda pts: _vel(pts, np.broadcast_to(ds, pts.shape))[0], s, ds)
 
@@ -271,8 +322,7 @@ def xdot(x: np.ndarray, p: dict[str, float]) -> np.ndarray:
     acc = acc_v + _vel(s, dds)[0]  # (5, 4, 2)
     normal = np.stack([-sn, c], axis=-1)  # lateral axis Y_i of C_i
     a_lat = np.sum(acc * normal, axis=-1)
-    f_add = (-p["c_m"] * MASS[:, None] * acc
-             - p["c_my"] * (MASS * a_lat)[..., None] * normal)
+    f_add = -p["c_m"] * MASS[:, None] * acc - p["c_my"] * (MASS * a_lat)[..., None] * normal
     q_add = np.einsum("kid,nid->nk", jr, f_add)
     resid = dp_dt - dl_q - q_fixed - q_add  # (5, 4), affine in ddq
     mass_matrix = (resid[1:] - resid[0]).T

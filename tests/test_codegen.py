@@ -18,8 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def regenerated(tmp_path_factory):
     out = tmp_path_factory.mktemp("gen")
     env = os.environ | {"PYTHONHASHSEED": "random"}  # reproducible whatever the hash seed
-    subprocess.run([sys.executable, "-m", "codegen", "--out", str(out)], cwd=ROOT, env=env, check=True,
-                   capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "codegen", "--out", str(out)], cwd=ROOT, env=env, check=True, capture_output=True
+    )
     return out
 
 
@@ -27,21 +28,23 @@ def test_generated_matches_codegen(regenerated):
     committed = sorted(p.name for p in (ROOT / "generated").iterdir())
     assert committed == sorted(p.name for p in regenerated.iterdir())
     for name in committed:
-        assert filecmp.cmp(ROOT / "generated" / name, regenerated / name, shallow=False), \
+        assert filecmp.cmp(ROOT / "generated" / name, regenerated / name, shallow=False), (
             f"generated/{name} differs from what `make codegen` writes: run `make codegen` and commit"
+        )
 
 
 def test_codegen_twice_is_identical(regenerated, tmp_path):
-    subprocess.run([sys.executable, "-m", "codegen", "--out", str(tmp_path)], cwd=ROOT, check=True,
-                   capture_output=True)
+    subprocess.run([sys.executable, "-m", "codegen", "--out", str(tmp_path)], cwd=ROOT, check=True, capture_output=True)
     for p in regenerated.iterdir():
         assert (tmp_path / p.name).read_bytes() == p.read_bytes()
 
 
 def test_runtime_never_imports_sympy():
-    code = ("import sys, werofi_cg, werofi_cg.simulate, werofi_cg.dataset\n"
-            "werofi_cg.simulate(duration=1.0)\n"
-            "assert 'sympy' not in sys.modules, 'sympy imported'\n")
+    code = (
+        "import sys, werofi_cg, werofi_cg.simulate, werofi_cg.dataset\n"
+        "werofi_cg.simulate(duration=1.0)\n"
+        "assert 'sympy' not in sys.modules, 'sympy imported'\n"
+    )
     subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)
 
 
@@ -53,8 +56,16 @@ def test_manifest_layout_is_the_codegen_layout():
     assert man["state"] == list(STATE)
     params = layout(tuple(q for e in library() for q in e.parameters))
     assert [r["name"] for r in man["parameters"]] == [q.name for q in params]
-    table3 = {"c_m": 0.0100, "c_f0": 0.0123, "c_f12": 0.5949, "c_f3": 1.0, "c_d0": 2.1413, "c_d12": 10.0,
-              "c_d3": 0.7232, "K_s": 1.5867}
+    table3 = {
+        "c_m": 0.0100,
+        "c_f0": 0.0123,
+        "c_f12": 0.5949,
+        "c_f3": 1.0,
+        "c_d0": 2.1413,
+        "c_d12": 10.0,
+        "c_d3": 0.7232,
+        "K_s": 1.5867,
+    }
     rows = {r["name"]: r for r in man["parameters"]}
     for name, value in table3.items():
         assert rows[name]["default"] == value
@@ -69,9 +80,11 @@ def test_sinc_is_smooth_and_accurate_through_zero(deriv):
 
     x = ca.SX.sym("x")
     f = ca.Function("f", [x], [casadi_sinc(x, deriv), ca.jacobian(casadi_sinc(x, deriv), x)])
-    exact = [lambda v: np.sinc(v / np.pi),
-             lambda v: (v * np.cos(v) - np.sin(v)) / v**2,
-             lambda v: -np.sin(v) / v - 2 * np.cos(v) / v**2 + 2 * np.sin(v) / v**3]
+    exact = [
+        lambda v: np.sinc(v / np.pi),
+        lambda v: (v * np.cos(v) - np.sin(v)) / v**2,
+        lambda v: -np.sin(v) / v - 2 * np.cos(v) / v**2 + 2 * np.sin(v) / v**3,
+    ]
     at_zero = [1.0, 0.0, -1 / 3]
     val, slope = (float(o) for o in f(0.0))
     assert val == pytest.approx(at_zero[deriv], abs=1e-15)

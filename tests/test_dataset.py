@@ -42,9 +42,7 @@ def to_csv(**cols: np.ndarray) -> str:
     return ",".join(cols) + "\n" + "\n".join(rows) + "\n"
 
 
-def track_csv(
-    duration: float = 3.0, rate: float = 50.0, extra: bool = False, scale: float = 1.0
-) -> str:
+def track_csv(duration: float = 3.0, rate: float = 50.0, extra: bool = False, scale: float = 1.0) -> str:
     """A smooth swim, x = -0.15 t + 0.01 sin(2 pi 2 t), as CSV text."""
     t = np.arange(0.0, duration + 0.5 / rate, 1.0 / rate)
     x = scale * (-0.15 * t + 0.01 * np.sin(2 * np.pi * 2 * t))
@@ -64,9 +62,7 @@ def track_csv(
     )
 
 
-def write_set(
-    root: Path, manifest: str = MANIFEST, csvs: dict[str, str] | None = None
-) -> Path:
+def write_set(root: Path, manifest: str = MANIFEST, csvs: dict[str, str] | None = None) -> Path:
     """Write a manifest and CSVs (default: the two good ones) into ``root``."""
     root.mkdir(parents=True, exist_ok=True)
     (root / "dataset.toml").write_text(manifest)
@@ -127,9 +123,9 @@ def test_valid_set_loads_with_values_and_defaults(tmp_path: Path) -> None:
 def test_defaults_apply_and_experiment_gamma_replaces_default_amplitude(
     tmp_path: Path,
 ) -> None:
-    manifest = MANIFEST.replace(
-        "bias_rad = 0.0\n", 'bias_rad = 0.1\namplitude_m = 0.07\nrole = "identify"\n'
-    ).replace('role = "identify"\n\n[[experiment]]', "\n[[experiment]]")
+    manifest = MANIFEST.replace("bias_rad = 0.0\n", 'bias_rad = 0.1\namplitude_m = 0.07\nrole = "identify"\n').replace(
+        'role = "identify"\n\n[[experiment]]', "\n[[experiment]]"
+    )
     plain, turn = load_dataset(write_set(tmp_path, manifest)).experiments
     assert plain.amplitude_m == 0.07 and plain.bias_rad == 0.1
     assert plain.role == "identify"
@@ -146,9 +142,7 @@ def test_validate_only_set_loads_when_identify_not_required(tmp_path: Path) -> N
 
 def test_experiment_defaults_amplitude_when_neither_given() -> None:
     t = np.linspace(0.0, 1.0, 11)
-    e = Experiment(
-        name="e", file=Path("e.csv"), role="identify", frequency_hz=2.0, t=t, x=t, y=t
-    )
+    e = Experiment(name="e", file=Path("e.csv"), role="identify", frequency_hz=2.0, t=t, x=t, y=t)
     assert e.amplitude_m == 0.085 and e.gamma is None
     with pytest.raises(ValueError, match="not both"):
         Experiment(
@@ -247,9 +241,7 @@ def test_missing_manifest(tmp_path: Path) -> None:
 
 def test_no_experiment(tmp_path: Path) -> None:
     manifest = MANIFEST[: MANIFEST.index("[[experiment]]")]
-    with pytest.raises(
-        DataError, match=r"dataset\.toml key 'experiment'.*\[\[experiment\]\]"
-    ):
+    with pytest.raises(DataError, match=r"dataset\.toml key 'experiment'.*\[\[experiment\]\]"):
         load_dataset(write_set(tmp_path, manifest))
 
 
@@ -306,9 +298,7 @@ def test_bad_speed_column(tmp_path: Path) -> None:
     text = track_csv(extra=True)
     negative = edit_csv(text, 5, "0.060000,-0.009,0.0007,-0.1,0,0,0,0")
     root = write_set(tmp_path, csvs={"f1.00.csv": GOOD, "turn.csv": negative})
-    with pytest.raises(
-        DataError, match=r"^turn\.csv line 5: column 'speed' must be >= 0"
-    ):
+    with pytest.raises(DataError, match=r"^turn\.csv line 5: column 'speed' must be >= 0"):
         load_dataset(root)
     mm = text.replace(",0.150000,", ",150.000000,")
     write_set(tmp_path, csvs={"turn.csv": mm})

@@ -14,13 +14,18 @@ from werofi_cg.synth import Spec, make_dataset
 ROOT = Path(__file__).resolve().parents[1]
 TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
 # Straight runs at three headings and a turn, as the issue asks.
-RUNS = [Spec("f1.50", 1.5, heading=0.0), Spec("f2.25", 2.25, heading=2.1), Spec("f3.00", 3.0, heading=4.2),
-        Spec("turn", 2.0, b=0.47, heading=1.0)]
+RUNS = [
+    Spec("f1.50", 1.5, heading=0.0),
+    Spec("f2.25", 2.25, heading=2.1),
+    Spec("f3.00", 3.0, heading=4.2),
+    Spec("turn", 2.0, b=0.47, heading=1.0),
+]
 
 
 def data(tmp_path_factory, name: str, **effect: float):
-    return load_dataset(make_dataset(tmp_path_factory.mktemp(name) / "set", RUNS, TRUTH | effect, noise=0.001,
-                                     seed=5, duration=15.0))
+    return load_dataset(
+        make_dataset(tmp_path_factory.mktemp(name) / "set", RUNS, TRUTH | effect, noise=0.001, seed=5, duration=15.0)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +54,9 @@ def test_no_effect_nothing_is_sold(tmp_path_factory):
     assert record["error_percent"] < 1.05 * record["noise_floor_percent"]
 
 
-@pytest.mark.parametrize("effect", ["servo_delay", "pf_damping", "head_yaw_damping", "lateral_added_mass",
-                                    "fin_aoa_force"])
+@pytest.mark.parametrize(
+    "effect", ["servo_delay", "pf_damping", "head_yaw_damping", "lateral_added_mass", "fin_aoa_force"]
+)
 def test_each_library_effect_is_found_or_reported_invisible(tmp_path_factory, effect):
     # Each effect on at its typical (plausible) value. Where this data can reveal it, it is found
     # and confirmed; where it cannot (much of an effect hides behind a re-tuning of the eight
@@ -82,21 +88,57 @@ def test_each_library_effect_is_found_or_reported_invisible(tmp_path_factory, ef
 
 def test_cli_outputs_and_refusals(current, tmp_path):
     out = tmp_path / "diag"
-    done = subprocess.run([sys.executable, "-m", "werofi_cg.diagnose", str(current.root), "--out", str(out),
-                           "--quiet", "--top", "0"], cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "werofi_cg.diagnose", str(current.root), "--out", str(out), "--quiet", "--top", "0"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     record = json.loads((out / "diagnosis.json").read_text())
     assert set(record) >= {"ranking", "best", "unexplained", "noise_floor_percent"}
-    assert {r["effect"] for r in record["ranking"]} >= {"pf_damping", "water_current", "head_yaw_damping",
-                                                      "lateral_added_mass", "servo_delay", "fin_aoa_force"}
+    assert {r["effect"] for r in record["ranking"]} >= {
+        "pf_damping",
+        "water_current",
+        "head_yaw_damping",
+        "lateral_added_mass",
+        "servo_delay",
+        "fin_aoa_force",
+    }
     for row in record["ranking"]:
-        assert set(row) >= {"effect", "predicted_gain", "error_before_percent", "error_after_percent", "parameters",
-                            "ci95", "delta_aic", "distinguishable", "absorbed_by"}
+        assert set(row) >= {
+            "effect",
+            "predicted_gain",
+            "error_before_percent",
+            "error_after_percent",
+            "parameters",
+            "ci95",
+            "delta_aic",
+            "distinguishable",
+            "absorbed_by",
+        }
     html = (out / "diagnosis.html").read_text()
     assert "data:image/png;base64," in html and "http://" not in html
-    again = subprocess.run([sys.executable, "-m", "werofi_cg.diagnose", str(current.root), "--out", str(out),
-                            "--quiet"], cwd=ROOT, capture_output=True, text=True)
+    again = subprocess.run(
+        [sys.executable, "-m", "werofi_cg.diagnose", str(current.root), "--out", str(out), "--quiet"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert again.returncode == 2 and "pass --force" in again.stderr
-    bad = subprocess.run([sys.executable, "-m", "werofi_cg.diagnose", str(current.root), "--out", str(tmp_path / "x"),
-                          "--fit", str(tmp_path / "missing.json")], cwd=ROOT, capture_output=True, text=True)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "werofi_cg.diagnose",
+            str(current.root),
+            "--out",
+            str(tmp_path / "x"),
+            "--fit",
+            str(tmp_path / "missing.json"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert bad.returncode == 2 and "missing.json" in bad.stderr

@@ -10,8 +10,14 @@ MODERATE = {"c_s": 0.01, "u_cx": 0.05, "u_cy": -0.03, "c_r": 0.05, "c_my": 0.5, 
 
 
 def test_library_is_the_six_of_model_md(model):
-    assert set(model.effects) >= {"pf_damping", "water_current", "head_yaw_damping", "lateral_added_mass",
-                                  "servo_delay", "fin_aoa_force"}
+    assert set(model.effects) >= {
+        "pf_damping",
+        "water_current",
+        "head_yaw_damping",
+        "lateral_added_mass",
+        "servo_delay",
+        "fin_aoa_force",
+    }
     assert model.effects["water_current"] == ("u_cx", "u_cy")
     for names in model.effects.values():
         for name in names:

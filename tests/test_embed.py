@@ -16,10 +16,27 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_example_c_program_matches_python(model, tmp_path):
     exe = tmp_path / "swim10"
     gen = ROOT / "generated"
-    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Werror", f"-I{gen}", str(ROOT / "examples" / "swim10.c"),
-                    str(gen / "werofi.c"), str(gen / "werofi_sim.c"), "-lm", "-o", str(exe)], check=True)
-    lines = dict(line.split(" ", 1) for line in subprocess.run([str(exe)], capture_output=True, text=True,
-                                                               check=True).stdout.splitlines())
+    subprocess.run(
+        [
+            "gcc",
+            "-O2",
+            "-std=c99",
+            "-Wall",
+            "-Werror",
+            f"-I{gen}",
+            str(ROOT / "examples" / "swim10.c"),
+            str(gen / "werofi.c"),
+            str(gen / "werofi_sim.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    lines = dict(
+        line.split(" ", 1)
+        for line in subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.splitlines()
+    )
     final = np.array(lines["final_state"].split(), dtype=float)
     mean_speed = float(lines["mean_speed_last_second"])
 

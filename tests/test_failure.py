@@ -21,10 +21,21 @@ RATE = 50.0  # Hz, a camera
 SIGMA_POS = 0.001  # m of position noise
 
 
-
-def record(name: str, x: np.ndarray, y: np.ndarray, t: np.ndarray, f: float, *, x_sim: np.ndarray | None = None,
-           y_sim: np.ndarray | None = None, heading: float = 0.0, bias: float = 0.0, role: str = "identify",
-           extra: np.ndarray | None = None, seed: int = 0) -> dict:
+def record(
+    name: str,
+    x: np.ndarray,
+    y: np.ndarray,
+    t: np.ndarray,
+    f: float,
+    *,
+    x_sim: np.ndarray | None = None,
+    y_sim: np.ndarray | None = None,
+    heading: float = 0.0,
+    bias: float = 0.0,
+    role: str = "identify",
+    extra: np.ndarray | None = None,
+    seed: int = 0,
+) -> dict:
     """A record as a fit would give it: speeds of both tracks through the one estimator (DATA.md).
 
     The measured track is the simulated one (or ``x``, ``y``) plus white position noise, so the
@@ -41,16 +52,28 @@ def record(name: str, x: np.ndarray, y: np.ndarray, t: np.ndarray, f: float, *, 
     noise = SIGMA_POS * np.sqrt(np.asarray(d.multiply(d).sum(axis=1)).ravel())
     w = trapezoid_weights(t)
     vx, vy = np.gradient(x_sim, t), np.gradient(y_sim, t)
-    return {"name": name, "role": role, "frequency_hz": f, "amplitude_m": 0.085, "bias_rad": bias,
-            "heading0_rad": heading, "t": t, "v_meas": v_meas, "v_sim": v_sim, "x": xm, "y": ym,
-            "x_sim": x_sim, "y_sim": y_sim, "theta_sim": np.unwrap(np.arctan2(vy, vx)),
-            "error_percent": float(100 * np.sum(w * np.abs(v_meas - v_sim)) / np.sum(w * v_meas)),
-            "noise_floor_percent": float(100 * math.sqrt(2 / math.pi) * np.sum(w * noise) / np.sum(w * v_meas)),
-            "speed_noise": noise}
+    return {
+        "name": name,
+        "role": role,
+        "frequency_hz": f,
+        "amplitude_m": 0.085,
+        "bias_rad": bias,
+        "heading0_rad": heading,
+        "t": t,
+        "v_meas": v_meas,
+        "v_sim": v_sim,
+        "x": xm,
+        "y": ym,
+        "x_sim": x_sim,
+        "y_sim": y_sim,
+        "theta_sim": np.unwrap(np.arctan2(vy, vx)),
+        "error_percent": float(100 * np.sum(w * np.abs(v_meas - v_sim)) / np.sum(w * v_meas)),
+        "noise_floor_percent": float(100 * math.sqrt(2 / math.pi) * np.sum(w * noise) / np.sum(w * v_meas)),
+        "speed_noise": noise,
+    }
 
 
-def straight(name: str, f: float, heading: float = 0.0, duration: float = 20.0, speed: float = 0.25,
-             **kw) -> dict:
+def straight(name: str, f: float, heading: float = 0.0, duration: float = 20.0, speed: float = 0.25, **kw) -> dict:
     """A straight swim with the symmetric fish's speed ripple at 2 f (the same in both tracks)."""
     t = np.arange(0.0, duration, 1 / RATE)
     s = speed * t + 0.03 * speed / (4 * math.pi * f) * np.sin(4 * math.pi * f * t)
@@ -84,8 +107,7 @@ def test_noise_only_residual_reads_as_noise(noise_analysis: dict) -> None:
     assert all(w["p"] > 0.05 for w in a["whiteness"]["experiments"])
     assert not any(o["significant"] for o in a["harmonics"]["overall"])
     assert not any(o["significant"] for h in a["harmonics"]["experiments"] for o in h["orders"])
-    assert not any(a["trends"][k]["significant"] for k in ("frequency_hz", "amplitude_m", "bias_rad",
-                                                          "heading0_rad"))
+    assert not any(a["trends"][k]["significant"] for k in ("frequency_hz", "amplitude_m", "bias_rad", "heading0_rad"))
     assert not any(p.get("significant") for p in a["phase_average"])
     assert a["flags"] == []
     text = " ".join(a["verdict"])
@@ -132,8 +154,12 @@ def test_error_rising_with_heading_is_flagged_and_frequency_is_not() -> None:
         r = straight(f"run{k}", 1.0 + 0.25 * j, heading=float(h), duration=12.0, seed=100 + k)
         r["error_percent"] = r["noise_floor_percent"] + 1.0 + 0.6 * h + rng.normal(0, 0.05)
         recs.append(r)
-    a = analyse(recs, [], float(np.mean([r["error_percent"] for r in recs])),
-                float(np.mean([r["noise_floor_percent"] for r in recs])))
+    a = analyse(
+        recs,
+        [],
+        float(np.mean([r["error_percent"] for r in recs])),
+        float(np.mean([r["noise_floor_percent"] for r in recs])),
+    )
     tr = a["trends"]
     assert tr["heading0_rad"]["significant"] and tr["heading0_rad"]["slope"] == pytest.approx(0.6, abs=0.1)
     assert abs(tr["heading0_rad"]["t"]) > 4
@@ -150,8 +176,11 @@ def test_mean_residual_following_the_heading_cosine_reads_as_a_current() -> None
     recs = []
     for k, h in enumerate(np.linspace(-3.0, 3.0, 7)):
         n = int(12.0 * RATE)
-        recs.append(straight(f"h{k}", 2.0, heading=float(h), duration=12.0, seed=200 + k,
-                             extra=np.full(n, 0.02 * math.cos(h - 0.5))))
+        recs.append(
+            straight(
+                f"h{k}", 2.0, heading=float(h), duration=12.0, seed=200 + k, extra=np.full(n, 0.02 * math.cos(h - 0.5))
+            )
+        )
     a = analyse(recs, [], *overall(recs))
     hc = a["trends"]["heading_cosine"]
     assert hc["significant"]
@@ -251,6 +280,5 @@ def test_unknown_amplitude_is_left_out_of_its_trend(tmp_path: Path, noise_only: 
 
 
 def test_no_casadi_import() -> None:
-    code = ("import sys, werofi_cg.failure, werofi_cg.html_report; "
-            "assert 'casadi' not in sys.modules, 'casadi imported'")
+    code = "import sys, werofi_cg.failure, werofi_cg.html_report; assert 'casadi' not in sys.modules, 'casadi imported'"
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -14,22 +14,28 @@ from werofi_cg.synth import Spec, make_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
-RUNS = [Spec("f1.50", 1.5, heading=0.0), Spec("f2.25", 2.25, heading=1.2), Spec("f3.00", 3.0, heading=2.4),
-        Spec("turn", 2.0, b=0.47, role="validate")]
+RUNS = [
+    Spec("f1.50", 1.5, heading=0.0),
+    Spec("f2.25", 2.25, heading=1.2),
+    Spec("f3.00", 3.0, heading=2.4),
+    Spec("turn", 2.0, b=0.47, role="validate"),
+]
 
 
 @pytest.fixture(scope="module")
 def clean(tmp_path_factory):
-    return load_dataset(make_dataset(tmp_path_factory.mktemp("clean") / "set", RUNS, TRUTH, noise=0.0,
-                                     duration=10.0))
+    return load_dataset(make_dataset(tmp_path_factory.mktemp("clean") / "set", RUNS, TRUTH, noise=0.0, duration=10.0))
 
 
 @pytest.fixture(scope="module")
 def noisy(tmp_path_factory):
     # A 100 Hz camera and a turn among the identification runs: enough to pin down several parameters.
     runs = RUNS[:3] + [Spec("turn", 2.0, b=0.47, heading=0.5)]
-    return load_dataset(make_dataset(tmp_path_factory.mktemp("noisy") / "set", runs, TRUTH, noise=0.001,
-                                     seed=3, duration=20.0, rate=100.0))
+    return load_dataset(
+        make_dataset(
+            tmp_path_factory.mktemp("noisy") / "set", runs, TRUTH, noise=0.001, seed=3, duration=20.0, rate=100.0
+        )
+    )
 
 
 def test_noise_free_recovers_every_parameter_within_one_percent(clean):
@@ -76,8 +82,11 @@ def test_true_model_error_equals_noise_floor(noisy):
 def test_trust_region_and_ipopt_find_the_same_optimum(tmp_path):
     # Two independent solvers of Eq. 22: the trust-region Gauss-Newton (exact LP steps) and Ipopt
     # on the whole NLP (residual copy and slacks). Noisy data, so the optimum is not the truth.
-    ds = load_dataset(make_dataset(tmp_path / "set", [Spec("a", 1.5), Spec("b", 2.5, heading=1.0)], TRUTH,
-                                   noise=0.001, seed=4, duration=6.0))
+    ds = load_dataset(
+        make_dataset(
+            tmp_path / "set", [Spec("a", 1.5), Spec("b", 2.5, heading=1.0)], TRUTH, noise=0.001, seed=4, duration=6.0
+        )
+    )
     fix = {n: TRUTH[n] for n in ("c_f0", "c_f12", "c_d0", "K_s")}
     tr = Identification(fix=fix, verbose=False).fit(ds)
     ip = Identification(fix=fix, solver="ipopt", verbose=False).fit(ds)
@@ -89,8 +98,11 @@ def test_trust_region_and_ipopt_find_the_same_optimum(tmp_path):
 
 
 def test_a_fit_is_reproducible_to_the_last_bit(tmp_path):
-    ds = load_dataset(make_dataset(tmp_path / "set", [Spec("a", 2.0), Spec("b", 3.0, heading=2.0)], TRUTH,
-                                   noise=0.001, seed=8, duration=6.0))
+    ds = load_dataset(
+        make_dataset(
+            tmp_path / "set", [Spec("a", 2.0), Spec("b", 3.0, heading=2.0)], TRUTH, noise=0.001, seed=8, duration=6.0
+        )
+    )
     first = Identification(verbose=False).fit(ds)
     second = Identification(verbose=False).fit(ds)
     assert first.params_ == second.params_
@@ -102,8 +114,7 @@ def test_a_fit_is_reproducible_to_the_last_bit(tmp_path):
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "werofi_cg.identify", *args], cwd=ROOT, capture_output=True,
-                          text=True)
+    return subprocess.run([sys.executable, "-m", "werofi_cg.identify", *args], cwd=ROOT, capture_output=True, text=True)
 
 
 def test_cli_writes_fit_json_and_never_overwrites(clean, tmp_path):
@@ -111,8 +122,15 @@ def test_cli_writes_fit_json_and_never_overwrites(clean, tmp_path):
     done = run(str(clean.root), "--out", str(out), "--quiet")
     assert done.returncode == 0, done.stderr
     record = json.loads((out / "fit.json").read_text())
-    assert set(record) >= {"parameters", "ci95", "at_bound", "objective", "noise_floor_percent", "experiments",
-                           "correlation"}
+    assert set(record) >= {
+        "parameters",
+        "ci95",
+        "at_bound",
+        "objective",
+        "noise_floor_percent",
+        "experiments",
+        "correlation",
+    }
     assert {e["name"] for e in record["experiments"]} == {"f1.50", "f2.25", "f3.00", "turn"}
     assert (out / "errors.png").stat().st_size > 1000 and (out / "experiment_turn.png").exists()
     before = (out / "fit.json").read_bytes()
@@ -126,16 +144,19 @@ def valid_set(tmp_path_factory):
     return make_dataset(tmp_path_factory.mktemp("valid") / "set", [Spec("a", 2.0)], TRUTH, duration=3.0)
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["--free", "nope"], "--free nope: unknown parameter"),
-    (["--free", "nu1"], "only hydrodynamic and effect parameters"),
-    (["--start", "c_d0=50"], "outside its bounds"),
-    (["--bounds", "c_d0=5"], "expected NAME=LOWER:UPPER"),
-    (["--bounds", "c_d0=5:1"], "must be below upper"),
-    (["--fix", "c_m=-1"], "'c_m' must be >= 0"),
-    (["--objective", "l2"], "invalid choice"),
-    (["--multistart", "-1"], "--multistart must be >= 0"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--free", "nope"], "--free nope: unknown parameter"),
+        (["--free", "nu1"], "only hydrodynamic and effect parameters"),
+        (["--start", "c_d0=50"], "outside its bounds"),
+        (["--bounds", "c_d0=5"], "expected NAME=LOWER:UPPER"),
+        (["--bounds", "c_d0=5:1"], "must be below upper"),
+        (["--fix", "c_m=-1"], "'c_m' must be >= 0"),
+        (["--objective", "l2"], "invalid choice"),
+        (["--multistart", "-1"], "--multistart must be >= 0"),
+    ],
+)
 def test_bad_options_are_refused(valid_set, tmp_path, args, message):
     out = tmp_path / "o"
     done = run(str(valid_set), "--out", str(out), "--quiet", *args)

@@ -61,13 +61,16 @@ def test_bias_zero_swims_straight():
     assert turn.turning_radius == pytest.approx(turn.U / abs(yaw_rate), rel=0.02)
 
 
-@pytest.mark.parametrize(("frequency", "amplitude", "bias", "expected", "duration"), [
-    (1.0, 0.085, 0.0, 0.07639, 240.0),
-    (2.0, 0.085, 0.0, 0.15341, 60.0),
-    (3.0, 0.085, 0.0, 0.23252, 60.0),
-    (5.0, 0.090, 0.0, 0.44133, 40.0),
-    (2.0, 0.085, 0.47, 0.14825, 60.0),
-])
+@pytest.mark.parametrize(
+    ("frequency", "amplitude", "bias", "expected", "duration"),
+    [
+        (1.0, 0.085, 0.0, 0.07639, 240.0),
+        (2.0, 0.085, 0.0, 0.15341, 60.0),
+        (3.0, 0.085, 0.0, 0.23252, 60.0),
+        (5.0, 0.090, 0.0, 0.44133, 40.0),
+        (2.0, 0.085, 0.47, 0.14825, 60.0),
+    ],
+)
 def test_reference_steady_speeds(frequency, amplitude, bias, expected, duration):
     # MODEL.md Sec. 8: an independent implementation (Kane's method, adaptive integration).
     swim = simulate(frequency=frequency, amplitude=amplitude, bias=bias, duration=duration)

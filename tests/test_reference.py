@@ -15,12 +15,25 @@ def random_params(rng: np.random.Generator, model) -> dict[str, float]:
     p = dict(ref.DEFAULTS)
     for name in ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s"):
         p[name] = rng.uniform(0.05, 3.0)
-    p.update(c_s=rng.uniform(0.001, 0.05), u_cx=rng.uniform(-0.2, 0.2), u_cy=rng.uniform(-0.2, 0.2),
-             c_r=rng.uniform(0.01, 0.5), c_my=rng.uniform(0.1, 2.0), d=rng.uniform(0.01, 0.1),
-             c_n=rng.uniform(0.5, 6.0), nu1=rng.uniform(1, 4), nu2=rng.uniform(1, 4),
-             gamma1=rng.uniform(0.3, 0.8), gamma2=rng.uniform(0.3, 0.8), b1=rng.uniform(-0.4, 0.4),
-             b2=rng.uniform(-0.4, 0.4), k1=rng.uniform(0.5, 0.8), k2=rng.uniform(0.5, 0.8),
-             marker_x=rng.uniform(0, 0.2), marker_y=rng.uniform(-0.02, 0.02))
+    p.update(
+        c_s=rng.uniform(0.001, 0.05),
+        u_cx=rng.uniform(-0.2, 0.2),
+        u_cy=rng.uniform(-0.2, 0.2),
+        c_r=rng.uniform(0.01, 0.5),
+        c_my=rng.uniform(0.1, 2.0),
+        d=rng.uniform(0.01, 0.1),
+        c_n=rng.uniform(0.5, 6.0),
+        nu1=rng.uniform(1, 4),
+        nu2=rng.uniform(1, 4),
+        gamma1=rng.uniform(0.3, 0.8),
+        gamma2=rng.uniform(0.3, 0.8),
+        b1=rng.uniform(-0.4, 0.4),
+        b2=rng.uniform(-0.4, 0.4),
+        k1=rng.uniform(0.5, 0.8),
+        k2=rng.uniform(0.5, 0.8),
+        marker_x=rng.uniform(0, 0.2),
+        marker_y=rng.uniform(-0.02, 0.02),
+    )
     return p
 
 

@@ -11,8 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "werofi_cg.simulate", *args], cwd=ROOT, capture_output=True,
-                          text=True)
+    return subprocess.run([sys.executable, "-m", "werofi_cg.simulate", *args], cwd=ROOT, capture_output=True, text=True)
 
 
 def test_writes_track_and_prints_measures(tmp_path):
@@ -35,18 +34,21 @@ def test_set_changes_the_model(tmp_path):
     assert base.stdout != heavy.stdout
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["--set", "nope=1"], "unknown parameter 'nope'"),
-    (["--set", "c_d0"], "expected NAME=VALUE"),
-    (["--set", "c_d0=abc"], "VALUE must be a number"),
-    (["--set", "c_m=-0.5"], "'c_m' must be >= 0"),
-    (["--duration", "-1"], "duration must be a positive number"),
-    (["--step", "0"], "step must be a positive number"),
-    (["--rate", "-5"], "rate must be a positive number"),
-    (["--frequency", "0"], "frequency must be a positive number"),
-    (["--step", "0.05", "--duration", "5"], "too coarse"),
-    (["--duration", "abc"], "invalid float value"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--set", "nope=1"], "unknown parameter 'nope'"),
+        (["--set", "c_d0"], "expected NAME=VALUE"),
+        (["--set", "c_d0=abc"], "VALUE must be a number"),
+        (["--set", "c_m=-0.5"], "'c_m' must be >= 0"),
+        (["--duration", "-1"], "duration must be a positive number"),
+        (["--step", "0"], "step must be a positive number"),
+        (["--rate", "-5"], "rate must be a positive number"),
+        (["--frequency", "0"], "frequency must be a positive number"),
+        (["--step", "0.05", "--duration", "5"], "too coarse"),
+        (["--duration", "abc"], "invalid float value"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2(tmp_path, args, message):
     out = tmp_path / "out.csv"
     done = run(*args, "--out", str(out))

@@ -70,8 +70,16 @@ def test_noise_free_track_is_the_simulation(tmp_path, model):
     out = make(tmp_path / "set", params=HIDDEN, noise=0.0, speed_column=True, reels=True)
     ds = load_dataset(out)
     for spec, exp in zip(RUNS, ds.experiments, strict=True):
-        swim = simulate(frequency=spec.f, amplitude=spec.a, bias=spec.b, duration=spec.duration or 3.0,
-                        rate=50.0, step=1 / 300, heading0=spec.heading, **HIDDEN)
+        swim = simulate(
+            frequency=spec.f,
+            amplitude=spec.a,
+            bias=spec.b,
+            duration=spec.duration or 3.0,
+            rate=50.0,
+            step=1 / 300,
+            heading0=spec.heading,
+            **HIDDEN,
+        )
         header, _ = read_csv(exp.file)
         assert header == ["t", "x", "y", "speed", "A1", "A2"]
         tol = 5e-7 + 1e-12  # half the written 1e-6 resolution
@@ -143,8 +151,12 @@ def test_cpg_and_marker_overrides_go_into_the_manifest(tmp_path):
 
 def test_cli_writes_the_paper_preset(tmp_path, capsys):
     out = tmp_path / "paper"
-    done = subprocess.run([sys.executable, "-m", "werofi_cg.synth", "--out", str(out), "--duration", "3",
-                           "--noise", "0"], cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "werofi_cg.synth", "--out", str(out), "--duration", "3", "--noise", "0"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     assert "11 experiments (9 identify, 2 validate)" in done.stdout
     ds = load_dataset(out)
@@ -166,28 +178,31 @@ def test_preset_matches_the_brief():
     assert parse_spec("f=2.5,heading=1") == Spec("f2.50", 2.5, heading=1.0)
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["--experiment", "name=x,f=2,colour=red"], "unknown key 'colour'"),
-    (["--experiment", "name=x,a=0.05"], "missing f"),
-    (["--experiment", "name=x,f=fast"], "f must be a number"),
-    (["--experiment", "name=x,f=2,role=train"], "role must be 'identify' or 'validate'"),
-    (["--experiment", "name=x,f=2", "--experiment", "name=x,f=3"], "duplicate experiment name 'x'"),
-    (["--experiment", "name=x,f=2,f=3"], "given twice"),
-    (["--experiment", "name=x,f=2,"], "expected key=value"),
-    (["--experiment", "name=../x,f=2"], "experiment name '../x'"),
-    (["--experiment", "name=x,f=-2"], "f must be a positive number"),
-    (["--experiment", "name=x,f=2,a=8.5"], "longer than the tail"),
-    (["--experiment", "name=x,f=0.5,duration=3"], "tail beats"),
-    (["--set", "nope=1"], "unknown parameter 'nope'"),
-    (["--set", "c_m=-1"], "'c_m' must be >= 0"),
-    (["--set", "nu1=3"], "set per experiment"),
-    (["--noise", "-0.001"], "noise must be >= 0"),
-    (["--seed", "-1"], "seed must be a non-negative integer"),
-    (["--rate", "0"], "rate must be a positive number"),
-    (["--preset", "pool"], "invalid choice"),
-    (["--name", " "], "name must be a non-empty string"),
-    (["--step", "0.05"], "too coarse"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--experiment", "name=x,f=2,colour=red"], "unknown key 'colour'"),
+        (["--experiment", "name=x,a=0.05"], "missing f"),
+        (["--experiment", "name=x,f=fast"], "f must be a number"),
+        (["--experiment", "name=x,f=2,role=train"], "role must be 'identify' or 'validate'"),
+        (["--experiment", "name=x,f=2", "--experiment", "name=x,f=3"], "duplicate experiment name 'x'"),
+        (["--experiment", "name=x,f=2,f=3"], "given twice"),
+        (["--experiment", "name=x,f=2,"], "expected key=value"),
+        (["--experiment", "name=../x,f=2"], "experiment name '../x'"),
+        (["--experiment", "name=x,f=-2"], "f must be a positive number"),
+        (["--experiment", "name=x,f=2,a=8.5"], "longer than the tail"),
+        (["--experiment", "name=x,f=0.5,duration=3"], "tail beats"),
+        (["--set", "nope=1"], "unknown parameter 'nope'"),
+        (["--set", "c_m=-1"], "'c_m' must be >= 0"),
+        (["--set", "nu1=3"], "set per experiment"),
+        (["--noise", "-0.001"], "noise must be >= 0"),
+        (["--seed", "-1"], "seed must be a non-negative integer"),
+        (["--rate", "0"], "rate must be a positive number"),
+        (["--preset", "pool"], "invalid choice"),
+        (["--name", " "], "name must be a non-empty string"),
+        (["--step", "0.05"], "too coarse"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, args, message):
     out = tmp_path / "set"
     code = cli(["--out", str(out), "--duration", "3", *args])
@@ -237,8 +252,16 @@ def test_bundled_demo_is_the_model_plus_the_seeded_noise(model):
         noise = rng.normal(0.0, truth["noise_m"], size=(e["samples"], 2))
         if e["name"] == "turn":
             break
-    swim = simulate(frequency=e["f"], amplitude=e["a"], bias=e["b"], duration=e["duration"],
-                    rate=truth["rate_hz"], step=truth["step_s"], heading0=e["heading"], **truth["set"])
+    swim = simulate(
+        frequency=e["f"],
+        amplitude=e["a"],
+        bias=e["b"],
+        duration=e["duration"],
+        rate=truth["rate_hz"],
+        step=truth["step_s"],
+        heading0=e["heading"],
+        **truth["set"],
+    )
     _, data = read_csv(DEMO / e["file"])
     np.testing.assert_allclose(data[:, 1], np.round(swim.x + noise[:, 0], 6), rtol=0, atol=1e-9)
     np.testing.assert_allclose(data[:, 2], np.round(swim.y + noise[:, 1], 6), rtol=0, atol=1e-9)

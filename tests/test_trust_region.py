@@ -12,8 +12,13 @@ def primal_l1(jac, r, c, lo, hi):
     """The L1 model as the plain primal LP: min c^T s, -s <= r + J d <= s."""
     n, m = jac.shape[1], r.size
     a = np.block([[jac, -np.eye(m)], [-jac, -np.eye(m)]])
-    res = linprog(np.concatenate([np.zeros(n), c]), A_ub=a, b_ub=np.concatenate([-r, r]),
-                  bounds=list(zip(lo, hi)) + [(0, None)] * m, method="highs")
+    res = linprog(
+        np.concatenate([np.zeros(n), c]),
+        A_ub=a,
+        b_ub=np.concatenate([-r, r]),
+        bounds=list(zip(lo, hi)) + [(0, None)] * m,
+        method="highs",
+    )
     return res.fun
 
 
@@ -56,6 +61,7 @@ def problem(y, t):
         a, b = theta
         e = np.exp(-b * t)
         return np.column_stack([-e, a * t * e]), residuals(theta)
+
     return residuals, jacobian
 
 
@@ -67,8 +73,9 @@ def test_recovers_a_nonlinear_model_from_far_away(kind):
     y[::17] += 0.5  # outliers: L1 ignores them, least squares must not be fooled into failing to converge
     residuals, jacobian = problem(y if kind == "l1" else decay(t, truth), t)
     c = np.full(t.size, 1 / t.size)
-    res = minimize(kind, residuals, jacobian, np.array([0.3, 3.0]), np.array([0.0, 0.0]),
-                   np.array([10.0, 10.0]), c, tol=1e-12)
+    res = minimize(
+        kind, residuals, jacobian, np.array([0.3, 3.0]), np.array([0.0, 0.0]), np.array([10.0, 10.0]), c, tol=1e-12
+    )
     assert res.success, res.status
     assert res.theta == pytest.approx(truth, rel=1e-6)
     assert res.jacobians < 30
@@ -105,6 +112,7 @@ def test_a_simulation_that_blows_up_is_a_rejected_step():
             blown.append(theta)
             return np.full(t.size, np.nan)
         return residuals(theta)
+
     res = minimize("lsq", fragile, jacobian, start, lb, ub, c, tol=1e-12)
     assert blown
     assert res.success and res.theta == pytest.approx([1.0, 1.0], rel=1e-6)

@@ -26,14 +26,35 @@ def run(env, *args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def tether(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("walk")
-    env = os.environ | {"WEROFI_EXTRA_EFFECTS": str(ROOT / "examples" / "effects"),
-                        "WEROFI_GENERATED": str(tmp / "gen"), "WEROFI_BUILD": str(tmp / "build")}
+    env = os.environ | {
+        "WEROFI_EXTRA_EFFECTS": str(ROOT / "examples" / "effects"),
+        "WEROFI_GENERATED": str(tmp / "gen"),
+        "WEROFI_BUILD": str(tmp / "build"),
+    }
     run(env, "codegen", "--out", str(tmp / "gen"))
     run(env, "werofi_cg.build")
     data = tmp / "data"
-    run(env, "werofi_cg.synth", "--out", str(data), "--experiment", "f=1,duration=12",
-        "--experiment", "f=2,heading=2,duration=12", "--experiment", "f=3,heading=4,duration=12",
-        "--set", "c_t=0.4", *TRUTH, "--seed", "2", "--rate", "100", "--noise", "0.0005")
+    run(
+        env,
+        "werofi_cg.synth",
+        "--out",
+        str(data),
+        "--experiment",
+        "f=1,duration=12",
+        "--experiment",
+        "f=2,heading=2,duration=12",
+        "--experiment",
+        "f=3,heading=4,duration=12",
+        "--set",
+        "c_t=0.4",
+        *TRUTH,
+        "--seed",
+        "2",
+        "--rate",
+        "100",
+        "--noise",
+        "0.0005",
+    )
     return env, tmp, data
 
 

@@ -21,8 +21,11 @@ from codegen.effects.base import Effect
 
 def library() -> tuple[Effect, ...]:
     """All effects found in this package, ordered by module name."""
-    modules = {info.name: lambda n=info.name: importlib.import_module(f"{__name__}.{n}")
-               for info in pkgutil.iter_modules(__path__) if info.name != "base" and not info.name.startswith("_")}
+    modules = {
+        info.name: lambda n=info.name: importlib.import_module(f"{__name__}.{n}")
+        for info in pkgutil.iter_modules(__path__)
+        if info.name != "base" and not info.name.startswith("_")
+    }
     for folder in filter(None, os.environ.get("WEROFI_EXTRA_EFFECTS", "").split(os.pathsep)):
         for path in sorted(Path(folder).glob("*.py")):
             if path.stem in modules:

@@ -90,7 +90,8 @@ class Effect(abc.ABC):
         """The symbolic terms this effect adds to the model."""
 
 
-def effect_param(name: str, unit: str, upper: float, description: str, typical: float,
-                 lower: float = 0.0, minimum: float = 0.0) -> Param:
+def effect_param(
+    name: str, unit: str, upper: float, description: str, typical: float, lower: float = 0.0, minimum: float = 0.0
+) -> Param:
     """An effect parameter: default 0 (off), identification start 0, ``typical`` a plausible value."""
     return Param(name, unit, 0.0, description, "effect", lower, upper, 0.0, minimum, typical)

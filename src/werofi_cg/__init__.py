@@ -11,8 +11,12 @@ True
 
 from werofi_cg.errors import SimulationError, UsageError
 
-_LAZY = {"simulate": "werofi_cg.swim", "Swim": "werofi_cg.swim", "steady_speed": "werofi_cg.swim",
-         "compiled": "werofi_cg.model"}
+_LAZY = {
+    "simulate": "werofi_cg.swim",
+    "Swim": "werofi_cg.swim",
+    "steady_speed": "werofi_cg.swim",
+    "compiled": "werofi_cg.model",
+}
 
 __all__ = ["SimulationError", "Swim", "UsageError", "compiled", "simulate", "steady_speed"]
 

@@ -147,9 +147,7 @@ class Experiment:
 
     def __post_init__(self) -> None:
         if self.amplitude_m is not None and self.gamma is not None:
-            raise ValueError(
-                f"experiment {self.name!r}: give amplitude_m or gamma, not both"
-            )
+            raise ValueError(f"experiment {self.name!r}: give amplitude_m or gamma, not both")
         if self.amplitude_m is None and self.gamma is None:
             object.__setattr__(self, "amplitude_m", DEFAULT_AMPLITUDE_M)
         # A frozen record should not hide mutable arrays: keep private read-only copies.
@@ -218,9 +216,7 @@ def _positive(value: Any, fail: _Fail) -> float:
 def _amplitude(value: Any, fail: _Fail) -> float:
     number = _positive(value, fail)
     if number > MAX_AMPLITUDE_M:
-        raise fail(
-            f"{value!r} m is longer than the tail; looks like centimetres; expected metres"
-        )
+        raise fail(f"{value!r} m is longer than the tail; looks like centimetres; expected metres")
     return number
 
 
@@ -264,9 +260,7 @@ _PARSERS: dict[str, Callable[[Any, _Fail], Any]] = {
 }
 
 
-def _parse_table(
-    table: Any, allowed: tuple[str, ...], manifest: str, label: str
-) -> dict[str, Any]:
+def _parse_table(table: Any, allowed: tuple[str, ...], manifest: str, label: str) -> dict[str, Any]:
     """Check one TOML table's keys and value types; ``label`` prefixes the key."""
 
     def failer(key: str) -> _Fail:
@@ -278,9 +272,7 @@ def _parse_table(
             raise failer(key)(f"unknown key; allowed keys: {', '.join(allowed)}")
     parsed = {key: _PARSERS[key](value, failer(key)) for key, value in table.items()}
     if "amplitude_m" in parsed and "gamma" in parsed:
-        raise failer("gamma")(
-            "both 'amplitude_m' and 'gamma' given; expected one of them"
-        )
+        raise failer("gamma")("both 'amplitude_m' and 'gamma' given; expected one of them")
     return parsed
 
 
@@ -289,8 +281,7 @@ def _read_manifest(manifest: Path, shown: str) -> dict[str, Any]:
         raise DataError(
             shown,
             "",
-            f"manifest not found; expected a folder holding {MANIFEST} "
-            f"or the path of a {MANIFEST} file",
+            f"manifest not found; expected a folder holding {MANIFEST} or the path of a {MANIFEST} file",
         )
     try:
         with manifest.open("rb") as fh:
@@ -298,9 +289,7 @@ def _read_manifest(manifest: Path, shown: str) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as exc:
         # Python 3.11's TOMLDecodeError has no lineno; the position is in its text.
         found = re.search(r"line (\d+)", str(exc))
-        raise DataError(
-            shown, f"line {found[1]}" if found else "", f"expected valid TOML ({exc})"
-        ) from None
+        raise DataError(shown, f"line {found[1]}" if found else "", f"expected valid TOML ({exc})") from None
     except UnicodeDecodeError:
         raise DataError(shown, "", "expected a UTF-8 text file") from None
 
@@ -349,11 +338,7 @@ def load_dataset(path: str | Path, require_identify: bool = True) -> Dataset:
         )
     defaults = _parse_table(raw_defaults, DEFAULT_KEYS, manifest, "[defaults]")
     tables = doc.get("experiment")
-    if (
-        not isinstance(tables, list)
-        or not tables
-        or not all(isinstance(e, dict) for e in tables)
-    ):
+    if not isinstance(tables, list) or not tables or not all(isinstance(e, dict) for e in tables):
         found = "none" if tables is None else _describe(tables)
         raise DataError(
             manifest,
@@ -384,8 +369,7 @@ def load_dataset(path: str | Path, require_identify: bool = True) -> Dataset:
         raise DataError(
             manifest,
             "key 'role'",
-            'no experiment has role = "identify"; expected at least one '
-            "to identify the parameters from",
+            'no experiment has role = "identify"; expected at least one to identify the parameters from',
         )
     return dataset
 
@@ -411,17 +395,14 @@ def _build_experiment(
     for key, expected in _REQUIRED_KEYS.items():
         if key not in merged:
             hint = "" if key in ("name", "file") else " (nor in [defaults])"
-            raise DataError(
-                manifest, f"{label} key {key!r}", f"missing{hint}; expected {expected}"
-            )
+            raise DataError(manifest, f"{label} key {key!r}", f"missing{hint}; expected {expected}")
 
     csv_path = root / merged["file"]
     if not csv_path.is_file():
         raise DataError(
             manifest,
             f"{label} key 'file'",
-            f"{merged['file']!r} not found; expected a CSV file "
-            "relative to the manifest folder",
+            f"{merged['file']!r} not found; expected a CSV file relative to the manifest folder",
         )
     columns = _read_csv(csv_path, merged["file"], merged["frequency_hz"])
     return Experiment(
@@ -461,8 +442,7 @@ def _read_csv(path: Path, shown: str, frequency_hz: float) -> dict[str, np.ndarr
         raise DataError(
             shown,
             head_fail,
-            "no header; expected a first line naming the "
-            f"columns (required {','.join(REQUIRED_COLUMNS)}), got numbers",
+            f"no header; expected a first line naming the columns (required {','.join(REQUIRED_COLUMNS)}), got numbers",
         )
     for name in names:
         if name not in allowed:
@@ -478,8 +458,7 @@ def _read_csv(path: Path, shown: str, frequency_hz: float) -> dict[str, np.ndarr
             raise DataError(
                 shown,
                 head_fail,
-                f"missing column {name!r}; required columns: "
-                f"{','.join(REQUIRED_COLUMNS)}",
+                f"missing column {name!r}; required columns: {','.join(REQUIRED_COLUMNS)}",
             )
 
     rows: list[list[float]] = []
@@ -492,27 +471,17 @@ def _read_csv(path: Path, shown: str, frequency_hz: float) -> dict[str, np.ndarr
             raise DataError(
                 shown,
                 where,
-                f"expected {len(names)} comma-separated fields "
-                f"({','.join(names)}), got {len(fields)}",
+                f"expected {len(names)} comma-separated fields ({','.join(names)}), got {len(fields)}",
             )
-        values = [
-            _field(s, col, shown, where) for s, col in zip(fields, names, strict=True)
-        ]
+        values = [_field(s, col, shown, where) for s, col in zip(fields, names, strict=True)]
         if rows and values[it] <= rows[-1][it]:
-            found = (
-                f"duplicate time {prev_t}"
-                if values[it] == rows[-1][it]
-                else f"{fields[it]} after {prev_t}"
-            )
-            raise DataError(
-                shown, where, f"column 't' must be strictly increasing ({found})"
-            )
+            found = f"duplicate time {prev_t}" if values[it] == rows[-1][it] else f"{fields[it]} after {prev_t}"
+            raise DataError(shown, where, f"column 't' must be strictly increasing ({found})")
         if "speed" in names and values[names.index("speed")] < 0:
             raise DataError(
                 shown,
                 where,
-                "column 'speed' must be >= 0 (a resultant speed), "
-                f"got {fields[names.index('speed')]}",
+                f"column 'speed' must be >= 0 (a resultant speed), got {fields[names.index('speed')]}",
             )
         prev_t = fields[it]
         rows.append(values)
@@ -538,19 +507,13 @@ def _field(s: str, column: str, shown: str, where: str) -> float:
     try:
         value = float(s)
     except ValueError:
-        raise DataError(
-            shown, where, f"column {column!r} must be a number, got {s!r}"
-        ) from None
+        raise DataError(shown, where, f"column {column!r} must be a number, got {s!r}") from None
     if not math.isfinite(value):
-        raise DataError(
-            shown, where, f"column {column!r} must be a finite number, got {s!r}"
-        )
+        raise DataError(shown, where, f"column {column!r} must be a finite number, got {s!r}")
     return value
 
 
-def _check_track(
-    c: dict[str, np.ndarray], shown: str, span: str, frequency_hz: float
-) -> None:
+def _check_track(c: dict[str, np.ndarray], shown: str, span: str, frequency_hz: float) -> None:
     """Plausibility checks on a whole track (units, length)."""
     t, x, y = c["t"], c["x"], c["y"]
     beats = (t[-1] - t[0]) * frequency_hz
@@ -567,16 +530,14 @@ def _check_track(
             raise DataError(
                 shown,
                 span,
-                f"column {name!r} spans {spread:g}, which looks like "
-                "millimetres; expected metres",
+                f"column {name!r} spans {spread:g}, which looks like millimetres; expected metres",
             )
     step_speed = float(np.median(np.hypot(np.diff(x), np.diff(y)) / np.diff(t)))
     if step_speed > MAX_MEDIAN_SPEED:
         raise DataError(
             shown,
             span,
-            f"columns 'x','y' move a median {step_speed:g} per second, "
-            "which looks like millimetres; expected metres",
+            f"columns 'x','y' move a median {step_speed:g} per second, which looks like millimetres; expected metres",
         )
     if "speed" in c:
         median = float(np.median(c["speed"]))
@@ -584,8 +545,8 @@ def _check_track(
             raise DataError(
                 shown,
                 span,
-                f"column 'speed' has median {median:g}, "
-                "which looks like millimetres per second; expected m/s",
+                f"column 'speed' has median {median:g}, which looks like millimetres per second; expected m/s",
             )
+
 
 __all__ = ["DataError", "Dataset", "Experiment", "estimate_speed", "load_dataset"]

@@ -43,8 +43,10 @@ def plot_turn(path: Path) -> str:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return (f"paper's turn with Table III: U = {swim.U:.4f} m/s (paper: 0.2905 m/s simulated, 0.2916 measured), "
-            f"turning radius {swim.turning_radius:.2f} m -> {path}")
+    return (
+        f"paper's turn with Table III: U = {swim.U:.4f} m/s (paper: 0.2905 m/s simulated, 0.2916 measured), "
+        f"turning radius {swim.turning_radius:.2f} m -> {path}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

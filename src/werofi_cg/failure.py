@@ -85,23 +85,34 @@ WHITENESS_TARGET_S = 0.1  # s: about 10 Hz, unless the speed estimator's window 
 LJUNG_BOX_LAGS = 10
 TURN_AGREE_PERCENT = 5.0
 BIAS_EPS = 1e-9  # rad: below this a run counts as straight
-VARIABLES = {"frequency_hz": ("frequency", "Hz"), "amplitude_m": ("amplitude", "m"),
-             "bias_rad": ("bias", "rad"), "heading0_rad": ("heading", "rad")}
-HINTS = {"frequency_hz": "an effect that depends on the beat frequency",
-         "amplitude_m": "an effect that depends on the tail amplitude",
-         "bias_rad": "an effect that depends on the turn bias and its sign",
-         "heading0_rad": "a heading-dependent effect such as a water current"}
+VARIABLES = {
+    "frequency_hz": ("frequency", "Hz"),
+    "amplitude_m": ("amplitude", "m"),
+    "bias_rad": ("bias", "rad"),
+    "heading0_rad": ("heading", "rad"),
+}
+HINTS = {
+    "frequency_hz": "an effect that depends on the beat frequency",
+    "amplitude_m": "an effect that depends on the tail amplitude",
+    "bias_rad": "an effect that depends on the turn bias and its sign",
+    "heading0_rad": "a heading-dependent effect such as a water current",
+}
 ARRAYS = ("t", "v_meas", "v_sim", "x", "y", "x_sim", "y_sim", "theta_sim", "speed_noise")
 OPTIONAL_SCALARS = ("amplitude_m",)
 SCALARS = ("frequency_hz", "amplitude_m", "bias_rad", "heading0_rad", "error_percent", "noise_floor_percent")
-WHITENESS_TEXT = ("Ljung-Box test of: the residual after start-up, sampled about one speed-estimator window apart "
-                  "(0.3 s, so that the estimator's own smoothing of the noise does not correlate neighbours), is "
-                  "uncorrelated at lags 1..h. White (p > 0.05): no structure in time that the test can see; a "
-                  "constant offset is not detected by it.")
-HARMONIC_ODD = ("Odd harmonics of the speed (f, 3f, 5f) mean a left-right asymmetry: a symmetric fish's speed "
-                "oscillates at even harmonics (2f, 4f, 6f) only.")
-HARMONIC_EVEN = ("A residual at an even harmonic means the simulated speed ripple differs from the measured one in "
-                 "size or phase.")
+WHITENESS_TEXT = (
+    "Ljung-Box test of: the residual after start-up, sampled about one speed-estimator window apart "
+    "(0.3 s, so that the estimator's own smoothing of the noise does not correlate neighbours), is "
+    "uncorrelated at lags 1..h. White (p > 0.05): no structure in time that the test can see; a "
+    "constant offset is not detected by it."
+)
+HARMONIC_ODD = (
+    "Odd harmonics of the speed (f, 3f, 5f) mean a left-right asymmetry: a symmetric fish's speed "
+    "oscillates at even harmonics (2f, 4f, 6f) only."
+)
+HARMONIC_EVEN = (
+    "A residual at an even harmonic means the simulated speed ripple differs from the measured one in size or phase."
+)
 HARMONIC_NOTE = f"{HARMONIC_ODD} {HARMONIC_EVEN}"
 
 Record = dict[str, Any]
@@ -211,8 +222,16 @@ def linear_trend(x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
     known = np.isfinite(x) & np.isfinite(y)  # an unknown setting (amplitude under gamma) is left out
     x, y = x[known], y[known]
     n = x.size
-    out: dict[str, Any] = {"n": n, "varied": bool(np.unique(np.round(x, 12)).size >= 2), "slope": None,
-                           "intercept": None, "se": None, "t": None, "p": None, "significant": False}
+    out: dict[str, Any] = {
+        "n": n,
+        "varied": bool(np.unique(np.round(x, 12)).size >= 2),
+        "slope": None,
+        "intercept": None,
+        "se": None,
+        "t": None,
+        "p": None,
+        "significant": False,
+    }
     if not out["varied"]:
         return out
     xm = x - x.mean()
@@ -246,8 +265,15 @@ def heading_cosine(heading: np.ndarray, mean_residual: np.ndarray) -> dict[str, 
         [rad] (the heading where the residual is largest), F, p, significant (p < TREND_P).
     """
     h, r = np.asarray(heading, float), np.asarray(mean_residual, float)
-    out: dict[str, Any] = {"n": h.size, "tested": False, "amplitude": None, "direction": None, "F": None,
-                           "p": None, "significant": False}
+    out: dict[str, Any] = {
+        "n": h.size,
+        "tested": False,
+        "amplitude": None,
+        "direction": None,
+        "F": None,
+        "p": None,
+        "significant": False,
+    }
     if h.size < 4:
         return out
     design = np.column_stack([np.ones_like(h), np.cos(h), np.sin(h)])
@@ -258,8 +284,9 @@ def heading_cosine(heading: np.ndarray, mean_residual: np.ndarray) -> dict[str, 
     rss1 = float(np.sum((r - design @ beta) ** 2))
     rss0 = float(np.sum((r - r.mean()) ** 2))
     dof = h.size - 3
-    out.update(tested=True, amplitude=float(math.hypot(beta[1], beta[2])),
-               direction=float(math.atan2(beta[2], beta[1])))
+    out.update(
+        tested=True, amplitude=float(math.hypot(beta[1], beta[2])), direction=float(math.atan2(beta[2], beta[1]))
+    )
     if rss1 <= 1e-30 * max(rss0, 1e-300):
         out.update(F=None, p=0.0 if rss0 > 0 else 1.0)
     else:
@@ -309,8 +336,13 @@ def phase_average(t: np.ndarray, r: np.ndarray, f: float, bins: int = PHASE_BINS
     mean = np.where(n_b > 0, m.sum(axis=0) / np.maximum(n_b, 1), np.nan)
     var = np.where(ok, ((m - mean) ** 2 * have).sum(axis=0) / np.maximum(n_b - 1, 1), np.nan)
     se = np.sqrt(var / np.maximum(n_b, 1))
-    out: dict[str, Any] = {"phase": (np.arange(bins) + 0.5) / bins, "mean": mean, "se": np.where(ok, se, np.nan),
-                           "cycles": cycles, "bins_used": int(ok.sum())}
+    out: dict[str, Any] = {
+        "phase": (np.arange(bins) + 0.5) / bins,
+        "mean": mean,
+        "se": np.where(ok, se, np.nan),
+        "cycles": cycles,
+        "bins_used": int(ok.sum()),
+    }
     if ok.sum() < 3:
         out["skipped"] = "fewer than 3 phase bins hold samples from two or more cycles"
         return out
@@ -324,8 +356,14 @@ def phase_average(t: np.ndarray, r: np.ndarray, f: float, bins: int = PHASE_BINS
     s_obs, s_null = float(rms_of(mean)), rms_of(flipped)
     noise = float(np.sqrt(np.mean(s_null**2)))
     p = float((1 + np.sum(s_null >= s_obs)) / (1 + PHASE_FLIPS))
-    out.update(amplitude=float((mean[ok].max() - mean[ok].min()) / 2), rms=s_obs, noise=noise,
-               ratio=s_obs / noise if noise > 0 else None, p=p, significant=bool(p < PHASE_P))
+    out.update(
+        amplitude=float((mean[ok].max() - mean[ok].min()) / 2),
+        rms=s_obs,
+        noise=noise,
+        ratio=s_obs / noise if noise > 0 else None,
+        p=p,
+        significant=bool(p < PHASE_P),
+    )
     return out
 
 
@@ -361,11 +399,23 @@ def harmonics(t: np.ndarray, r: np.ndarray, f: float, orders: tuple[int, ...] = 
     out: dict[str, Any] = {"cycles": cycles, "duration_s": span, "orders": []}
     for k in orders:
         nu = k * f
-        entry: dict[str, Any] = {"k": k, "frequency_hz": nu, "amplitude": None, "phase_rad": None, "noise": None,
-                                 "z": None, "p": None, "significant": False, "noise_bins": 0}
+        entry: dict[str, Any] = {
+            "k": k,
+            "frequency_hz": nu,
+            "amplitude": None,
+            "phase_rad": None,
+            "noise": None,
+            "z": None,
+            "p": None,
+            "significant": False,
+            "noise_bins": 0,
+        }
         if nu >= 0.95 * nyquist or candidates.size < MIN_NOISE_BINS:
-            entry["skipped"] = "above the sampling's Nyquist frequency" if nu >= 0.95 * nyquist else \
-                "too few non-harmonic frequencies for a noise level"
+            entry["skipped"] = (
+                "above the sampling's Nyquist frequency"
+                if nu >= 0.95 * nyquist
+                else "too few non-harmonic frequencies for a noise level"
+            )
             out["orders"].append(entry)
             continue
         near = candidates[np.argsort(np.abs(candidates - k * cycles), kind="stable")[:NOISE_BINS]]
@@ -445,8 +495,15 @@ def whiteness(t: np.ndarray, r: np.ndarray, f: float, step_s: float | None = Non
     if x.size < 10 or lags < 1:
         return {"skipped": f"only {x.size} samples {every * h:.2f} s apart after the start-up", "n": int(x.size)}
     q, p, acf = ljung_box(x, lags)
-    return {"step_s": every * h, "n": int(x.size), "lags": lags, "statistic": q, "p": p, "white": bool(p > WHITE_P),
-            "acf": acf}
+    return {
+        "step_s": every * h,
+        "n": int(x.size),
+        "lags": lags,
+        "statistic": q,
+        "p": p,
+        "white": bool(p > WHITE_P),
+        "acf": acf,
+    }
 
 
 # ----------------------------------------------------------------------------------------- turns
@@ -489,8 +546,12 @@ def _track(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: float) -> dict[str, A
     xc, yc, rad = fit_circle(xs, ys)
     psi = np.unwrap(np.arctan2(np.gradient(ys, ts), np.gradient(xs, ts)))
     # Mean heading rate: the total direction change over the time; ends matter less than a slope fit's.
-    return {"radius_m": rad, "center": [xc, yc], "heading_rate": float((psi[-1] - psi[0]) / (ts[-1] - ts[0])),
-            "swept_rad": float(psi[-1] - psi[0])}
+    return {
+        "radius_m": rad,
+        "center": [xc, yc],
+        "heading_rate": float((psi[-1] - psi[0]) / (ts[-1] - ts[0])),
+        "swept_rad": float(psi[-1] - psi[0]),
+    }
 
 
 def _rel(sim: float | None, meas: float | None) -> float | None:
@@ -519,12 +580,18 @@ def turn(rec: Record) -> dict[str, Any]:
         out["skipped"] = f"too few samples after the {STARTUP_S:g} s start-up"
         return out
     tt, th = t[mask], rec["theta_sim"][mask]
-    out.update(radius_meas_m=meas["radius_m"], radius_sim_m=sim["radius_m"],
-               radius_error_percent=_rel(sim["radius_m"], meas["radius_m"]),
-               heading_rate_meas=meas["heading_rate"], heading_rate_sim=sim["heading_rate"],
-               heading_rate_error_percent=_rel(sim["heading_rate"], meas["heading_rate"]),
-               heading_rate_sim_body=float((th[-1] - th[0]) / (tt[-1] - tt[0])),
-               swept_meas_rad=meas["swept_rad"], center_meas=meas["center"], center_sim=sim["center"])
+    out.update(
+        radius_meas_m=meas["radius_m"],
+        radius_sim_m=sim["radius_m"],
+        radius_error_percent=_rel(sim["radius_m"], meas["radius_m"]),
+        heading_rate_meas=meas["heading_rate"],
+        heading_rate_sim=sim["heading_rate"],
+        heading_rate_error_percent=_rel(sim["heading_rate"], meas["heading_rate"]),
+        heading_rate_sim_body=float((th[-1] - th[0]) / (tt[-1] - tt[0])),
+        swept_meas_rad=meas["swept_rad"],
+        center_meas=meas["center"],
+        center_sim=sim["center"],
+    )
     return out
 
 
@@ -538,28 +605,40 @@ def _sentences_error(a: dict[str, Any]) -> list[str]:
     o = a["overall"]
     err, floor, exc = o["error_percent"], o["noise_floor_percent"], o["excess_points"]
     if exc > EXCESS_POINTS:
-        out = [f"The model's error ({err:.2f}%) is {exc:.2f} points above the noise floor ({floor:.2f}%): "
-               "it misses something."]
+        out = [
+            f"The model's error ({err:.2f}%) is {exc:.2f} points above the noise floor ({floor:.2f}%): "
+            "it misses something."
+        ]
     elif exc < -EXCESS_POINTS:
-        out = [f"The model's error ({err:.2f}%) is {-exc:.2f} points below the noise floor ({floor:.2f}%): "
-               "the noise floor may be overestimated, or the fit follows the noise."]
+        out = [
+            f"The model's error ({err:.2f}%) is {-exc:.2f} points below the noise floor ({floor:.2f}%): "
+            "the noise floor may be overestimated, or the fit follows the noise."
+        ]
     else:
-        out = [f"The model's error ({err:.2f}%) is within {EXCESS_POINTS:g} points of the noise floor "
-               f"({floor:.2f}%, difference {exc:+.2f}): about what the measurement noise alone gives."]
+        out = [
+            f"The model's error ({err:.2f}%) is within {EXCESS_POINTS:g} points of the noise floor "
+            f"({floor:.2f}%, difference {exc:+.2f}): about what the measurement noise alone gives."
+        ]
     ex = a["experiments"]
     roles = {role: [e["excess_points"] for e in ex if e["role"] == role] for role in ("identify", "validate")}
     if roles["identify"] and roles["validate"]:
         vi, vv = float(np.mean(roles["identify"])), float(np.mean(roles["validate"]))
         if vv > vi + EXCESS_POINTS:
-            out.append(f"The held-out runs are fitted worse than the identification runs (mean excess {vv:.2f} "
-                       f"against {vi:.2f} points): the fit does not carry over to them.")
+            out.append(
+                f"The held-out runs are fitted worse than the identification runs (mean excess {vv:.2f} "
+                f"against {vi:.2f} points): the fit does not carry over to them."
+            )
         else:
-            out.append(f"The held-out runs are fitted about as well as the identification runs (mean excess "
-                       f"{vv:.2f} against {vi:.2f} points).")
+            out.append(
+                f"The held-out runs are fitted about as well as the identification runs (mean excess "
+                f"{vv:.2f} against {vi:.2f} points)."
+            )
     worst = max(ex, key=lambda e: e["excess_points"])
     if worst["excess_points"] > EXCESS_POINTS and len(ex) > 1:
-        out.append(f"The largest excess is in {worst['name']} ({worst['role']}): {worst['error_percent']:.2f}% "
-                   f"against a floor of {worst['noise_floor_percent']:.2f}%.")
+        out.append(
+            f"The largest excess is in {worst['name']} ({worst['role']}): {worst['error_percent']:.2f}% "
+            f"against a floor of {worst['noise_floor_percent']:.2f}%."
+        )
     return out
 
 
@@ -573,8 +652,10 @@ def _sentences_trends(a: dict[str, Any]) -> list[str]:
         elif v["significant"]:
             how = "grows" if v["slope"] > 0 else "falls"
             sig = f", {abs(v['t']):.1f} SE" if v["t"] is not None else ""
-            out.append(f"The error above the noise floor {how} with {label} (slope {v['slope']:+.3g} points per "
-                       f"{unit}{sig}, p = {v['p']:.2g}): {HINTS[key]}.")
+            out.append(
+                f"The error above the noise floor {how} with {label} (slope {v['slope']:+.3g} points per "
+                f"{unit}{sig}, p = {v['p']:.2g}): {HINTS[key]}."
+            )
         elif v["se"] is not None:
             quiet.append(label)
     if quiet:
@@ -583,9 +664,11 @@ def _sentences_trends(a: dict[str, Any]) -> list[str]:
         out.append(f"Not varied over the runs, so not tested: {_join(fixed, 'and')}.")
     hc = tr["heading_cosine"]
     if hc["tested"] and hc["significant"]:
-        out.append(f"On the straight runs the mean speed residual follows the cosine of the heading (amplitude "
-                   f"{hc['amplitude']:.3g} m/s, largest at heading {hc['direction']:+.2f} rad, p = {hc['p']:.2g}): "
-                   "what a uniform water current of about that speed in that direction would cause.")
+        out.append(
+            f"On the straight runs the mean speed residual follows the cosine of the heading (amplitude "
+            f"{hc['amplitude']:.3g} m/s, largest at heading {hc['direction']:+.2f} rad, p = {hc['p']:.2g}): "
+            "what a uniform water current of about that speed in that direction would cause."
+        )
     return out
 
 
@@ -595,23 +678,32 @@ def _sentences_harmonics(a: dict[str, Any]) -> list[str]:
     sig = [o for o in h["overall"] if o["significant"]]
     for o in sig:
         k = o["k"]
-        what = ("a left-right asymmetry the model does not reproduce" if k % 2 else
-                "the simulated speed ripple differs from the measured one in size or phase")
-        out.append(f"The residual has a significant component at {k} f (z = {o['max_z']:.1f} at most; significant "
-                   f"in {o['n_significant']} of {o['n']} experiments, combined p = {o['p']:.2g}): {what}.")
+        what = (
+            "a left-right asymmetry the model does not reproduce"
+            if k % 2
+            else "the simulated speed ripple differs from the measured one in size or phase"
+        )
+        out.append(
+            f"The residual has a significant component at {k} f (z = {o['max_z']:.1f} at most; significant "
+            f"in {o['n_significant']} of {o['n']} experiments, combined p = {o['p']:.2g}): {what}."
+        )
     tested = [o for o in h["overall"] if o["n"] > 0]
     if tested and not sig:
-        out.append(f"The residual has no significant component at harmonics "
-                   f"{tested[0]['k']}-{tested[-1]['k']} of the beat frequency.")
+        out.append(
+            f"The residual has no significant component at harmonics "
+            f"{tested[0]['k']}-{tested[-1]['k']} of the beat frequency."
+        )
     if sig and any(o["k"] % 2 for o in sig):
         out.append(HARMONIC_ODD)
     ph = [p for p in a["phase_average"] if p.get("significant")]
     n_ph = sum(1 for p in a["phase_average"] if "p" in p)
     if ph:
         top = max(ph, key=lambda p: p["ratio"])
-        out.append(f"Averaged over the tail-beat phase, the residual stands out from noise in {len(ph)} of {n_ph} "
-                   f"experiments (largest in {top['name']}: {top['amplitude']:.3g} m/s half peak-to-peak, "
-                   f"{top['ratio']:.1f} times its noise level).")
+        out.append(
+            f"Averaged over the tail-beat phase, the residual stands out from noise in {len(ph)} of {n_ph} "
+            f"experiments (largest in {top['name']}: {top['amplitude']:.3g} m/s half peak-to-peak, "
+            f"{top['ratio']:.1f} times its noise level)."
+        )
     elif n_ph:
         out.append("Averaged over the tail-beat phase, the residual does not stand out from noise.")
     return out
@@ -621,12 +713,16 @@ def _sentences_whiteness(a: dict[str, Any]) -> list[str]:
     c = a["whiteness"]["combined"]
     if c["n"] == 0:
         return ["Whiteness was not tested: no experiment is long enough after the start-up."]
-    test = (f"Ljung-Box over {c['n']} experiment{'s' if c['n'] > 1 else ''}: Q = {c['statistic']:.1f} at "
-            f"{c['lags']} lags, p = {c['p']:.2g}")
+    test = (
+        f"Ljung-Box over {c['n']} experiment{'s' if c['n'] > 1 else ''}: Q = {c['statistic']:.1f} at "
+        f"{c['lags']} lags, p = {c['p']:.2g}"
+    )
     if c["white"]:
         return [f"Residual is white ({test}): it has no structure in time that this test can see."]
-    return [f"Residual is not white ({test}; {c['n_not_white']} of {c['n']} experiments fail alone): the "
-            "remaining error has structure in time, which noise would not have."]
+    return [
+        f"Residual is not white ({test}; {c['n_not_white']} of {c['n']} experiments fail alone): the "
+        "remaining error has structure in time, which noise would not have."
+    ]
 
 
 def _sentences_turns(a: dict[str, Any]) -> list[str]:
@@ -636,11 +732,15 @@ def _sentences_turns(a: dict[str, Any]) -> list[str]:
             out.append(f"Turn {tr['name']} not analysed: {tr['skipped']}.")
             continue
         rad, rate = tr["radius_error_percent"], tr["heading_rate_error_percent"]
-        s = (f"Turn {tr['name']}: simulated turning radius {tr['radius_sim_m']:.3g} m against "
-             f"{tr['radius_meas_m']:.3g} m measured ({rad:+.1f}%)")
+        s = (
+            f"Turn {tr['name']}: simulated turning radius {tr['radius_sim_m']:.3g} m against "
+            f"{tr['radius_meas_m']:.3g} m measured ({rad:+.1f}%)"
+        )
         if rate is not None:
-            s += (f", mean heading rate {tr['heading_rate_sim']:+.3g} against {tr['heading_rate_meas']:+.3g} "
-                  f"rad/s ({rate:+.1f}%)")
+            s += (
+                f", mean heading rate {tr['heading_rate_sim']:+.3g} against {tr['heading_rate_meas']:+.3g} "
+                f"rad/s ({rate:+.1f}%)"
+            )
         if rad < -TURN_AGREE_PERCENT:
             s += ": the model turns more tightly than the fish."
         elif rad > TURN_AGREE_PERCENT:
@@ -648,8 +748,10 @@ def _sentences_turns(a: dict[str, Any]) -> list[str]:
         else:
             s += f": they agree within {TURN_AGREE_PERCENT:g}%."
         if abs(tr["swept_meas_rad"]) < 0.5:
-            s = s[:-1] + f" (the measured track turns only {abs(tr['swept_meas_rad']):.2f} rad, so the radius is " \
+            s = (
+                s[:-1] + f" (the measured track turns only {abs(tr['swept_meas_rad']):.2f} rad, so the radius is "
                 "poorly determined)."
+            )
         out.append(s)
     return out
 
@@ -658,8 +760,10 @@ def _sentences_bounds(a: dict[str, Any]) -> list[str]:
     if not a["at_bound"]:
         return []
     names = ", ".join(a["at_bound"])
-    return [f"On a bound: {names}. {'Its value is' if len(a['at_bound']) == 1 else 'Their values are'} set by the "
-            "bound, not by the data."]
+    return [
+        f"On a bound: {names}. {'Its value is' if len(a['at_bound']) == 1 else 'Their values are'} set by the "
+        "bound, not by the data."
+    ]
 
 
 def _flags(a: dict[str, Any]) -> list[str]:
@@ -682,8 +786,14 @@ def _flags(a: dict[str, Any]) -> list[str]:
 
 
 # ----------------------------------------------------------------------------------------- analyse
-def analyse(records: list[Record], at_bound: list[str], error_percent: float, noise_floor_percent: float, *,
-            whiteness_step_s: float | None = None) -> dict[str, Any]:
+def analyse(
+    records: list[Record],
+    at_bound: list[str],
+    error_percent: float,
+    noise_floor_percent: float,
+    *,
+    whiteness_step_s: float | None = None,
+) -> dict[str, Any]:
     """Run every test of the module docstring on a fit's experiment records.
 
     Parameters
@@ -718,10 +828,16 @@ def analyse(records: list[Record], at_bound: list[str], error_percent: float, no
         after = t >= STARTUP_S
         rms = float(np.sqrt(np.mean(r[after] ** 2))) if after.any() else None
         noise = float(np.sqrt(np.mean(rec["speed_noise"][after] ** 2))) if after.any() else None
-        exps.append({k: rec[k] for k in ("name", "role", *SCALARS)} | {
-            "excess_points": rec["error_percent"] - rec["noise_floor_percent"],
-            "mean_residual": float(np.sum(w * r) / np.sum(w)), "rms_residual": rms, "rms_noise": noise,
-            "rms_ratio": rms / noise if rms is not None and noise else None})
+        exps.append(
+            {k: rec[k] for k in ("name", "role", *SCALARS)}
+            | {
+                "excess_points": rec["error_percent"] - rec["noise_floor_percent"],
+                "mean_residual": float(np.sum(w * r) / np.sum(w)),
+                "rms_residual": rms,
+                "rms_noise": noise,
+                "rms_ratio": rms / noise if rms is not None and noise else None,
+            }
+        )
         phase.append({"name": rec["name"]} | phase_average(t, r, f))
         harm.append({"name": rec["name"]} | harmonics(t, r, f))
         white.append({"name": rec["name"]} | whiteness(t, r, f, whiteness_step_s))
@@ -733,8 +849,9 @@ def analyse(records: list[Record], at_bound: list[str], error_percent: float, no
     for key in VARIABLES:
         trends[key] = linear_trend(np.array([e[key] for e in exps]), excess)
     straight = [e for e in exps if abs(e["bias_rad"]) <= BIAS_EPS]
-    trends["heading_cosine"] = heading_cosine(np.array([e["heading0_rad"] for e in straight]),
-                                              np.array([e["mean_residual"] for e in straight]))
+    trends["heading_cosine"] = heading_cosine(
+        np.array([e["heading0_rad"] for e in straight]), np.array([e["mean_residual"] for e in straight])
+    )
 
     overall_h = []
     for k in HARMONIC_ORDERS:
@@ -743,41 +860,73 @@ def analyse(records: list[Record], at_bound: list[str], error_percent: float, no
             # Fisher's method: -2 sum ln p ~ chi2(2 M) for M independent experiments under noise alone.
             fisher = float(-2 * np.sum(np.log(np.maximum([o["p"] for o in entries], 1e-300))))
             p = float(stats.chi2.sf(fisher, 2 * len(entries)))
-            overall_h.append({"k": k, "n": len(entries), "n_significant": sum(o["significant"] for o in entries),
-                              "max_z": max(o["z"] for o in entries), "fisher": fisher, "p": p,
-                              "significant": bool(p < HARMONIC_P)})
+            overall_h.append(
+                {
+                    "k": k,
+                    "n": len(entries),
+                    "n_significant": sum(o["significant"] for o in entries),
+                    "max_z": max(o["z"] for o in entries),
+                    "fisher": fisher,
+                    "p": p,
+                    "significant": bool(p < HARMONIC_P),
+                }
+            )
         else:
-            overall_h.append({"k": k, "n": 0, "n_significant": 0, "max_z": None, "fisher": None, "p": None,
-                              "significant": False})
+            overall_h.append(
+                {"k": k, "n": 0, "n_significant": 0, "max_z": None, "fisher": None, "p": None, "significant": False}
+            )
 
     tested = [w for w in white if "p" in w]
     q, lags = sum(w["statistic"] for w in tested), sum(w["lags"] for w in tested)
     p_all = float(stats.chi2.sf(q, lags)) if tested else None
-    combined = {"n": len(tested), "statistic": q, "lags": lags, "p": p_all,
-                "white": bool(p_all is not None and p_all > WHITE_P),
-                "n_not_white": sum(not w["white"] for w in tested)}
+    combined = {
+        "n": len(tested),
+        "statistic": q,
+        "lags": lags,
+        "p": p_all,
+        "white": bool(p_all is not None and p_all > WHITE_P),
+        "n_not_white": sum(not w["white"] for w in tested),
+    }
 
     a: dict[str, Any] = {
         "startup_s": STARTUP_S,
-        "overall": {"error_percent": float(error_percent), "noise_floor_percent": float(noise_floor_percent),
-                    "excess_points": float(error_percent) - float(noise_floor_percent),
-                    "misses_something": float(error_percent) - float(noise_floor_percent) > EXCESS_POINTS},
+        "overall": {
+            "error_percent": float(error_percent),
+            "noise_floor_percent": float(noise_floor_percent),
+            "excess_points": float(error_percent) - float(noise_floor_percent),
+            "misses_something": float(error_percent) - float(noise_floor_percent) > EXCESS_POINTS,
+        },
         "experiments": exps,
         "trends": trends,
         "phase_average": phase,
-        "harmonics": {"orders": list(HARMONIC_ORDERS), "threshold_p": HARMONIC_P, "note": HARMONIC_NOTE,
-                      "experiments": harm, "overall": overall_h},
-        "whiteness": {"test": "Ljung-Box: H0 the decimated residual after start-up is uncorrelated at lags 1..h",
-                      "threshold_p": WHITE_P, "experiments": white, "combined": combined},
+        "harmonics": {
+            "orders": list(HARMONIC_ORDERS),
+            "threshold_p": HARMONIC_P,
+            "note": HARMONIC_NOTE,
+            "experiments": harm,
+            "overall": overall_h,
+        },
+        "whiteness": {
+            "test": "Ljung-Box: H0 the decimated residual after start-up is uncorrelated at lags 1..h",
+            "threshold_p": WHITE_P,
+            "experiments": white,
+            "combined": combined,
+        },
         "turns": turns,
         "at_bound": [str(n) for n in at_bound],
     }
     a["flags"] = _flags(a)
-    a["sentences"] = {"error": _sentences_error(a), "trends": _sentences_trends(a),
-                      "harmonics": _sentences_harmonics(a), "whiteness": _sentences_whiteness(a),
-                      "turns": _sentences_turns(a), "at_bound": _sentences_bounds(a)}
-    verdict = [s for key in ("error", "trends", "harmonics", "whiteness", "turns", "at_bound")
-               for s in a["sentences"][key]]
+    a["sentences"] = {
+        "error": _sentences_error(a),
+        "trends": _sentences_trends(a),
+        "harmonics": _sentences_harmonics(a),
+        "whiteness": _sentences_whiteness(a),
+        "turns": _sentences_turns(a),
+        "at_bound": _sentences_bounds(a),
+    }
+    verdict = [
+        s for key in ("error", "trends", "harmonics", "whiteness", "turns", "at_bound") for s in a["sentences"][key]
+    ]
     if not a["flags"]:
         verdict.append("Nothing in these tests points to a missing effect: the remaining error looks like noise.")
     a["verdict"] = verdict
@@ -854,8 +1003,10 @@ def _plot_trends(a: dict[str, Any], path: Path) -> Path:
             xs = np.linspace(min(known), max(known), 2)
             ax.plot(xs, tr["intercept"] + tr["slope"] * xs, "r-" if tr["significant"] else "k--", lw=1)
             tt = f", {tr['t']:+.1f} SE" if tr["t"] is not None else ""
-            ax.set_title(f"{label}: slope {tr['slope']:+.3g} /{unit}{tt}" + (" (significant)" if tr["significant"]
-                                                                             else ""), fontsize=10)
+            ax.set_title(
+                f"{label}: slope {tr['slope']:+.3g} /{unit}{tt}" + (" (significant)" if tr["significant"] else ""),
+                fontsize=10,
+            )
         else:
             ax.set_title(f"{label}: not varied", fontsize=10)
         ax.axhline(0, color="0.7", lw=0.8)
@@ -893,8 +1044,16 @@ def _plot_phase(a: dict[str, Any], path: Path) -> Path:
         if "mean" in p:
             mean = np.array([np.nan if v is None else v for v in p["mean"]])
             se = np.array([np.nan if v is None else v for v in p["se"]])
-            ax.errorbar(p["phase"], mean, yerr=2 * se, fmt="o-", ms=3, lw=0.8, capsize=2,
-                        color="C3" if p.get("significant") else "C0")
+            ax.errorbar(
+                p["phase"],
+                mean,
+                yerr=2 * se,
+                fmt="o-",
+                ms=3,
+                lw=0.8,
+                capsize=2,
+                color="C3" if p.get("significant") else "C0",
+            )
             ax.axhline(0, color="0.6", lw=0.8)
         title = p["name"]
         if p.get("ratio") is not None:
@@ -903,8 +1062,9 @@ def _plot_phase(a: dict[str, Any], path: Path) -> Path:
             title += " (skipped)"
         ax.set_title(title, fontsize=9)
         _label_panel(ax, "tail-beat phase", "r [m/s]")
-    return _save(fig, path, f"Residual averaged over the tail-beat phase ({PHASE_BINS} bins, ±2 SE, "
-                            f"after {STARTUP_S:g} s)")
+    return _save(
+        fig, path, f"Residual averaged over the tail-beat phase ({PHASE_BINS} bins, ±2 SE, after {STARTUP_S:g} s)"
+    )
 
 
 def _plot_harmonics(a: dict[str, Any], path: Path) -> Path:
@@ -924,12 +1084,20 @@ def _plot_harmonics(a: dict[str, Any], path: Path) -> Path:
     for i in range(z.shape[0]):
         for j in range(z.shape[1]):
             txt = "-" if not np.isfinite(z[i, j]) else f"{z[i, j]:.1f}" + ("*" if sig[i, j] else "")
-            ax.text(j, i, txt, ha="center", va="center", fontsize=8,
-                    color="white" if np.isfinite(z[i, j]) and z[i, j] > 0.6 * vmax else "black")
+            ax.text(
+                j,
+                i,
+                txt,
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="white" if np.isfinite(z[i, j]) and z[i, j] > 0.6 * vmax else "black",
+            )
     ax.set_xticks(range(len(orders)), [f"{k} f" for k in orders])
     ax.set_yticks(range(len(hs)), [h["name"] for h in hs])
-    ax.set_title(f"Residual at harmonics of the beat frequency: z = amplitude / noise (* p < {HARMONIC_P:g})",
-                 fontsize=10)
+    ax.set_title(
+        f"Residual at harmonics of the beat frequency: z = amplitude / noise (* p < {HARMONIC_P:g})", fontsize=10
+    )
     fig.colorbar(im, ax=ax, label="z")
     return _save(fig, path)
 
@@ -946,8 +1114,7 @@ def _plot_whiteness(a: dict[str, Any], path: Path) -> Path:
             band = 1.96 / math.sqrt(w["n"])
             ax.axhline(band, color="0.5", ls="--", lw=0.8)
             ax.axhline(-band, color="0.5", ls="--", lw=0.8)
-            ax.set_title(f"{w['name']}: p = {w['p']:.2g}" + (" (white)" if w["white"] else " (not white)"),
-                         fontsize=9)
+            ax.set_title(f"{w['name']}: p = {w['p']:.2g}" + (" (white)" if w["white"] else " (not white)"), fontsize=9)
         else:
             ax.set_title(f"{w['name']} (skipped)", fontsize=9)
         ax.axhline(0, color="0.6", lw=0.8)
@@ -966,12 +1133,17 @@ def _plot_turns(a: dict[str, Any], recs: list[Record], path: Path) -> Path:
         ax = fig.add_subplot(rows, cols, k + 1)
         ax.plot(rec["x"], rec["y"], color="0.5", lw=1, label="measured")
         ax.plot(rec["x_sim"], rec["y_sim"], color="C0", lw=1, label="simulated")
-        for (cx, cy), rad, col in ((tr["center_meas"], tr["radius_meas_m"], "0.3"),
-                                   (tr["center_sim"], tr["radius_sim_m"], "C0")):
+        for (cx, cy), rad, col in (
+            (tr["center_meas"], tr["radius_meas_m"], "0.3"),
+            (tr["center_sim"], tr["radius_sim_m"], "C0"),
+        ):
             ax.plot(cx + rad * np.cos(circle), cy + rad * np.sin(circle), ls=":", color=col, lw=0.8)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"{tr['name']}: R {tr['radius_sim_m']:.3g} m sim, {tr['radius_meas_m']:.3g} m meas "
-                     f"({tr['radius_error_percent']:+.1f}%)", fontsize=9)
+        ax.set_title(
+            f"{tr['name']}: R {tr['radius_sim_m']:.3g} m sim, {tr['radius_meas_m']:.3g} m meas "
+            f"({tr['radius_error_percent']:+.1f}%)",
+            fontsize=9,
+        )
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.legend(fontsize=8)
@@ -993,12 +1165,14 @@ def plots(analysis: dict[str, Any], records: list[Record], outdir: Path) -> list
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     recs = check_records(records)
-    paths = [_plot_errors(analysis, outdir / "failure_errors.png"),
-             _plot_trends(analysis, outdir / "failure_trends.png"),
-             _plot_residuals(recs, outdir / "failure_residuals.png"),
-             _plot_phase(analysis, outdir / "failure_phase.png"),
-             _plot_harmonics(analysis, outdir / "failure_harmonics.png"),
-             _plot_whiteness(analysis, outdir / "failure_whiteness.png")]
+    paths = [
+        _plot_errors(analysis, outdir / "failure_errors.png"),
+        _plot_trends(analysis, outdir / "failure_trends.png"),
+        _plot_residuals(recs, outdir / "failure_residuals.png"),
+        _plot_phase(analysis, outdir / "failure_phase.png"),
+        _plot_harmonics(analysis, outdir / "failure_harmonics.png"),
+        _plot_whiteness(analysis, outdir / "failure_whiteness.png"),
+    ]
     if any("skipped" not in t for t in analysis["turns"]):
         paths.append(_plot_turns(analysis, recs, outdir / "failure_turns.png"))
     return paths
@@ -1012,41 +1186,117 @@ def _f(v: float | None, spec: str) -> str:
 def report_tables(analysis: dict[str, Any]) -> dict[str, list[list[str]]]:
     """Tables for ``html_report.write_html``, named like the sections of ``report_sections``."""
     a = analysis
-    err = [["experiment", "role", "f [Hz]", "a [m]", "b [rad]", "heading [rad]", "error [%]", "floor [%]",
-            "excess [points]", "rms r / rms noise"]]
-    err += [[e["name"], e["role"], f"{e['frequency_hz']:g}", _f(e["amplitude_m"], "g"), f"{e['bias_rad']:g}",
-             f"{e['heading0_rad']:g}", f"{e['error_percent']:.2f}", f"{e['noise_floor_percent']:.2f}",
-             f"{e['excess_points']:+.2f}", _f(e["rms_ratio"], ".2f")] for e in a["experiments"]]
+    err = [
+        [
+            "experiment",
+            "role",
+            "f [Hz]",
+            "a [m]",
+            "b [rad]",
+            "heading [rad]",
+            "error [%]",
+            "floor [%]",
+            "excess [points]",
+            "rms r / rms noise",
+        ]
+    ]
+    err += [
+        [
+            e["name"],
+            e["role"],
+            f"{e['frequency_hz']:g}",
+            _f(e["amplitude_m"], "g"),
+            f"{e['bias_rad']:g}",
+            f"{e['heading0_rad']:g}",
+            f"{e['error_percent']:.2f}",
+            f"{e['noise_floor_percent']:.2f}",
+            f"{e['excess_points']:+.2f}",
+            _f(e["rms_ratio"], ".2f"),
+        ]
+        for e in a["experiments"]
+    ]
     o = a["overall"]
-    err.append(["all identify", "", "", "", "", "", f"{o['error_percent']:.2f}", f"{o['noise_floor_percent']:.2f}",
-                f"{o['excess_points']:+.2f}", ""])
+    err.append(
+        [
+            "all identify",
+            "",
+            "",
+            "",
+            "",
+            "",
+            f"{o['error_percent']:.2f}",
+            f"{o['noise_floor_percent']:.2f}",
+            f"{o['excess_points']:+.2f}",
+            "",
+        ]
+    )
     trend = [["variable", "slope [points/unit]", "SE", "slope / SE", "p", "significant"]]
     for key, (label, unit) in VARIABLES.items():
         tr = a["trends"][key]
-        trend.append([f"{label} [{unit}]", _f(tr["slope"], "+.3g"), _f(tr["se"], ".3g"), _f(tr["t"], "+.2f"),
-                      _f(tr["p"], ".2g"), ("yes" if tr["significant"] else "no") if tr["varied"] else "not varied"])
+        trend.append(
+            [
+                f"{label} [{unit}]",
+                _f(tr["slope"], "+.3g"),
+                _f(tr["se"], ".3g"),
+                _f(tr["t"], "+.2f"),
+                _f(tr["p"], ".2g"),
+                ("yes" if tr["significant"] else "no") if tr["varied"] else "not varied",
+            ]
+        )
     harm = [["experiment"] + [f"{k} f: z (A [m/s])" for k in a["harmonics"]["orders"]]]
     for h in a["harmonics"]["experiments"]:
-        cells = {o["k"]: ("-" if o["z"] is None else f"{o['z']:.1f}{'*' if o['significant'] else ''} "
-                          f"({o['amplitude']:.2g})") for o in h.get("orders", [])}
+        cells = {
+            o["k"]: ("-" if o["z"] is None else f"{o['z']:.1f}{'*' if o['significant'] else ''} ({o['amplitude']:.2g})")
+            for o in h.get("orders", [])
+        }
         harm.append([h["name"]] + [cells.get(k, "-") for k in a["harmonics"]["orders"]])
     harm.append(["combined p"] + [_f(o["p"], ".2g") for o in a["harmonics"]["overall"]])
     white = [["experiment", "step [s]", "n", "lags", "Q", "p", "white"]]
     for w in a["whiteness"]["experiments"]:
         if "p" in w:
-            white.append([w["name"], f"{w['step_s']:.3g}", str(w["n"]), str(w["lags"]), f"{w['statistic']:.1f}",
-                          f"{w['p']:.2g}", "yes" if w["white"] else "no"])
+            white.append(
+                [
+                    w["name"],
+                    f"{w['step_s']:.3g}",
+                    str(w["n"]),
+                    str(w["lags"]),
+                    f"{w['statistic']:.1f}",
+                    f"{w['p']:.2g}",
+                    "yes" if w["white"] else "no",
+                ]
+            )
         else:
             white.append([w["name"], "", "", "", "", "", w["skipped"]])
-    out = {"Error against the noise floor": err, "Error against the experiments' settings": trend,
-           "Residual at harmonics of the beat frequency": harm, "Whiteness of the residual": white}
+    out = {
+        "Error against the noise floor": err,
+        "Error against the experiments' settings": trend,
+        "Residual at harmonics of the beat frequency": harm,
+        "Whiteness of the residual": white,
+    }
     if a["turns"]:
-        turns = [["experiment", "R meas [m]", "R sim [m]", "R error [%]", "rate meas [rad/s]", "rate sim [rad/s]",
-                  "rate error [%]"]]
-        turns += [[t["name"], _f(t.get("radius_meas_m"), ".3g"), _f(t.get("radius_sim_m"), ".3g"),
-                   _f(t.get("radius_error_percent"), "+.1f"), _f(t.get("heading_rate_meas"), "+.3g"),
-                   _f(t.get("heading_rate_sim"), "+.3g"), _f(t.get("heading_rate_error_percent"), "+.1f")]
-                  for t in a["turns"]]
+        turns = [
+            [
+                "experiment",
+                "R meas [m]",
+                "R sim [m]",
+                "R error [%]",
+                "rate meas [rad/s]",
+                "rate sim [rad/s]",
+                "rate error [%]",
+            ]
+        ]
+        turns += [
+            [
+                t["name"],
+                _f(t.get("radius_meas_m"), ".3g"),
+                _f(t.get("radius_sim_m"), ".3g"),
+                _f(t.get("radius_error_percent"), "+.1f"),
+                _f(t.get("heading_rate_meas"), "+.3g"),
+                _f(t.get("heading_rate_sim"), "+.3g"),
+                _f(t.get("heading_rate_error_percent"), "+.1f"),
+            ]
+            for t in a["turns"]
+        ]
         out["Turns"] = turns
     return out
 
@@ -1067,24 +1317,36 @@ def report_sections(analysis: dict[str, Any], figures: list[Path]) -> list[tuple
     s = analysis["sentences"]
     sections = [
         ("Verdict", list(analysis["verdict"]), []),
-        ("Error against the noise floor",
-         s["error"] + ["Error: mean |v_meas - v_sim| over mean v_meas; noise floor: the error the true model "
-                       "would show on this data; excess = error - floor, in percentage points."],
-         fig("failure_errors")),
-        ("Error against the experiments' settings",
-         s["trends"] + [f"Least-squares slope of the excess over all runs; significant when the t-test gives "
-                        f"p < {TREND_P:g}."], fig("failure_trends")),
-        ("Residual speed over time",
-         ["r = v_meas - v_sim. The grey band is ±2 std of the measurement noise on the speed."],
-         fig("failure_residuals")),
-        ("Residual at harmonics of the beat frequency",
-         [x for x in s["harmonics"] if x != HARMONIC_ODD]  # the full note follows
-         + [HARMONIC_NOTE, f"z = amplitude / noise level at neighbouring non-harmonic frequencies; "
-                           f"* marks p < {HARMONIC_P:g}."],
-         fig("failure_phase", "failure_harmonics")),
-        ("Whiteness of the residual",
-         s["whiteness"] + [WHITENESS_TEXT],
-         fig("failure_whiteness")),
+        (
+            "Error against the noise floor",
+            s["error"]
+            + [
+                "Error: mean |v_meas - v_sim| over mean v_meas; noise floor: the error the true model "
+                "would show on this data; excess = error - floor, in percentage points."
+            ],
+            fig("failure_errors"),
+        ),
+        (
+            "Error against the experiments' settings",
+            s["trends"]
+            + [f"Least-squares slope of the excess over all runs; significant when the t-test gives p < {TREND_P:g}."],
+            fig("failure_trends"),
+        ),
+        (
+            "Residual speed over time",
+            ["r = v_meas - v_sim. The grey band is ±2 std of the measurement noise on the speed."],
+            fig("failure_residuals"),
+        ),
+        (
+            "Residual at harmonics of the beat frequency",
+            [x for x in s["harmonics"] if x != HARMONIC_ODD]  # the full note follows
+            + [
+                HARMONIC_NOTE,
+                f"z = amplitude / noise level at neighbouring non-harmonic frequencies; * marks p < {HARMONIC_P:g}.",
+            ],
+            fig("failure_phase", "failure_harmonics"),
+        ),
+        ("Whiteness of the residual", s["whiteness"] + [WHITENESS_TEXT], fig("failure_whiteness")),
     ]
     if analysis["turns"]:
         sections.append(("Turns", s["turns"], fig("failure_turns")))
@@ -1097,6 +1359,20 @@ def dumps(analysis: dict[str, Any]) -> str:
     return json.dumps(analysis, indent=1, allow_nan=False)
 
 
-__all__ = ["analyse", "check_records", "dumps", "fit_circle", "harmonics", "heading_cosine", "linear_trend",
-           "ljung_box", "phase_average", "plots", "report_sections", "report_tables", "segment", "turn",
-           "whiteness"]
+__all__ = [
+    "analyse",
+    "check_records",
+    "dumps",
+    "fit_circle",
+    "harmonics",
+    "heading_cosine",
+    "linear_trend",
+    "ljung_box",
+    "phase_average",
+    "plots",
+    "report_sections",
+    "report_tables",
+    "segment",
+    "turn",
+    "whiteness",
+]

@@ -86,8 +86,13 @@ class Bounds:
         return span / 2 if math.isfinite(span) and span > 0 else 1.0
 
 
-def free_bounds(model: CompiledModel, free: list[str], fix: dict[str, float],
-                bounds: dict[str, tuple[float, float]], start: dict[str, float]) -> dict[str, Bounds]:
+def free_bounds(
+    model: CompiledModel,
+    free: list[str],
+    fix: dict[str, float],
+    bounds: dict[str, tuple[float, float]],
+    start: dict[str, float],
+) -> dict[str, Bounds]:
     """Bounds and start of every free parameter, validated (names, start inside bounds)."""
     out = {}
     for name in free:
@@ -142,8 +147,10 @@ class _Progress(ca.Callback):
 
     def eval(self, arg: list) -> list:
         self.iter += 1
-        sys.stderr.write(f"\r  {self.label} iteration {self.iter:3d}  objective {float(arg[1]):.6g}  "
-                         f"({time.perf_counter() - self.t0:.1f} s)")
+        sys.stderr.write(
+            f"\r  {self.label} iteration {self.iter:3d}  objective {float(arg[1]):.6g}  "
+            f"({time.perf_counter() - self.t0:.1f} s)"
+        )
         sys.stderr.flush()
         return [0]
 
@@ -194,8 +201,7 @@ class Identification:
     @staticmethod
     def _group_key(s: Setup) -> tuple:
         """Experiments with the same sample times share one mapped (parallel) simulation."""
-        return (s.n_steps, s.step, s.sample.shape, s.velocity is None, s.t.tobytes(),
-                s.experiment.t0_s)
+        return (s.n_steps, s.step, s.sample.shape, s.velocity is None, s.t.tobytes(), s.experiment.t0_s)
 
     def _simulator(self, model: CompiledModel, s: Setup, idx: list[int]) -> ca.Function:
         """(lam, x0, p) -> (speed, positions) at the samples of experiments shaped like ``s``."""
@@ -217,8 +223,9 @@ class Identification:
             v = ca.sqrt(vx**2 + vy**2 + SPEED_EPS**2).T
         return ca.Function("experiment", [lam, x0, p_in], [v, ca.vec(pos.T)], ["lam", "x0", "p"], ["v", "pos"])
 
-    def _simulated_all(self, model: CompiledModel, setups: list[Setup], lam: ca.MX,
-                       idx: list[int]) -> list[tuple[ca.MX, ca.MX]]:
+    def _simulated_all(
+        self, model: CompiledModel, setups: list[Setup], lam: ca.MX, idx: list[int]
+    ) -> list[tuple[ca.MX, ca.MX]]:
         """Simulated speed (n_j,) and positions (n_j, 2) of every experiment, as MX in ``lam``.
 
         Experiments sampled alike are evaluated by one ``map`` over two threads.
@@ -288,17 +295,36 @@ class Identification:
             gn_expr = 2 * ca.mtimes(res_jac.T, ca.mtimes(ca.diag(ca.DM(w_vec)), res_jac)) / total_t
         gn = ca.Function("gauss_newton", [x], [gn_expr])
         # The trust-region solver's view: one residual vector, its weights and its Jacobian.
-        tr = {"kind": "l1" if self.objective == "l1" else "lsq", "c": w_vec / total_t,
-              "residuals": ca.Function("position_residuals", [theta], [res_vec]) if pos else residuals,
-              "jacobian": ca.Function("objective_jacobian", [theta], [res_jac, res_vec]) if pos else speed_jacobian}
+        tr = {
+            "kind": "l1" if self.objective == "l1" else "lsq",
+            "c": w_vec / total_t,
+            "residuals": ca.Function("position_residuals", [theta], [res_vec]) if pos else residuals,
+            "jacobian": ca.Function("objective_jacobian", [theta], [res_jac, res_vec]) if pos else speed_jacobian,
+        }
         v_all = np.concatenate([s.v_meas for s in setups])
         mean_v = float(np.sum(w * v_all) / total_t)
         obj_scale = 1 / max(mean_v, 1e-6) if self.objective == "l1" else 1 / max(mean_v**2, 1e-12)
         if self.objective == "lsq-position":
             obj_scale = 1 / max(float(np.mean([np.ptp(s.experiment.x) ** 2 for s in setups])), 1e-12)
-        return {"names": names, "scale": scale, "x": x, "f": f, "g": g, "gn": gn, "obj_scale": obj_scale,
-                "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "theta0": x0, "residuals": residuals,
-                "n_res": r.shape[0], "w": w, "tr": tr, "speed_jacobian": speed_jacobian}
+        return {
+            "names": names,
+            "scale": scale,
+            "x": x,
+            "f": f,
+            "g": g,
+            "gn": gn,
+            "obj_scale": obj_scale,
+            "lbx": lbx,
+            "ubx": ubx,
+            "lbg": lbg,
+            "ubg": ubg,
+            "theta0": x0,
+            "residuals": residuals,
+            "n_res": r.shape[0],
+            "w": w,
+            "tr": tr,
+            "speed_jacobian": speed_jacobian,
+        }
 
     def _hessian(self, prob: dict) -> ca.Function:
         """Gauss-Newton Hessian of the Lagrangian (upper triangle), Ipopt's ``hess_lag``.
@@ -312,20 +338,27 @@ class Identification:
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", prob["g"].shape[0])
         p = ca.MX.sym("p", 0)
         hess = lam_f * prob["gn"](x)
-        return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)],
-                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        return ca.Function(
+            "hess_lag", [x, p, lam_f, lam_g], [ca.triu(hess)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+        )
 
-    def _solve(self, prob: dict, theta0: np.ndarray, label: str, hessian: str, max_iter: int,
-               obj_change: float = 1e-9) -> tuple[np.ndarray, dict, float]:
-        opts = {"ipopt.print_level": IPOPT_PRINT, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.max_iter": max_iter, "ipopt.tol": self.tol,
-                # Stop once the objective changes by < obj_change relative for 5 steps: poorly
-                # determined directions are then the data's limit, not the solver's.
-                "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 5,
-                "ipopt.acceptable_obj_change_tol": obj_change,
-                # Eq. 22 in units of the mean measured speed: tolerances become relative.
-                "ipopt.obj_scaling_factor": prob["obj_scale"],
-                }
+    def _solve(
+        self, prob: dict, theta0: np.ndarray, label: str, hessian: str, max_iter: int, obj_change: float = 1e-9
+    ) -> tuple[np.ndarray, dict, float]:
+        opts = {
+            "ipopt.print_level": IPOPT_PRINT,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": max_iter,
+            "ipopt.tol": self.tol,
+            # Stop once the objective changes by < obj_change relative for 5 steps: poorly
+            # determined directions are then the data's limit, not the solver's.
+            "ipopt.acceptable_tol": 1e-4,
+            "ipopt.acceptable_iter": 5,
+            "ipopt.acceptable_obj_change_tol": obj_change,
+            # Eq. 22 in units of the mean measured speed: tolerances become relative.
+            "ipopt.obj_scaling_factor": prob["obj_scale"],
+        }
         if hessian == "gauss-newton":
             opts["hess_lag"] = self._hessian(prob)
         else:
@@ -361,11 +394,25 @@ class Identification:
                 self._jac_cache = (theta.copy(), jac)
             return jac, np.asarray(r).ravel()
 
-        res = trust_region.minimize(tr["kind"], residuals, jacobian, theta0, prob["lbx"][:n], prob["ubx"][:n],
-                                    tr["c"], tol=self.tol, max_iter=self.max_iter, label=label,
-                                    verbose=self.verbose)
-        stats = {"success": res.success, "return_status": res.status, "iter_count": res.iterations,
-                 "jacobians": res.jacobians}
+        res = trust_region.minimize(
+            tr["kind"],
+            residuals,
+            jacobian,
+            theta0,
+            prob["lbx"][:n],
+            prob["ubx"][:n],
+            tr["c"],
+            tol=self.tol,
+            max_iter=self.max_iter,
+            label=label,
+            verbose=self.verbose,
+        )
+        stats = {
+            "success": res.success,
+            "return_status": res.status,
+            "iter_count": res.iterations,
+            "jacobians": res.jacobians,
+        }
         return res.theta, stats, res.objective
 
     def _solve_one(self, prob: dict, theta0: np.ndarray, label: str) -> tuple[np.ndarray, dict, float]:
@@ -381,8 +428,7 @@ class Identification:
         if not np.all(np.isfinite(theta)):
             return theta, stats, fval
         # Polish even when limited-memory ran out of iterations: it creeps, it does not diverge.
-        theta2, stats2, fval2 = self._solve(prob, theta, label + " (Gauss-Newton polish)", "gauss-newton",
-                                            POLISH_ITER)
+        theta2, stats2, fval2 = self._solve(prob, theta, label + " (Gauss-Newton polish)", "gauss-newton", POLISH_ITER)
         if stats2["success"] and (not stats["success"] or fval2 <= fval * (1 + 1e-9)):
             stats2 = dict(stats2) | {"iter_count": stats["iter_count"] + stats2["iter_count"]}
             return theta2, stats2, fval2
@@ -423,8 +469,10 @@ class Identification:
         self.status_ = stats["return_status"]
         self.iterations_ = int(stats["iter_count"])
         if not stats["success"]:
-            raise FitError(f"{self.solver} did not converge: {self.status_} after {self.iterations_} iterations "
-                           f"(objective {fval:.6g}); try --multistart, other --start values or fewer --free")
+            raise FitError(
+                f"{self.solver} did not converge: {self.status_} after {self.iterations_} iterations "
+                f"(objective {fval:.6g}); try --multistart, other --start values or fewer --free"
+            )
         self.names_ = names
         self.params_ = {n: float(v) for n, v in zip(names, theta * scale)}
         self.objective_value_ = fval
@@ -433,8 +481,12 @@ class Identification:
         self._assess(info=free_bounds(model, names, self.fix, self.bounds, self.start))
         return self
 
-    def evaluate(self, dataset: Dataset, params: dict[str, float], model: CompiledModel | None = None,
-                 ) -> Identification:
+    def evaluate(
+        self,
+        dataset: Dataset,
+        params: dict[str, float],
+        model: CompiledModel | None = None,
+    ) -> Identification:
         """Set up as after ``fit`` but at given parameter values (e.g. a fit.json), without solving."""
         model = model or compiled()
         self._jac_cache = None
@@ -444,8 +496,9 @@ class Identification:
         self.validate_setups_ = [setup(model, e, self.step, base) for e in dataset.validate]
         prob = self.build(model, self.setups_)
         self.names_ = prob["names"]
-        self.params_ = {n: float(min(max(params.get(n, info[n].start), info[n].lower), info[n].upper))
-                        for n in self.names_}
+        self.params_ = {
+            n: float(min(max(params.get(n, info[n].start), info[n].lower), info[n].upper)) for n in self.names_
+        }
         self.model_, self._prob = model, prob
         self.status_, self.iterations_, self.solve_seconds_ = "given", 0, 0.0
         r = self.residuals()
@@ -466,9 +519,17 @@ class Identification:
         self.experiments_ = []
         sims = self.simulated(self.setups_ + self.validate_setups_)
         for s, floor, (v, pos) in zip(self.setups_ + self.validate_setups_, floors + val_floors, sims):
-            self.experiments_.append({"name": s.name, "role": s.experiment.role,
-                                      "error_percent": error_percent(s, v), "noise_floor_percent": floor,
-                                      "v_sim": v, "pos_sim": pos, "setup": s})
+            self.experiments_.append(
+                {
+                    "name": s.name,
+                    "role": s.experiment.role,
+                    "error_percent": error_percent(s, v),
+                    "noise_floor_percent": floor,
+                    "v_sim": v,
+                    "pos_sim": pos,
+                    "setup": s,
+                }
+            )
         ident = [e for e in self.experiments_ if e["role"] == "identify"]
         num = sum(np.sum(e["setup"].weights * np.abs(e["setup"].v_meas - e["v_sim"])) for e in ident)
         den = sum(np.sum(e["setup"].weights * e["setup"].v_meas) for e in ident)

@@ -15,8 +15,7 @@ import tempfile
 from pathlib import Path
 
 # The image types a browser shows from a data URI; the suffix decides, as for a file on disk.
-MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".gif": "image/gif",
-        ".svg": "image/svg+xml"}
+MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".gif": "image/gif", ".svg": "image/svg+xml"}
 
 CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto;
@@ -43,14 +42,14 @@ def _image(path: Path) -> str:
     path = Path(path)
     mime = MIME.get(path.suffix.lower())
     if mime is None:
-        raise ValueError(f"write_html: figure {path}: unsupported type {path.suffix!r}; "
-                         f"expected one of {', '.join(sorted(MIME))}")
+        raise ValueError(
+            f"write_html: figure {path}: unsupported type {path.suffix!r}; expected one of {', '.join(sorted(MIME))}"
+        )
     if not path.is_file():
         raise FileNotFoundError(f"write_html: figure {path} does not exist")
     data = base64.b64encode(path.read_bytes()).decode("ascii")
     alt = html.escape(path.stem.replace("_", " "))
-    return (f'<figure><img src="data:{mime};base64,{data}" alt="{alt}">'
-            f"<figcaption>{alt}</figcaption></figure>")
+    return f'<figure><img src="data:{mime};base64,{data}" alt="{alt}"><figcaption>{alt}</figcaption></figure>'
 
 
 def _table(name: str, rows: list[list[str]]) -> str:
@@ -89,14 +88,18 @@ def render_html(title: str, sections: list[Section], tables: dict[str, list[list
         parts.append(f'<section id="{anchor}"><h2>{html.escape(name)}</h2>\n{_table(name, rows)}</section>')
     esc = html.escape(title)
     nav = f"<nav><ol>{''.join(toc)}</ol></nav>" if len(toc) > 1 else ""
-    return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-            f"<title>{esc}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<h1>{esc}</h1>\n{nav}\n"
-            + "\n".join(parts) + "\n</body>\n</html>\n")
+    return (
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
+        f"<title>{esc}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<h1>{esc}</h1>\n{nav}\n"
+        + "\n".join(parts)
+        + "\n</body>\n</html>\n"
+    )
 
 
-def write_html(path: Path, title: str, sections: list[Section],
-               tables: dict[str, list[list[str]]] | None = None) -> None:
+def write_html(
+    path: Path, title: str, sections: list[Section], tables: dict[str, list[list[str]]] | None = None
+) -> None:
     """Write one self-contained HTML page, atomically.
 
     Parameters

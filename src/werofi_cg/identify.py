@@ -41,22 +41,48 @@ def parse_names(items: list[str]) -> list[str]:
 
 
 def build_parser() -> Parser:
-    ap = Parser(prog="python -m werofi_cg.identify", description=__doc__.split("\n\n")[0].split(": ", 1)[1],
-                epilog=__doc__.split("\n\n", 1)[1])
+    ap = Parser(
+        prog="python -m werofi_cg.identify",
+        description=__doc__.split("\n\n")[0].split(": ", 1)[1],
+        epilog=__doc__.split("\n\n", 1)[1],
+    )
     ap.add_argument("dataset", nargs="?", help="data set folder or dataset.toml (default: the bundled demo)")
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
-    ap.add_argument("--free", action="append", default=[], metavar="NAME[,NAME]",
-                    help="also identify these effect parameters (e.g. --free u_cx,u_cy)")
-    ap.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
-                    help="hold a parameter at a value instead of fitting it")
-    ap.add_argument("--start", action="append", default=[], metavar="NAME=VALUE",
-                    help="start value (default MODEL.md Sec. 4: Table III's lambda_0)")
+    ap.add_argument(
+        "--free",
+        action="append",
+        default=[],
+        metavar="NAME[,NAME]",
+        help="also identify these effect parameters (e.g. --free u_cx,u_cy)",
+    )
+    ap.add_argument(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="hold a parameter at a value instead of fitting it",
+    )
+    ap.add_argument(
+        "--start",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="start value (default MODEL.md Sec. 4: Table III's lambda_0)",
+    )
     ap.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI", help="override bounds")
-    ap.add_argument("--objective", choices=OBJECTIVES, default="l1",
-                    help="l1: Eq. 22 (default); lsq: squared speed error; lsq-position: squared position error")
-    ap.add_argument("--solver", choices=SOLVERS, default="trust-region",
-                    help="trust-region: Gauss-Newton with exact LP/least-squares steps, one simulation Jacobian "
-                         "per step (default); ipopt: the whole NLP by Ipopt (slower, a cross-check)")
+    ap.add_argument(
+        "--objective",
+        choices=OBJECTIVES,
+        default="l1",
+        help="l1: Eq. 22 (default); lsq: squared speed error; lsq-position: squared position error",
+    )
+    ap.add_argument(
+        "--solver",
+        choices=SOLVERS,
+        default="trust-region",
+        help="trust-region: Gauss-Newton with exact LP/least-squares steps, one simulation Jacobian "
+        "per step (default); ipopt: the whole NLP by Ipopt (slower, a cross-check)",
+    )
     ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts (default 0)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random starts")
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
@@ -71,12 +97,24 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError("--multistart must be >= 0")
     out = check_out(Path(args.out), args.force)
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
-    fit = Identification(extra_free=parse_names(args.free), fix=parse_sets(args.fix), objective=args.objective,
-                         step=args.step, solver=args.solver, multistart=args.multistart, seed=args.seed,
-                         bounds=parse_bounds(args.bounds), start=parse_sets(args.start), verbose=not args.quiet)
+    fit = Identification(
+        extra_free=parse_names(args.free),
+        fix=parse_sets(args.fix),
+        objective=args.objective,
+        step=args.step,
+        solver=args.solver,
+        multistart=args.multistart,
+        seed=args.seed,
+        bounds=parse_bounds(args.bounds),
+        start=parse_sets(args.start),
+        verbose=not args.quiet,
+    )
     fit.check()
-    print(f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "
-          f"'{dataset.name}' ({len(dataset.validate)} held out)", file=sys.stderr)
+    print(
+        f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "
+        f"'{dataset.name}' ({len(dataset.validate)} held out)",
+        file=sys.stderr,
+    )
     try:
         fit.fit(dataset)
     except FitError as exc:

@@ -47,9 +47,18 @@ class CompiledModel:
         self.manifest = man
         self.state_names: tuple[str, ...] = tuple(man["state"])
         self.param_info: dict[str, ParamInfo] = {
-            row["name"]: ParamInfo(row["name"], row["unit"], float(row["default"]), row["description"],
-                                   row["group"], _num(row["lower"]), _num(row["upper"]),
-                                   _num(row["start"]), _num(row["minimum"]), _num(row.get("typical")))
+            row["name"]: ParamInfo(
+                row["name"],
+                row["unit"],
+                float(row["default"]),
+                row["description"],
+                row["group"],
+                _num(row["lower"]),
+                _num(row["upper"]),
+                _num(row["start"]),
+                _num(row["minimum"]),
+                _num(row.get("typical")),
+            )
             for row in man["parameters"]
         }
         self.param_names: tuple[str, ...] = tuple(self.param_info)
@@ -73,8 +82,9 @@ class CompiledModel:
         ctypes releases the GIL during the call, so threads simulate in parallel.
         """
         traj = np.zeros((n_steps, len(self.state_names)))
-        failed = self._simulate(np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(p, dtype=float),
-                                float(step), int(n_steps), traj)
+        failed = self._simulate(
+            np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(p, dtype=float), float(step), int(n_steps), traj
+        )
         return traj, int(failed)
 
     def function(self, name: str) -> ca.Function:

@@ -61,10 +61,17 @@ class Linearization:
 def linearize(fit: Identification) -> Linearization:
     """Residual Jacobian at the fit with respect to the baseline and every effect parameter at 0."""
     model = fit.model_
-    effect_params = [p for names in model.effects.values() for p in names
-                     if p not in fit.fix and p not in fit.extra_free]
-    probe = Identification(extra_free=list(fit.extra_free) + effect_params, fix=fit.fix, base=fit.base,
-                           step=fit.step, bounds=fit.bounds, verbose=False)
+    effect_params = [
+        p for names in model.effects.values() for p in names if p not in fit.fix and p not in fit.extra_free
+    ]
+    probe = Identification(
+        extra_free=list(fit.extra_free) + effect_params,
+        fix=fit.fix,
+        base=fit.base,
+        step=fit.step,
+        bounds=fit.bounds,
+        verbose=False,
+    )
     prob = probe.build(model, fit.setups_)
     names = prob["names"]
     theta0 = np.array([fit.params_.get(n, 0.0) for n in names]) / prob["scale"]
@@ -78,7 +85,7 @@ def effective_samples(r: np.ndarray, groups: list[int], rates: list[float]) -> f
     n_eff = 0.0
     start = 0
     for n, rate in zip(groups, rates):
-        e = r[start:start + n] - r[start:start + n].mean()
+        e = r[start : start + n] - r[start : start + n].mean()
         var = float(e @ e) / n
         lrv = score_covariance(e[:, None], [n], [rate])[0, 0] / n
         n_eff += n * var / lrv if lrv > 0 else n
@@ -150,19 +157,26 @@ def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
             name = lin.names[col]
             if abs(bias[k]) > max(2 * sigma.get(name, 0.0), 0.1 * abs(fit.params_[name])) * 0.25:
                 absorbed[name] = float(bias[k])
-        entries.append({
-            "effect": effect, "parameters_tested": params,
-            "predicted_gain": err_before - err_pred,
-            "predicted_error_percent": err_pred,
-            "predicted_parameters": dict(zip(params, (float(d) for d in delta))),
-            "score_statistic": lm, "p_value": float(chi2.sf(lm, len(params))) if lm > 0 else 1.0,
-            "unmimicable_share": share, "typical": dict(zip(params, typical.tolist())),
-            "distinguishable": bool(p_detect >= DETECT), "detection_probability": p_detect,
-            "typical_score": lm_t, "typical_delta_aic": 2 * k_e - lr_t,
-            "absorbed_by": sorted(absorbed, key=lambda n: -abs(absorbed[n])),
-            "absorbed_bias": absorbed,
-            "would_show_it": model.effect_reveal.get(effect, ""),
-        })
+        entries.append(
+            {
+                "effect": effect,
+                "parameters_tested": params,
+                "predicted_gain": err_before - err_pred,
+                "predicted_error_percent": err_pred,
+                "predicted_parameters": dict(zip(params, (float(d) for d in delta))),
+                "score_statistic": lm,
+                "p_value": float(chi2.sf(lm, len(params))) if lm > 0 else 1.0,
+                "unmimicable_share": share,
+                "typical": dict(zip(params, typical.tolist())),
+                "distinguishable": bool(p_detect >= DETECT),
+                "detection_probability": p_detect,
+                "typical_score": lm_t,
+                "typical_delta_aic": 2 * k_e - lr_t,
+                "absorbed_by": sorted(absorbed, key=lambda n: -abs(absorbed[n])),
+                "absorbed_bias": absorbed,
+                "would_show_it": model.effect_reveal.get(effect, ""),
+            }
+        )
     entries.sort(key=lambda e: -e["predicted_gain"])
     return entries
 

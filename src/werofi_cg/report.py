@@ -44,14 +44,27 @@ def fit_record(fit) -> dict:
         "objective_kind": fit.objective,
         "error_percent": fit.error_percent_,
         "noise_floor_percent": fit.noise_floor_percent_,
-        "experiments": [{"name": e["name"], "role": e["role"], "error_percent": e["error_percent"],
-                         "noise_floor_percent": e["noise_floor_percent"]} for e in fit.experiments_],
+        "experiments": [
+            {
+                "name": e["name"],
+                "role": e["role"],
+                "error_percent": e["error_percent"],
+                "noise_floor_percent": e["noise_floor_percent"],
+            }
+            for e in fit.experiments_
+        ],
         "correlation": {"names": list(fit.names_), "matrix": unc.correlation.round(6).tolist()},
         "warnings": list(unc.warnings),
         "fixed": dict(fit.fix),
         "other_parameters": dict(fit.base),
-        "solver": {"method": fit.solver, "status": fit.status_, "iterations": fit.iterations_,
-                   "seconds": round(fit.solve_seconds_, 3), "step": fit.step, "multistart": fit.multistart},
+        "solver": {
+            "method": fit.solver,
+            "status": fit.status_,
+            "iterations": fit.iterations_,
+            "seconds": round(fit.solve_seconds_, 3),
+            "step": fit.step,
+            "multistart": fit.multistart,
+        },
     }
 
 
@@ -67,8 +80,9 @@ def _plot_experiment(path: Path, e: dict) -> None:
     ax1.plot(s.t, e["v_sim"], color="C0", lw=1.2, label="simulated")
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel("resultant speed [m/s]")
-    ax1.set_title(f"{e['name']} ({e['role']}): error {e['error_percent']:.2f}% "
-                  f"(noise floor {e['noise_floor_percent']:.2f}%)")
+    ax1.set_title(
+        f"{e['name']} ({e['role']}): error {e['error_percent']:.2f}% (noise floor {e['noise_floor_percent']:.2f}%)"
+    )
     ax1.legend(loc="lower right")
     ax2.plot(s.experiment.x, s.experiment.y, color="0.55", lw=1, label="measured")
     ax2.plot(e["pos_sim"][:, 0], e["pos_sim"][:, 1], color="C0", lw=1.2, label="simulated")
@@ -88,13 +102,15 @@ def _plot_table(path: Path, fit) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [[e["name"], e["role"], f"{e['error_percent']:.2f}", f"{e['noise_floor_percent']:.2f}"]
-            for e in fit.experiments_]
+    rows = [
+        [e["name"], e["role"], f"{e['error_percent']:.2f}", f"{e['noise_floor_percent']:.2f}"] for e in fit.experiments_
+    ]
     rows.append(["all identify", "", f"{fit.error_percent_:.2f}", f"{fit.noise_floor_percent_:.2f}"])
     fig, ax = plt.subplots(figsize=(6, 0.35 * len(rows) + 1.0))
     ax.axis("off")
-    table = ax.table(cellText=rows, colLabels=["experiment", "role", "error [%]", "noise floor [%]"],
-                     loc="center", cellLoc="center")
+    table = ax.table(
+        cellText=rows, colLabels=["experiment", "role", "error [%]", "noise floor [%]"], loc="center", cellLoc="center"
+    )
     table.scale(1, 1.3)
     ax.set_title("Speed error per experiment (Table IV style: mean |v_e - v_s| / mean v_e)")
     fig.tight_layout()
@@ -117,7 +133,8 @@ def write_fit(out: Path, fit, force: bool) -> list[Path]:
         names.append("errors.png")
         corr = fit.uncertainty_.correlation
         lines = ["," + ",".join(fit.names_)] + [
-            f"{n}," + ",".join(f"{v:.6f}" for v in row) for n, row in zip(fit.names_, corr)]
+            f"{n}," + ",".join(f"{v:.6f}" for v in row) for n, row in zip(fit.names_, corr)
+        ]
         (tmp / "correlation.csv").write_text("\n".join(lines) + "\n")
         names.append("correlation.csv")
         (tmp / "fit.json").write_text(json.dumps(fit_record(fit), indent=1) + "\n")
@@ -132,9 +149,12 @@ def write_fit(out: Path, fit, force: bool) -> list[Path]:
 def summary(fit) -> str:
     """A short text summary of a fit for the terminal."""
     unc = fit.uncertainty_
-    lines = [f"{fit.solver}: {fit.status_} in {fit.iterations_} iterations, {fit.solve_seconds_:.1f} s "
-             f"(objective {fit.objective}: {fit.objective_value_:.6g})", "",
-             f"{'parameter':10s} {'value':>10s}   95% interval"]
+    lines = [
+        f"{fit.solver}: {fit.status_} in {fit.iterations_} iterations, {fit.solve_seconds_:.1f} s "
+        f"(objective {fit.objective}: {fit.objective_value_:.6g})",
+        "",
+        f"{'parameter':10s} {'value':>10s}   95% interval",
+    ]
     for n in fit.names_:
         lo, hi = unc.ci95[n]
         flag = "  (on a bound)" if n in unc.at_bound else ""
@@ -146,8 +166,11 @@ def summary(fit) -> str:
     if unc.warnings:
         lines += ["", "warnings:"] + [f"  - {w}" for w in unc.warnings]
     excess = fit.error_percent_ - fit.noise_floor_percent_
-    lines += ["", f"error above the noise floor: {excess:+.2f} points"
-              + (" -- the model may miss an effect (python -m werofi_cg.diagnose)" if excess > 0.25 else "")]
+    lines += [
+        "",
+        f"error above the noise floor: {excess:+.2f} points"
+        + (" -- the model may miss an effect (python -m werofi_cg.diagnose)" if excess > 0.25 else ""),
+    ]
     return "\n".join(lines)
 
 
@@ -162,9 +185,11 @@ def load_fit(path: Path) -> dict:
         raise UsageError(f"--fit {path} line {exc.lineno}: not valid JSON ({exc.msg})") from None
     if not isinstance(data.get("parameters"), dict):
         raise UsageError(f"--fit {path}: key 'parameters' missing or not a table")
-    return {k: float(v) for k, v in data["parameters"].items()} | {
-        k: float(v) for k, v in data.get("fixed", {}).items()} | {
-        k: float(v) for k, v in data.get("other_parameters", {}).items()}
+    return (
+        {k: float(v) for k, v in data["parameters"].items()}
+        | {k: float(v) for k, v in data.get("fixed", {}).items()}
+        | {k: float(v) for k, v in data.get("other_parameters", {}).items()}
+    )
 
 
 __all__ = ["check_out", "fit_record", "load_fit", "summary", "write_fit", "np"]

@@ -64,8 +64,14 @@ def _check_positive(name: str, value: float) -> float:
     return v
 
 
-def experiment_params(model: CompiledModel, frequency: float, amplitude: float | None, bias: float,
-                      gamma: tuple[float, float] | None = None, **params: float) -> np.ndarray:
+def experiment_params(
+    model: CompiledModel,
+    frequency: float,
+    amplitude: float | None,
+    bias: float,
+    gamma: tuple[float, float] | None = None,
+    **params: float,
+) -> np.ndarray:
     """Parameter vector for a swim at ``frequency`` Hz, tail amplitude ``amplitude`` m and ``bias`` rad.
 
     ``amplitude`` sets gamma_i = gamma_ref_i * a / a_ref (MODEL.md Sec. 2) unless ``gamma`` is
@@ -75,15 +81,26 @@ def experiment_params(model: CompiledModel, frequency: float, amplitude: float |
     if gamma is None:
         amp = _check_positive("amplitude", 0.085 if amplitude is None else amplitude)
         gamma = tuple(g * amp / model.a_ref for g in model.gamma_ref)
-    values = {"nu1": frequency, "nu2": frequency, "gamma1": gamma[0], "gamma2": gamma[1],
-              "b1": float(bias), "b2": float(bias)}
+    values = {
+        "nu1": frequency,
+        "nu2": frequency,
+        "gamma1": gamma[0],
+        "gamma2": gamma[1],
+        "b1": float(bias),
+        "b2": float(bias),
+    }
     values.update(params)
     return model.params(**values)
 
 
-def initial_state(model: CompiledModel, p: np.ndarray, heading: float = 0.0,
-                  position: tuple[float, float] = (0.0, 0.0), marker: tuple[float, float] | None = None,
-                  cpg: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+def initial_state(
+    model: CompiledModel,
+    p: np.ndarray,
+    heading: float = 0.0,
+    position: tuple[float, float] = (0.0, 0.0),
+    marker: tuple[float, float] | None = None,
+    cpg: tuple[float, float] = (0.0, 0.0),
+) -> np.ndarray:
     """At rest, CPG at (xi = cpg, chi = 0), Phi at its rest angle beta_2(0)/2.
 
     ``position`` places O_0; ``marker`` instead places the marker point there.
@@ -107,8 +124,10 @@ def integrate(model: CompiledModel, x0: np.ndarray, p: np.ndarray, step: float, 
     bad = (np.abs(traj[:, :2]).max(axis=1) > BLOWUP["position"]) | (np.abs(traj[:, 4:8]).max(axis=1) > BLOWUP["rate"])
     first = failed if failed else (int(np.argmax(bad)) + 1 if bad.any() else 0)
     if first:
-        raise SimulationError(f"the integration blew up at t = {first * step:.4g} s (NaN or runaway state): "
-                              f"the step {step:g} s is too coarse for these dynamics; try a smaller --step")
+        raise SimulationError(
+            f"the integration blew up at t = {first * step:.4g} s (NaN or runaway state): "
+            f"the step {step:g} s is too coarse for these dynamics; try a smaller --step"
+        )
     return np.vstack([x0, traj])
 
 
@@ -137,10 +156,19 @@ def steady_speed(t: np.ndarray, speed: np.ndarray, frequency: float) -> SteadySp
     return SteadySpeed(float(means[-1]), bool(change < SETTLE_TOL), float(change), means)
 
 
-def simulate(frequency: float = 2.0, amplitude: float | None = 0.085, bias: float = 0.0,
-             duration: float = 40.0, rate: float = 50.0, step: float = 1 / 300, heading0: float = 0.0,
-             position0: tuple[float, float] = (0.0, 0.0), gamma: tuple[float, float] | None = None,
-             cpg0: tuple[float, float] = (0.0, 0.0), **params: float) -> Swim:
+def simulate(
+    frequency: float = 2.0,
+    amplitude: float | None = 0.085,
+    bias: float = 0.0,
+    duration: float = 40.0,
+    rate: float = 50.0,
+    step: float = 1 / 300,
+    heading0: float = 0.0,
+    position0: tuple[float, float] = (0.0, 0.0),
+    gamma: tuple[float, float] | None = None,
+    cpg0: tuple[float, float] = (0.0, 0.0),
+    **params: float,
+) -> Swim:
     """Simulate one swim from rest (MODEL.md Sec. 2) and measure it.
 
     Parameters

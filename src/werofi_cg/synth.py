@@ -131,8 +131,10 @@ class Spec:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not NAME_RE.fullmatch(self.name):
-            raise UsageError(f"experiment name {self.name!r}: expected 1-100 letters, digits, '.', '_' or '-', "
-                             "starting with a letter or digit (it becomes the CSV file name)")
+            raise UsageError(
+                f"experiment name {self.name!r}: expected 1-100 letters, digits, '.', '_' or '-', "
+                "starting with a letter or digit (it becomes the CSV file name)"
+            )
         label = f"experiment {self.name}"
         object.__setattr__(self, "f", _positive(f"{label}: f", self.f))
         a = _positive(f"{label}: a", self.a)
@@ -224,8 +226,10 @@ def _check_params(model: CompiledModel, params: dict[str, float]) -> np.ndarray:
     """Shared parameter vector from the defaults and ``params``; names and values checked by the model."""
     for name in params:
         if name in PER_EXPERIMENT:
-            raise UsageError(f"parameter '{name}' is set per experiment (f, a, b of --experiment); "
-                             "it cannot be overridden for the whole set")
+            raise UsageError(
+                f"parameter '{name}' is set per experiment (f, a, b of --experiment); "
+                "it cannot be overridden for the whole set"
+            )
     return model.params(**params)
 
 
@@ -251,9 +255,11 @@ def _check_experiments(experiments: list[Spec], duration: float, rate: float) ->
         span = (n - 1) / rate
         if span * spec.f < MIN_TAIL_BEATS or n < 5:
             # load_dataset would refuse the set; say why before any work.
-            raise UsageError(f"experiment {spec.name}: {span:g} s sampled at {rate:g} Hz is {span * spec.f:.3g} "
-                             f"tail beats at f = {spec.f:g} Hz; need at least {MIN_TAIL_BEATS:g} beats "
-                             "and 5 samples (raise the duration)")
+            raise UsageError(
+                f"experiment {spec.name}: {span:g} s sampled at {rate:g} Hz is {span * spec.f:.3g} "
+                f"tail beats at f = {spec.f:g} Hz; need at least {MIN_TAIL_BEATS:g} beats "
+                "and 5 samples (raise the duration)"
+            )
     return [s if s.duration is not None else Spec(**{**asdict(s), "duration": duration}) for s in experiments]
 
 
@@ -285,8 +291,7 @@ def _toml_value(v: object) -> str:
     return repr(float(v))  # repr round-trips the float exactly, so the reader gets our value
 
 
-def manifest_text(name: str, runs: list[Spec], rate: float, marker: tuple[float, float],
-                  cpg: dict[str, float]) -> str:
+def manifest_text(name: str, runs: list[Spec], rate: float, marker: tuple[float, float], cpg: dict[str, float]) -> str:
     """``dataset.toml`` for ``runs``: DATA.md keys only, the truth stays in synth.json.
 
     Parameters
@@ -306,15 +311,27 @@ def manifest_text(name: str, runs: list[Spec], rate: float, marker: tuple[float,
     -------
     str
     """
-    lines = [f"# Synthetic data written by werofi_cg.synth; the true parameters are in {TRUTH}.",
-             f"name = {_toml_value(name)}", "", "[defaults]",
-             f"marker = {_toml_value(marker)}", f"sample_rate_hz = {_toml_value(rate)}"]
+    lines = [
+        f"# Synthetic data written by werofi_cg.synth; the true parameters are in {TRUTH}.",
+        f"name = {_toml_value(name)}",
+        "",
+        "[defaults]",
+        f"marker = {_toml_value(marker)}",
+        f"sample_rate_hz = {_toml_value(rate)}",
+    ]
     lines += [f"{k} = {_toml_value(v)}" for k, v in cpg.items()]
     for s in runs:
-        lines += ["", "[[experiment]]", f"name = {_toml_value(s.name)}", f"file = {_toml_value(s.name + '.csv')}",
-                  f"frequency_hz = {_toml_value(s.f)}", f"role = {_toml_value(s.role)}",
-                  f"amplitude_m = {_toml_value(s.a)}", f"bias_rad = {_toml_value(s.b)}",
-                  f"heading0_rad = {_toml_value(s.heading)}"]
+        lines += [
+            "",
+            "[[experiment]]",
+            f"name = {_toml_value(s.name)}",
+            f"file = {_toml_value(s.name + '.csv')}",
+            f"frequency_hz = {_toml_value(s.f)}",
+            f"role = {_toml_value(s.role)}",
+            f"amplitude_m = {_toml_value(s.a)}",
+            f"bias_rad = {_toml_value(s.b)}",
+            f"heading0_rad = {_toml_value(s.heading)}",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -325,8 +342,9 @@ def _time_format(rate: float) -> str:
     return TIME_FMT if abs(ratio - round(ratio)) < 1e-9 else "%.9f"
 
 
-def track_csv(swim: Swim, noise_xy: np.ndarray, rate: float, speed: bool = False,
-              reels: np.ndarray | None = None) -> str:
+def track_csv(
+    swim: Swim, noise_xy: np.ndarray, rate: float, speed: bool = False, reels: np.ndarray | None = None
+) -> str:
     """One experiment's CSV: t, x, y (+ noise), optionally speed and A1, A2.
 
     Parameters
@@ -382,13 +400,24 @@ def reel_angles(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> np.n
     return np.asarray(f(states.T, p)[0]).T
 
 
-def _equivalent_command(out: Path, runs: list[Spec], params: dict[str, float], noise: float, seed: int,
-                        rate: float, step: float, speed_column: bool, reels: bool, name: str) -> str:
+def _equivalent_command(
+    out: Path,
+    runs: list[Spec],
+    params: dict[str, float],
+    noise: float,
+    seed: int,
+    rate: float,
+    step: float,
+    speed_column: bool,
+    reels: bool,
+    name: str,
+) -> str:
     """A command line that makes the same set, for sets made through the Python API."""
     args = ["python", "-m", "werofi_cg.synth", "--out", str(out), "--name", name]
     for s in runs:
-        spec = f"name={s.name},f={s.f!r},a={s.a!r},b={s.b!r},heading={s.heading!r},role={s.role}," \
-               f"duration={s.duration!r}"
+        spec = (
+            f"name={s.name},f={s.f!r},a={s.a!r},b={s.b!r},heading={s.heading!r},role={s.role},duration={s.duration!r}"
+        )
         args += ["--experiment", spec]
     for k, v in params.items():
         args += ["--set", f"{k}={v!r}"]
@@ -410,11 +439,22 @@ def _move_in(tmp: Path, out: Path, files: list[str]) -> None:
         os.replace(tmp / name, out / name)
 
 
-def make_dataset(out: Path, experiments: list[Spec] | None = None, params: dict[str, float] | None = None,
-                 noise: float = DEFAULT_NOISE, seed: int = 0, rate: float = DEFAULT_RATE,
-                 duration: float = DEFAULT_DURATION, step: float = DEFAULT_STEP, speed_column: bool = False,
-                 reels: bool = False, force: bool = False, name: str | None = None, *,
-                 command: str | None = None) -> Path:
+def make_dataset(
+    out: Path,
+    experiments: list[Spec] | None = None,
+    params: dict[str, float] | None = None,
+    noise: float = DEFAULT_NOISE,
+    seed: int = 0,
+    rate: float = DEFAULT_RATE,
+    duration: float = DEFAULT_DURATION,
+    step: float = DEFAULT_STEP,
+    speed_column: bool = False,
+    reels: bool = False,
+    force: bool = False,
+    name: str | None = None,
+    *,
+    command: str | None = None,
+) -> Path:
     """Simulate ``experiments`` and write them as a data set (DATA.md) with its truth (synth.json).
 
     Parameters
@@ -491,8 +531,16 @@ def make_dataset(out: Path, experiments: list[Spec] | None = None, params: dict[
     records = []
     for s, file in zip(runs, files, strict=True):
         try:
-            swim = simulate(frequency=s.f, amplitude=s.a, bias=s.b, duration=s.duration, rate=rate, step=step,
-                            heading0=s.heading, **params)
+            swim = simulate(
+                frequency=s.f,
+                amplitude=s.a,
+                bias=s.b,
+                duration=s.duration,
+                rate=rate,
+                step=step,
+                heading0=s.heading,
+                **params,
+            )
         except SimulationError as exc:
             raise SimulationError(f"experiment {s.name}: {exc}") from None
         # Drawn even when noise is 0, so the noise of a run does not depend on the others' settings.
@@ -516,12 +564,12 @@ def make_dataset(out: Path, experiments: list[Spec] | None = None, params: dict[
         "speed_column": bool(speed_column),
         "reels": bool(reels),
         "noise_draw": "numpy.random.default_rng(seed).normal(0, noise_m, size=(samples, 2)) per experiment "
-                      "in order; column 0 added to x, column 1 to y",
+        "in order; column 0 added to x, column 1 to y",
         "marker": list(marker),
         "set": {k: float(v) for k, v in params.items()},
         "parameters": shared,
         "parameters_note": "shared by all runs; nu1, nu2, gamma1, gamma2, b1, b2 come from each run's f, a, b: "
-                           "experiments[i].parameters is the exact vector of run i",
+        "experiments[i].parameters is the exact vector of run i",
         "experiments": records,
     }
     texts[TRUTH] = json.dumps(truth, indent=2) + "\n"
@@ -538,8 +586,9 @@ def make_dataset(out: Path, experiments: list[Spec] | None = None, params: dict[
             # The set must pass the reader it is made for; check before it becomes visible.
             load_dataset(tmp, require_identify=False)
         except DataError as exc:
-            raise UsageError(f"the generated set does not pass load_dataset: "
-                             f"{str(exc).replace(str(tmp), str(out))}") from None
+            raise UsageError(
+                f"the generated set does not pass load_dataset: {str(exc).replace(str(tmp), str(out))}"
+            ) from None
         _move_in(tmp, out, files)
     finally:
         if tmp.exists():
@@ -574,25 +623,53 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
 
 def build_parser() -> Parser:
     """The command line of ``python -m werofi_cg.synth``."""
-    ap = Parser(prog="python -m werofi_cg.synth", epilog=EPILOG, formatter_class=_Formatter,
-                description="Write a synthetic data set (DATA.md format) from the model.")
+    ap = Parser(
+        prog="python -m werofi_cg.synth",
+        epilog=EPILOG,
+        formatter_class=_Formatter,
+        description="Write a synthetic data set (DATA.md format) from the model.",
+    )
     ap.add_argument("--out", required=True, metavar="DIR", help="data set folder to write (its parent must exist)")
-    ap.add_argument("--preset", choices=sorted(PRESETS),
-                    help="a predefined set of runs (default: paper, when no --experiment is given)")
-    ap.add_argument("--experiment", action="append", default=[], metavar="SPEC",
-                    help="a run as comma-separated key=value: name, f (Hz, required), a (m, default 0.085), "
-                         "b (rad, default 0), heading (rad, default 0), role (identify|validate, default "
-                         "identify), duration (s, default --duration); repeatable. E.g. "
-                         "name=turn,f=2,b=0.47,role=validate")
-    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                    help="any model or effect parameter, repeatable (e.g. --set u_cx=0.02 --set c_d0=2.0)")
-    ap.add_argument("--noise", type=float, default=DEFAULT_NOISE, metavar="M",
-                    help=f"std of the Gaussian noise on x and y in metres (default {DEFAULT_NOISE:g})")
+    ap.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        help="a predefined set of runs (default: paper, when no --experiment is given)",
+    )
+    ap.add_argument(
+        "--experiment",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="a run as comma-separated key=value: name, f (Hz, required), a (m, default 0.085), "
+        "b (rad, default 0), heading (rad, default 0), role (identify|validate, default "
+        "identify), duration (s, default --duration); repeatable. E.g. "
+        "name=turn,f=2,b=0.47,role=validate",
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="any model or effect parameter, repeatable (e.g. --set u_cx=0.02 --set c_d0=2.0)",
+    )
+    ap.add_argument(
+        "--noise",
+        type=float,
+        default=DEFAULT_NOISE,
+        metavar="M",
+        help=f"std of the Gaussian noise on x and y in metres (default {DEFAULT_NOISE:g})",
+    )
     ap.add_argument("--seed", type=int, default=0, metavar="N", help="noise seed (default 0)")
-    ap.add_argument("--rate", type=float, default=DEFAULT_RATE, metavar="HZ",
-                    help=f"output sample rate (default {DEFAULT_RATE:g})")
-    ap.add_argument("--duration", type=float, default=DEFAULT_DURATION, metavar="S",
-                    help=f"simulated time per run (default {DEFAULT_DURATION:g})")
+    ap.add_argument(
+        "--rate", type=float, default=DEFAULT_RATE, metavar="HZ", help=f"output sample rate (default {DEFAULT_RATE:g})"
+    )
+    ap.add_argument(
+        "--duration",
+        type=float,
+        default=DEFAULT_DURATION,
+        metavar="S",
+        help=f"simulated time per run (default {DEFAULT_DURATION:g})",
+    )
     ap.add_argument("--step", type=float, default=DEFAULT_STEP, metavar="S", help="RK4 step (default 1/300)")
     ap.add_argument("--speed-column", action="store_true", help="also write the model's exact marker speed")
     ap.add_argument("--reels", action="store_true", help="also write the model's reel angles A1, A2")
@@ -609,14 +686,26 @@ def main(argv: list[str] | None = None) -> int:
     preset = args.preset or (None if args.experiment else "paper")
     runs = PRESETS[preset]() if preset else []
     runs += [parse_spec(text) for text in args.experiment]
-    out = make_dataset(Path(args.out), runs, parse_sets(args.set), noise=args.noise, seed=args.seed,
-                       rate=args.rate, duration=args.duration, step=args.step, speed_column=args.speed_column,
-                       reels=args.reels, force=args.force, name=args.name,
-                       # --force does not change the set; leaving it out keeps a rerun byte-identical.
-                       command=shlex.join(["python", "-m", "werofi_cg.synth", *(a for a in argv if a != "--force")]))
+    out = make_dataset(
+        Path(args.out),
+        runs,
+        parse_sets(args.set),
+        noise=args.noise,
+        seed=args.seed,
+        rate=args.rate,
+        duration=args.duration,
+        step=args.step,
+        speed_column=args.speed_column,
+        reels=args.reels,
+        force=args.force,
+        name=args.name,
+        # --force does not change the set; leaving it out keeps a rerun byte-identical.
+        command=shlex.join(["python", "-m", "werofi_cg.synth", *(a for a in argv if a != "--force")]),
+    )
     n_id = sum(s.role == "identify" for s in runs)
-    print(f"wrote {out}: {len(runs)} experiments ({n_id} identify, {len(runs) - n_id} validate); "
-          f"truth in {out / TRUTH}")
+    print(
+        f"wrote {out}: {len(runs)} experiments ({n_id} identify, {len(runs) - n_id} validate); truth in {out / TRUTH}"
+    )
     return 0
 
 

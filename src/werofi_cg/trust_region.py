@@ -89,16 +89,20 @@ def _l1_primal(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi
     return np.clip(res.x[:n], lo, hi)
 
 
-def l1_step(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-            ) -> tuple[np.ndarray, float]:
+def l1_step(
+    jac: np.ndarray,
+    r: np.ndarray,
+    c: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, float]:
     """argmin and min of sum c |r + J delta| over lo <= delta <= hi (lo <= 0 <= hi), exactly."""
     n = jac.shape[1]
     f = max(objective("l1", c, r), 1e-300)
     # Costs scaled to O(1) (the dual objective is of the size of F): HiGHS's tolerances are absolute.
     cost = -np.concatenate([r, lo, -hi]) / f
     a_eq = np.hstack([jac.T, -np.eye(n), np.eye(n)])
-    bounds = np.column_stack([np.concatenate([-c, np.zeros(2 * n)]),
-                              np.concatenate([c, np.full(2 * n, np.inf)])])
+    bounds = np.column_stack([np.concatenate([-c, np.zeros(2 * n)]), np.concatenate([c, np.full(2 * n, np.inf)])])
     res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(n), bounds=bounds, method="highs-ds", options=HIGHS)
     if res.status != 0:
         delta = _l1_primal(jac, r, c, lo, hi)
@@ -112,8 +116,13 @@ def l1_step(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: n
     return delta, value
 
 
-def lsq_step(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-             ) -> tuple[np.ndarray, float]:
+def lsq_step(
+    jac: np.ndarray,
+    r: np.ndarray,
+    c: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, float]:
     """argmin and min of sum c (r + J delta)^2 over lo <= delta <= hi, exactly (BVLS)."""
     sq = np.sqrt(c)
     res = lsq_linear(sq[:, None] * jac, -sq * r, bounds=(lo, hi), method="bvls")
@@ -132,10 +141,19 @@ def irls_step(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi:
     return lsq_step(jac, r, c / np.maximum(np.abs(r), floor), lo, hi)[0]
 
 
-def minimize(kind: Kind, residuals: Callable[[np.ndarray], np.ndarray],
-             jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], theta0: np.ndarray,
-             lb: np.ndarray, ub: np.ndarray, c: np.ndarray, tol: float = 1e-9, max_iter: int = 100,
-             label: str = "", verbose: bool = False) -> Result:
+def minimize(
+    kind: Kind,
+    residuals: Callable[[np.ndarray], np.ndarray],
+    jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    theta0: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    c: np.ndarray,
+    tol: float = 1e-9,
+    max_iter: int = 100,
+    label: str = "",
+    verbose: bool = False,
+) -> Result:
     """Minimise F (module docstring) from theta0 inside [lb, ub].
 
     ``residuals(theta)`` -> r; ``jacobian(theta)`` -> (J, r). A trial point whose
@@ -188,12 +206,13 @@ def minimize(kind: Kind, residuals: Callable[[np.ndarray], np.ndarray],
             n_jac += 1
             f = objective(kind, c, r)
         if verbose:
-            sys.stderr.write(f"\r  {label} iteration {it:3d}  objective {f:.8g}  predicted decrease "
-                             f"{pred:.2e}  radius {radius:.1e}  ({time.perf_counter() - t0:.1f} s)")
+            sys.stderr.write(
+                f"\r  {label} iteration {it:3d}  objective {f:.8g}  predicted decrease "
+                f"{pred:.2e}  radius {radius:.1e}  ({time.perf_counter() - t0:.1f} s)"
+            )
             sys.stderr.flush()
         history.append(f)
-        if (len(history) > STALL_ITER and pred <= ACCEPTABLE * f
-                and history[-STALL_ITER - 1] - f <= STALL_CHANGE * f):
+        if len(history) > STALL_ITER and pred <= ACCEPTABLE * f and history[-STALL_ITER - 1] - f <= STALL_CHANGE * f:
             # Creeping along a direction the data hardly determine: the objective no longer moves.
             status = "acceptable"
             break

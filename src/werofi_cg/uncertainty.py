@@ -56,7 +56,7 @@ def score_covariance(g: np.ndarray, groups: list[int], rates: list[float]) -> np
     v = np.zeros((g.shape[1], g.shape[1]))
     start = 0
     for n, rate in zip(groups, rates):
-        ge = g[start:start + n]
+        ge = g[start : start + n]
         lag = max(1, int(round(LAG_S * rate)))
         v += ge.T @ ge
         for k in range(1, min(lag, n - 1) + 1):
@@ -66,8 +66,9 @@ def score_covariance(g: np.ndarray, groups: list[int], rates: list[float]) -> np
     return v
 
 
-def covariance(jac: np.ndarray, res: np.ndarray, weights: np.ndarray, groups: list[int], rates: list[float],
-               l1: bool) -> np.ndarray:
+def covariance(
+    jac: np.ndarray, res: np.ndarray, weights: np.ndarray, groups: list[int], rates: list[float], l1: bool
+) -> np.ndarray:
     """Sandwich covariance of the fitted parameters (module docstring)."""
     a = jac.T @ (jac * weights[:, None])
     b = score_covariance((weights * res)[:, None] * jac, groups, rates)
@@ -98,8 +99,9 @@ def assess(names: list[str], values: dict[str, float], bounds: dict, cov: np.nda
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
             if abs(corr[i, j]) > CORRELATED:
-                warnings.append(f"{names[i]} and {names[j]} are correlated ({corr[i, j]:+.3f}): "
-                                "the data hardly separate them")
+                warnings.append(
+                    f"{names[i]} and {names[j]} are correlated ({corr[i, j]:+.3f}): the data hardly separate them"
+                )
     free = [k for k, n in enumerate(names) if n not in at_bound]
     if len(free) > 1:
         sub = corr[np.ix_(free, free)]
