@@ -46,8 +46,8 @@ from bench.timing import fmt_ratio, fmt_time, from_seconds, measure
 from codegen.chain import WEROFI
 from codegen.derive import derive
 from werofi_cg import build, compiled
-from werofi_cg.model import CompiledModel
-from werofi_cg.swim import experiment_params, initial_state
+from werofi_cg.model.compiled import CompiledModel
+from werofi_cg.model.simulation import experiment_params, initial_state
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP = 1 / 300  # s, the runtime's default RK4 step

@@ -13,10 +13,10 @@ import tempfile
 from pathlib import Path
 
 from bench.table import table
-from werofi_cg.dataset import load_dataset
-from werofi_cg.diagnose import diagnose
-from werofi_cg.model import compiled
-from werofi_cg.synth import Spec, make_dataset
+from werofi_cg.diagnose.refits import diagnose
+from werofi_cg.measurements.dataset import load_dataset
+from werofi_cg.measurements.synth import Spec, make_dataset
+from werofi_cg.model.compiled import compiled
 
 TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
 RUNS = [

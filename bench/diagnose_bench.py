@@ -24,11 +24,11 @@ from pathlib import Path
 
 from bench.identify_bench import DATA, TRUTH
 from bench.table import Row, row, yes
-from werofi_cg.dataset import Dataset, load_dataset
-from werofi_cg.diagnose import diagnose, refit_with
-from werofi_cg.fit import Identification
-from werofi_cg.ranking import linearize, score_tests
-from werofi_cg.synth import make_dataset, paper_preset
+from werofi_cg.diagnose.ranking import linearize, score_tests
+from werofi_cg.diagnose.refits import diagnose, refit_with
+from werofi_cg.identify.fit import Identification
+from werofi_cg.measurements.dataset import Dataset, load_dataset
+from werofi_cg.measurements.synth import make_dataset, paper_preset
 
 CURRENT = {"u_cx": 0.02, "u_cy": -0.015}
 TARGET_S = 60.0  # the target for ranking six effects and confirming three (printed, never asserted)

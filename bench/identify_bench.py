@@ -45,12 +45,12 @@ from scipy.optimize import least_squares
 
 from bench.table import Row, row, table, yes
 from bench.timing import fmt_ratio, fmt_time
-from werofi_cg.dataset import Dataset, load_dataset
-from werofi_cg.experiment import Setup, setup
-from werofi_cg.fit import SPEED_EPS, Bounds, Identification, free_bounds
-from werofi_cg.model import CompiledModel
-from werofi_cg.swim import marker_track
-from werofi_cg.synth import make_dataset, paper_preset
+from werofi_cg.identify.fit import SPEED_EPS, Bounds, Identification, free_bounds
+from werofi_cg.identify.runs import Setup, setup
+from werofi_cg.measurements.dataset import Dataset, load_dataset
+from werofi_cg.measurements.synth import make_dataset, paper_preset
+from werofi_cg.model.compiled import CompiledModel
+from werofi_cg.model.simulation import marker_track
 
 #: The issue's ground truth (c_f0 = 0.1, unlike the bundled demo's 0.02).
 TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}

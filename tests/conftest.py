@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from werofi_cg.model import CompiledModel, compiled
+from werofi_cg.model.compiled import CompiledModel, compiled
 
 HYDRO_ZERO = {n: 0.0 for n in ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3")}
 

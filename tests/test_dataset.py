@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from werofi_cg.dataset import DataError, Experiment, load_dataset
+from werofi_cg.measurements.dataset import DataError, Experiment, load_dataset
 
 MANIFEST = """\
 name = "pool-test"

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from werofi_cg.dataset import load_dataset
-from werofi_cg.diagnose import diagnose
-from werofi_cg.synth import Spec, make_dataset
+from werofi_cg.diagnose.refits import diagnose
+from werofi_cg.measurements.dataset import load_dataset
+from werofi_cg.measurements.synth import Spec, make_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
@@ -62,7 +62,7 @@ def test_each_library_effect_is_found_or_reported_invisible(tmp_path_factory, ef
     # and confirmed; where it cannot (much of an effect hides behind a re-tuning of the eight
     # baseline parameters), the report says so, names the absorbing parameters and what data
     # would show it, and no wrong effect is named best.
-    from werofi_cg.model import compiled
+    from werofi_cg.model.compiled import compiled
 
     model = compiled()
     params = {p: model.param_info[p].typical for p in model.effects[effect]}

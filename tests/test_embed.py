@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from werofi_cg.swim import marker_track
+from werofi_cg.model.simulation import marker_track
 
 ROOT = Path(__file__).resolve().parents[1]
 

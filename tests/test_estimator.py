@@ -5,7 +5,7 @@ import pytest
 from scipy.optimize import brentq
 from scipy.signal import savgol_filter
 
-from werofi_cg.estimator import estimate_speed, velocity_operator
+from werofi_cg.measurements.estimator import estimate_speed, velocity_operator
 
 
 def ripple_gain(rate: float, freq: float) -> float:

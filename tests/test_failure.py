@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from werofi_cg.estimator import estimate_speed, trapezoid_weights, velocity_operator
-from werofi_cg.failure import analyse, fit_circle, ljung_box, plots, report_sections, report_tables
-from werofi_cg.html_report import write_html
+from werofi_cg.diagnose.failure import analyse, fit_circle, ljung_box, plots, report_sections, report_tables
+from werofi_cg.measurements.estimator import estimate_speed, trapezoid_weights, velocity_operator
+from werofi_cg.report.html import write_html
 
 RATE = 50.0  # Hz, a camera
 SIGMA_POS = 0.001  # m of position noise

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from werofi_cg.dataset import load_dataset
-from werofi_cg.fit import Identification
-from werofi_cg.synth import Spec, make_dataset
+from werofi_cg.identify.fit import Identification
+from werofi_cg.measurements.dataset import load_dataset
+from werofi_cg.measurements.synth import Spec, make_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
@@ -62,9 +62,9 @@ def test_with_noise_truth_in_intervals_and_error_at_noise_floor(noisy):
 
 def test_true_model_error_equals_noise_floor(noisy):
     # Evaluate the truth itself: its error on the noisy data is what the noise floor claims.
-    from werofi_cg.experiment import setup
-    from werofi_cg.model import compiled
-    from werofi_cg.uncertainty import error_percent, noise_floor
+    from werofi_cg.identify.runs import setup
+    from werofi_cg.identify.uncertainty import error_percent, noise_floor
+    from werofi_cg.model.compiled import compiled
 
     model = compiled()
     fit = Identification(verbose=False)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import HYDRO_ZERO, call
 
-from werofi_cg.swim import initial_state, integrate, simulate
+from werofi_cg.model.simulation import initial_state, integrate, simulate
 
 ALL_EFFECTS_OFF = {"c_s": 0.0, "u_cx": 0.0, "u_cy": 0.0, "c_r": 0.0, "c_my": 0.0, "d": 0.0, "c_n": 0.0}
 

@@ -13,11 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from werofi_cg.cli import run
-from werofi_cg.dataset import load_dataset
+from werofi_cg.cli.common import run
 from werofi_cg.errors import UsageError
-from werofi_cg.swim import simulate
-from werofi_cg.synth import DEMO, Spec, main, make_dataset, paper_preset, parse_spec, reel_angles
+from werofi_cg.measurements.dataset import load_dataset
+from werofi_cg.cli.synth import main
+from werofi_cg.measurements.synth import DEMO, Spec, make_dataset, paper_preset, parse_spec, reel_angles
+from werofi_cg.model.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 # Short runs keep the tests fast; 3 s is 6 tail beats at 2 Hz, above the reader's minimum.

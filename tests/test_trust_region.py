@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from werofi_cg.trust_region import l1_step, lsq_step, minimize, objective
+from werofi_cg.identify.trust_region import l1_step, lsq_step, minimize, objective
 
 
 def primal_l1(jac, r, c, lo, hi):

@@ -12,10 +12,10 @@ True
 from werofi_cg.errors import SimulationError, UsageError
 
 _LAZY = {
-    "simulate": "werofi_cg.swim",
-    "Swim": "werofi_cg.swim",
-    "steady_speed": "werofi_cg.swim",
-    "compiled": "werofi_cg.model",
+    "simulate": "werofi_cg.model.simulation",
+    "Swim": "werofi_cg.model.simulation",
+    "steady_speed": "werofi_cg.model.simulation",
+    "compiled": "werofi_cg.model.compiled",
 }
 
 __all__ = ["SimulationError", "Swim", "UsageError", "compiled", "simulate", "steady_speed"]

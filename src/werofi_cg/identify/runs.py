@@ -16,10 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sps
 
-from werofi_cg.dataset import Experiment
-from werofi_cg.estimator import estimate_speed, trapezoid_weights, velocity_operator
-from werofi_cg.model import CompiledModel
-from werofi_cg.swim import experiment_params, initial_state
+from werofi_cg.measurements.dataset import Experiment
+from werofi_cg.measurements.estimator import estimate_speed, trapezoid_weights, velocity_operator
+from werofi_cg.model.compiled import CompiledModel
+from werofi_cg.model.simulation import experiment_params, initial_state
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from werofi_cg import build
 from werofi_cg.errors import UsageError
+from werofi_cg.model import build
 
 
 @dataclass(frozen=True)

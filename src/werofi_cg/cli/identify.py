@@ -13,13 +13,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from werofi_cg.cli import Parser, run
-from werofi_cg.dataset import load_dataset
+from werofi_cg.cli.common import Parser
+from werofi_cg.cli.simulate import parse_sets
 from werofi_cg.errors import UsageError
-from werofi_cg.fit import OBJECTIVES, SOLVERS, FitError, Identification
-from werofi_cg.report import check_out, summary, write_fit
-from werofi_cg.simulate import parse_sets
-from werofi_cg.synth import DEMO
+from werofi_cg.identify.fit import OBJECTIVES, SOLVERS, FitError, Identification
+from werofi_cg.measurements.dataset import load_dataset
+from werofi_cg.measurements.synth import DEMO
+from werofi_cg.report.fit_report import check_out, summary, write_fit
 
 
 def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
@@ -124,7 +124,3 @@ def main(argv: list[str] | None = None) -> int:
     print(summary(fit))
     print(f"\nwrote {out}/fit.json, correlation.csv, errors.png and {len(fit.experiments_)} experiment plots")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(run(main))

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from werofi_cg.experiment import Setup, speed_noise
+from werofi_cg.identify.runs import Setup, speed_noise
 
 LAG_S = 0.25
 CORRELATED = 0.95

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from werofi_cg.errors import SimulationError, UsageError
-from werofi_cg.model import CompiledModel, compiled
+from werofi_cg.model.compiled import CompiledModel, compiled
 
 SETTLE_TOL = 1e-3
 #: Beyond these the state has blown up (a swimming fish stays far inside).

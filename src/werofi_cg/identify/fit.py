@@ -49,11 +49,11 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from werofi_cg import trust_region
-from werofi_cg.dataset import Dataset
 from werofi_cg.errors import UsageError
-from werofi_cg.experiment import Setup, setup
-from werofi_cg.model import CompiledModel, compiled
+from werofi_cg.identify import trust_region
+from werofi_cg.identify.runs import Setup, setup
+from werofi_cg.measurements.dataset import Dataset
+from werofi_cg.model.compiled import CompiledModel, compiled
 
 Objective = Literal["l1", "lsq", "lsq-position"]
 OBJECTIVES = ("l1", "lsq", "lsq-position")
@@ -507,7 +507,7 @@ class Identification:
         return self
 
     def _assess(self, info: dict[str, Bounds]) -> None:
-        from werofi_cg.uncertainty import assess, blocks, covariance, error_percent, noise_floor
+        from werofi_cg.identify.uncertainty import assess, blocks, covariance, error_percent, noise_floor
 
         jac = self.jacobian()
         res = self.residuals()

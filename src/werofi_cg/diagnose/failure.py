@@ -68,7 +68,7 @@ from scipy import optimize, stats
 from scipy.ndimage import uniform_filter1d
 
 # The speed estimator's window (numpy/scipy only, no CasADi): its smoothing sets the decimation.
-from werofi_cg.estimator import SPEED_WINDOW_S, trapezoid_weights
+from werofi_cg.measurements.estimator import SPEED_WINDOW_S, trapezoid_weights
 
 STARTUP_S = 3.0  # s: the fish accelerates from rest; the brief's start-up cut
 PHASE_BINS = 20

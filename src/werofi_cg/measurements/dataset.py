@@ -17,7 +17,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from werofi_cg.estimator import estimate_speed
+from werofi_cg.measurements.estimator import estimate_speed
 
 MANIFEST = "dataset.toml"
 DEFAULT_AMPLITUDE_M = 0.085  # the paper's tail-tip amplitude (MODEL.md Sec. 2)

@@ -24,7 +24,7 @@ class Parser(argparse.ArgumentParser):
 
 def run(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
     """Run ``main``; a user error becomes one line on stderr and exit code 2, never a traceback."""
-    from werofi_cg.dataset import DataError
+    from werofi_cg.measurements.dataset import DataError
 
     try:
         return main(argv)
@@ -62,3 +62,17 @@ def write_atomic(path: Path, data: str | bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def parse_sets(items: list[str]) -> dict[str, float]:
+    """``NAME=VALUE`` pairs from --set into a dict (names are checked by the model)."""
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise UsageError(f"--set {item!r}: expected NAME=VALUE, e.g. --set c_d0=2.0")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"--set {item!r}: VALUE must be a number") from None
+    return out

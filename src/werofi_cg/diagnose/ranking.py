@@ -41,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2, ncx2
 
-from werofi_cg.fit import Identification
-from werofi_cg.uncertainty import blocks, score_covariance
+from werofi_cg.identify.fit import Identification
+from werofi_cg.identify.uncertainty import blocks, score_covariance
 
 SIGNIFICANT_DAIC = -10.0  # strong evidence (Burnham & Anderson)
 DETECT = 0.9  # distinguishable: a refit would confirm the effect at its typical value this often

@@ -1,0 +1,1 @@
+"""Command lines: argument parsing and ``main`` for each command. Library code never imports this package."""

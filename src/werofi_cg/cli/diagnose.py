@@ -1,0 +1,61 @@
+"""``python -m werofi_cg.diagnose [DATASET] [--fit FIT.json] --out DIR``: where the model fails, and why.
+
+Fits the baseline model first (or takes the parameters of --fit), then:
+
+1. Where it fails: the error table, error against frequency, amplitude, bias and
+   heading, residual speed over time, the residual over the tail-beat phase, its
+   spectrum at harmonics of the beat frequency, a whiteness test, turning radius and
+   heading-rate errors for turns, parameters stuck at bounds.
+2. Which effect is missing: every effect of the library is scored at the fit (a
+   Lagrange-multiplier test with CasADi's derivatives at the effect's parameters = 0,
+   see ranking.py) and the most promising are refitted with their parameters freed:
+   error before and after, the parameters with 95% intervals, Delta AIC.
+
+Writes DIR/diagnosis.json, DIR/diagnosis.html (one self-contained page that says in
+words what it sees) and the PNG plots.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from werofi_cg.cli.common import Parser
+from werofi_cg.diagnose.refits import diagnose
+from werofi_cg.errors import UsageError
+from werofi_cg.identify.fit import FitError
+from werofi_cg.measurements.dataset import load_dataset
+from werofi_cg.measurements.synth import DEMO
+from werofi_cg.report.diagnosis_report import sentences, write_outputs
+from werofi_cg.report.fit_report import check_out, load_fit
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = Parser(
+        prog="python -m werofi_cg.diagnose",
+        description=__doc__.split("\n\n")[0].split(": ", 1)[1],
+        epilog=__doc__.split("\n\n", 1)[1],
+    )
+    ap.add_argument("dataset", nargs="?", help="data set folder or dataset.toml (default: the bundled demo)")
+    ap.add_argument("--fit", metavar="FIT.json", help="use these parameters instead of fitting first")
+    ap.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    ap.add_argument("--top", type=int, default=3, metavar="N", help="refit the N best candidates (default 3)")
+    ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
+    ap.add_argument("--force", action="store_true", help="overwrite an existing DIR/diagnosis.json")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    args = ap.parse_args(argv)
+    if args.top < 0:
+        raise UsageError("--top must be >= 0")
+    out = check_out(Path(args.out), args.force, "diagnosis.json")
+    dataset = load_dataset(args.dataset if args.dataset else DEMO)
+    params = load_fit(Path(args.fit)) if args.fit else None
+    try:
+        record, base, records = diagnose(dataset, params, top=args.top, verbose=not args.quiet, step=args.step)
+    except FitError as exc:
+        sys.stderr.write(f"diagnose: error: {exc}\n")
+        return 1
+    write_outputs(out, record, records, base, args.force)
+    for line in sentences(record):
+        print(line)
+    print(f"\nwrote {out}/diagnosis.json and {out}/diagnosis.html")
+    return 0

@@ -1,0 +1,130 @@
+"""``python -m werofi_cg.synth``: write a synthetic data set (DATA.md format) from the model."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from werofi_cg.cli.common import Parser, parse_sets
+from werofi_cg.measurements.synth import (
+    DEFAULT_DURATION,
+    DEFAULT_NOISE,
+    DEFAULT_RATE,
+    DEFAULT_STEP,
+    PRESETS,
+    TRUTH,
+    make_dataset,
+    parse_spec,
+)
+
+EPILOG = """\
+Each run starts at rest at the origin (CPG at zero, Phi at its rest angle) with the
+given heading. The CSVs hold t, x, y of the marker with iid Gaussian noise (--noise);
+dataset.toml holds only DATA.md keys; synth.json holds the truth (every parameter, noise,
+seed, specs, command line).
+
+--preset paper: nine straight identification runs f1.00 ... f3.00 (f = 1, 1.25, ..., 3 Hz,
+a = 0.085 m) at headings k * 40 degrees (k = 0..8), so that a pool current is met from
+nine directions, plus the validation runs turn (2 Hz, b = 0.47 rad) and f5.00a9
+(5 Hz, a = 0.09 m). --experiment runs are added after the preset when both are given.
+
+The bundled demo (src/werofi_cg/data/demo) hides a water current the paper's model lacks:
+  python -m werofi_cg.synth --preset paper --out src/werofi_cg/data/demo --name werofi-demo
+    --noise 0.001 --seed 1 --set c_m=0.2 --set c_f0=0.02 --set c_f12=0.5 --set c_f3=0.6
+    --set c_d0=2.0 --set c_d12=6.0 --set c_d3=1.0 --set K_s=1.5 --set u_cx=0.02
+    --set u_cy=-0.015
+"""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keep the epilog's layout (the demo command); wrap the option help."""
+
+
+def build_parser() -> Parser:
+    """The command line of ``python -m werofi_cg.synth``."""
+    ap = Parser(
+        prog="python -m werofi_cg.synth",
+        epilog=EPILOG,
+        formatter_class=_Formatter,
+        description="Write a synthetic data set (DATA.md format) from the model.",
+    )
+    ap.add_argument("--out", required=True, metavar="DIR", help="data set folder to write (its parent must exist)")
+    ap.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        help="a predefined set of runs (default: paper, when no --experiment is given)",
+    )
+    ap.add_argument(
+        "--experiment",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="a run as comma-separated key=value: name, f (Hz, required), a (m, default 0.085), "
+        "b (rad, default 0), heading (rad, default 0), role (identify|validate, default "
+        "identify), duration (s, default --duration); repeatable. E.g. "
+        "name=turn,f=2,b=0.47,role=validate",
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="any model or effect parameter, repeatable (e.g. --set u_cx=0.02 --set c_d0=2.0)",
+    )
+    ap.add_argument(
+        "--noise",
+        type=float,
+        default=DEFAULT_NOISE,
+        metavar="M",
+        help=f"std of the Gaussian noise on x and y in metres (default {DEFAULT_NOISE:g})",
+    )
+    ap.add_argument("--seed", type=int, default=0, metavar="N", help="noise seed (default 0)")
+    ap.add_argument(
+        "--rate", type=float, default=DEFAULT_RATE, metavar="HZ", help=f"output sample rate (default {DEFAULT_RATE:g})"
+    )
+    ap.add_argument(
+        "--duration",
+        type=float,
+        default=DEFAULT_DURATION,
+        metavar="S",
+        help=f"simulated time per run (default {DEFAULT_DURATION:g})",
+    )
+    ap.add_argument("--step", type=float, default=DEFAULT_STEP, metavar="S", help="RK4 step (default 1/300)")
+    ap.add_argument("--speed-column", action="store_true", help="also write the model's exact marker speed")
+    ap.add_argument("--reels", action="store_true", help="also write the model's reel angles A1, A2")
+    ap.add_argument("--name", help="data set name (default: the folder's name)")
+    ap.add_argument("--force", action="store_true", help="overwrite an existing data set in DIR")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code (errors raise, see :func:`werofi_cg.cli.run`)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser().parse_args(argv)
+    # No --preset means the paper's set, unless the runs are given one by one.
+    preset = args.preset or (None if args.experiment else "paper")
+    runs = PRESETS[preset]() if preset else []
+    runs += [parse_spec(text) for text in args.experiment]
+    out = make_dataset(
+        Path(args.out),
+        runs,
+        parse_sets(args.set),
+        noise=args.noise,
+        seed=args.seed,
+        rate=args.rate,
+        duration=args.duration,
+        step=args.step,
+        speed_column=args.speed_column,
+        reels=args.reels,
+        force=args.force,
+        name=args.name,
+        # --force does not change the set; leaving it out keeps a rerun byte-identical.
+        command=shlex.join(["python", "-m", "werofi_cg.synth", *(a for a in argv if a != "--force")]),
+    )
+    n_id = sum(s.role == "identify" for s in runs)
+    print(
+        f"wrote {out}: {len(runs)} experiments ({n_id} identify, {len(runs) - n_id} validate); truth in {out / TRUTH}"
+    )
+    return 0

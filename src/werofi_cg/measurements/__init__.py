@@ -1,0 +1,1 @@
+"""Measurements: the DATA.md reader (manifest and CSV), the speed estimator, synthetic data sets."""
