@@ -19,45 +19,31 @@ A test checks them against a numerical Lagrangian (finite differences of T, V).
 Everything is written in symbols; ``Model.definitions`` says how each
 intermediate symbol (head-frame speeds, current, reel angles, beta, chord
 lengths) follows from the state x and the parameters p, in order.
+
+``derive`` runs the steps in this order, each a function below: the context and
+the effects' terms (cheap, and where a broken effect is refused), the
+definitions, the residual E (loads projected on the partial velocities, then the
+springs), and the energies, momenta and marker the generated code reports.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
 
 from codegen.chain import Chain
-from codegen.cpg import cpg, wire_angles
-from codegen.effects import library
+from codegen.context import SPEED_EPS, Context, build_context
+from codegen.cpg import CpgTerms, cpg, wire_angles
+from codegen.effects import in_layout_order, library, parameter_layout
 from codegen.effects.base import Effect, GeneralizedForce, LinkForce, LinkMoment, Load
-from codegen.hydro import paper_loads
-from codegen.kinematics import ChainKinematics, LinkKinematics, chain_kinematics, perp, rot
-from codegen.parameters import STATE, Param, layout
+from codegen.kinematics import ChainKinematics, chain_kinematics, perp, rot
+from codegen.loads import Gathered, gather
+from codegen.parameters import STATE, Param
 from codegen.special import sinc0, sinc1, sinc2
 
-#: |v| is smoothed as sqrt(|v|^2 + EPS^2) [m/s] so its derivative exists at rest (the
-#: fish starts at rest); it differs from |v| by < EPS^2 / (2|v|), 1e-12 m/s at 0.5 m/s.
-SPEED_EPS = 1e-6
-
-
-@dataclass
-class Context:
-    """What effects see while they build their terms (see effects/base.py)."""
-
-    p: dict[str, sp.Symbol]
-    links: list[LinkKinematics]
-    rate: dict[str, sp.Expr]
-    rest_rate: dict[str, sp.Expr]
-    nu: tuple[sp.Symbol, ...]
-    rho: float
-    water_head: sp.Matrix  # the water's velocity, head frame
-
-    @staticmethod
-    def speed(vx: sp.Expr, vy: sp.Expr) -> sp.Expr:
-        """|v|, smoothed at 0 (see SPEED_EPS)."""
-        eps = sp.Float(SPEED_EPS)
-        return sp.sqrt(vx**2 + vy**2 + eps**2)
+__all__ = ["SPEED_EPS", "Context", "Model", "derive"]
 
 
 @dataclass
@@ -83,46 +69,64 @@ class Model:
     tail_tip_head: sp.Matrix  # head-frame tail tip
 
 
-def _head_frame(load: Load, kin: ChainKinematics) -> sp.Matrix:
+def derive(chain: Chain, effects: Sequence[Effect] | None = None) -> Model:
+    """Derive the equations of motion of ``chain`` with ``effects`` (default: the library).
+
+    Raises ``EffectError`` (one line naming the file) for an effect that cannot go
+    into the model, before any of the expensive steps.
+    """
+    effects = in_layout_order(library() if effects is None else effects)
+    params = parameter_layout(effects)
+    xs = {n: sp.Symbol(n) for n in STATE}
+    p = {q.name: sp.Symbol(q.name) for q in params}
+    kin = chain_kinematics(chain)
+    if kin.springs and [s[0] for s in kin.springs] != ["Phi"]:
+        raise ValueError("the state layout has one passive coordinate, Phi")
+    ctx = build_context(chain, kin, p, xs)
+    gathered = gather(effects, ctx, tuple(kin.coordinate_index))
+    defs, cpg_terms = definitions(chain, kin, xs, p, gathered)
+    resid = residual(kin, gathered.loads)
+    potential = add_springs(kin, p, resid)
+    resid = sp.Matrix(resid)
+    mass = resid.jacobian(kin.unknowns)
+    force = -resid.subs({z: 0 for z in kin.unknowns})
+    kinetic, lin_mom, ang_mom = energy_and_momenta(kin)
+    pos, vel = marker(xs, p)
+    return Model(
+        chain,
+        effects,
+        params,
+        list(xs.values()),
+        list(p.values()),
+        defs,
+        mass,
+        force,
+        cpg_terms.rhs,
+        kinetic,
+        potential,
+        lin_mom,
+        ang_mom,
+        pos,
+        vel,
+        tuple(r[0] for r in cpg_terms.reel),
+        kin.tail_tip,
+    )
+
+
+def _head_frame(load: LinkForce, kin: ChainKinematics) -> sp.Matrix:
     link = kin.links[load.link]
     f = sp.Matrix(load.force)
     return link.to_head(f) if load.frame == "link" else f
 
 
-def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
-    """Derive the equations of motion of ``chain`` with ``effects`` (default: the library)."""
-    effects = library() if effects is None else effects
-    params = layout(tuple(q for eff in effects for q in eff.parameters))
-    x = [sp.Symbol(n) for n in STATE]
-    xs = dict(zip(STATE, x))
-    p = {q.name: sp.Symbol(q.name) for q in params}
-    kin = chain_kinematics(chain)
-    if kin.springs and [s[0] for s in kin.springs] != ["Phi"]:
-        raise ValueError("the state layout has one passive coordinate, Phi")
+def residual(kin: ChainKinematics, loads: Sequence[Load]) -> list[sp.Expr]:
+    """E_k without the springs: each link's (m a - F, I alpha - tau) on its partial velocities, minus Q_k.
 
-    ucx, ucy = sp.symbols("uc_hx uc_hy")  # head-frame water velocity
-    for link in kin.links:
-        link.v_rel = kin.scalars.name(f"vrel{link.index}", link.to_link(link.w - sp.Matrix([ucx, ucy])))
-    ts = kin.scalars
-    rate = {"Theta": xs["dTheta"], "Phi": xs["dPhi"]}
-    rate.update({name: sym[1] for name, sym in kin.inputs.items()})
-    rest_rate = {coord: ts.dt(rest) for coord, _, rest, _ in kin.springs}
-    ctx = Context(p, kin.links, rate, rest_rate, (p["nu1"], p["nu2"]), chain.rho, sp.Matrix([ucx, ucy]))
-
-    loads = list(paper_loads(ctx))
-    current = [sp.Integer(0), sp.Integer(0)]
-    lags = [sp.Integer(0), sp.Integer(0)]
-    for eff in effects:
-        terms = eff.terms(ctx)
-        loads.extend(terms.loads)
-        if terms.current is not None:
-            current = [c + d for c, d in zip(current, terms.current)]
-        if terms.reel_phase_lag is not None:
-            lags = [c + d for c, d in zip(lags, terms.reel_phase_lag)]
-
-    speeds, unknowns = kin.speeds, kin.unknowns
-    n = len(speeds)
-    coord_index = {"Theta": 2} | {c[0]: 3 + k for k, c in enumerate(kin.springs)}
+    Loads are summed per link first so that each link's inertia and load are
+    projected once (the expressions stay small).
+    """
+    n = len(kin.speeds)
+    coord_index = kin.coordinate_index
     resid = [sp.Integer(0)] * n
     forces = {i: sp.zeros(2, 1) for i in range(len(kin.links))}
     moments = {i: sp.Integer(0) for i in range(len(kin.links))}
@@ -140,26 +144,43 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
         rot_ = link.link.yaw_inertia * link.alpha - moments[i]
         for k in range(n):
             resid[k] += (link.partials[k].T * lin)[0] + link.omega_partials[k] * rot_
+    return resid
+
+
+def add_springs(kin: ChainKinematics, p: dict[str, sp.Symbol], resid: list[sp.Expr]) -> sp.Expr:
+    """Add dV/dq of each passive joint's spring to ``resid`` (in place); returns V.
+
+    The spring pulls toward its rest angle (the fin toward half the second arc's
+    angle), so V is written in the deflection and differentiated in the coordinate.
+    """
+    coord_index = kin.coordinate_index
     potential = sp.Integer(0)
     for coord, value, rest, stiffness in kin.springs:
         spring = p[stiffness] * (value - rest) ** 2 / 2
         potential += spring
         resid[coord_index[coord]] += sp.diff(spring, value)
+    return potential
 
-    resid = sp.Matrix(resid)
-    mass = resid.jacobian(unknowns)
-    force = -resid.subs({z: 0 for z in unknowns})
 
-    # Definitions of the intermediate symbols, in evaluation order.
+def definitions(
+    chain: Chain, kin: ChainKinematics, xs: dict[str, sp.Symbol], p: dict[str, sp.Symbol], gathered: Gathered
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], CpgTerms]:
+    """How each intermediate symbol follows from x and p, in evaluation order; and the CPG's terms.
+
+    Order: head-frame speeds, the water's head-frame velocity, the CPG rates and
+    reel angles (with the effects' phase lags), the arc angles, the chord lengths,
+    then the kinematics' own named scalars, which use all of these.
+    """
     theta = xs["Theta"]
     c, s = sp.cos(theta), sp.sin(theta)
+    current = gathered.current
     defs: list[tuple[sp.Symbol, sp.Expr]] = [
-        (speeds[0], c * xs["dX"] + s * xs["dY"]),
-        (speeds[1], -s * xs["dX"] + c * xs["dY"]),
-        (ucx, c * current[0] + s * current[1]),
-        (ucy, -s * current[0] + c * current[1]),
+        (kin.speeds[0], c * xs["dX"] + s * xs["dY"]),
+        (kin.speeds[1], -s * xs["dX"] + c * xs["dY"]),
+        (kin.water[0], c * current[0] + s * current[1]),
+        (kin.water[1], -s * current[0] + c * current[1]),
     ]
-    terms = cpg(xs, p, tuple(lags))
+    terms = cpg(xs, p, gathered.lags)
     defs.extend(terms.definitions)
     for name, derivs in wire_angles(terms.reel, p).items():
         defs.extend(zip(kin.inputs[name], derivs))
@@ -173,39 +194,36 @@ def derive(chain: Chain, effects: tuple[Effect, ...] | None = None) -> Model:
             (ddl, lh * (sinc2(half) * dbeta**2 / 4 + sinc1(half) * ddbeta / 2)),
         ]
     defs.extend(kin.scalars.definitions)
+    return defs, terms
 
-    kinetic = sum((lk.mass * (lk.w.T * lk.w)[0] + lk.link.yaw_inertia * lk.omega**2) / 2 for lk in kin.links)
-    total = sum(lk.mass for lk in kin.links)
-    lin_mom = sum((lk.mass * lk.w for lk in kin.links), sp.zeros(2, 1))
-    first = sum((lk.mass * lk.rho for lk in kin.links), sp.zeros(2, 1))
 
-    def cross(a: sp.Matrix, b: sp.Matrix) -> sp.Expr:
-        return a[0] * b[1] - a[1] * b[0]
+def _cross(a: sp.Matrix, b: sp.Matrix) -> sp.Expr:
+    return a[0] * b[1] - a[1] * b[0]
 
+
+def energy_and_momenta(kin: ChainKinematics) -> tuple[sp.Expr, sp.Matrix, sp.Expr]:
+    """Kinetic energy (physical masses), linear momentum (head frame) and angular momentum about the CM.
+
+    Physical masses only: added mass is a load of the water on the fish, not part
+    of the fish's own energy or momentum.
+    """
+    links = kin.links
+    kinetic = sum((lk.mass * (lk.w.T * lk.w)[0] + lk.link.yaw_inertia * lk.omega**2) / 2 for lk in links)
+    total = sum(lk.mass for lk in links)
+    lin_mom = sum((lk.mass * lk.w for lk in links), sp.zeros(2, 1))
+    first = sum((lk.mass * lk.rho for lk in links), sp.zeros(2, 1))
     ang_mom = (
-        sum(lk.mass * cross(lk.rho, lk.w) + lk.link.yaw_inertia * lk.omega for lk in kin.links)
-        - cross(first, lin_mom) / total
+        sum(lk.mass * _cross(lk.rho, lk.w) + lk.link.yaw_inertia * lk.omega for lk in links)
+        - _cross(first, lin_mom) / total
     )
-    marker = sp.Matrix([p["marker_x"], p["marker_y"]])
-    head_rot = rot(c, s)
-    pos = sp.Matrix([xs["X"], xs["Y"]]) + head_rot * marker
-    vel = sp.Matrix([xs["dX"], xs["dY"]]) + xs["dTheta"] * head_rot * perp(marker)
-    return Model(
-        chain,
-        effects,
-        params,
-        x,
-        list(p.values()),
-        defs,
-        mass,
-        force,
-        terms.rhs,
-        kinetic,
-        potential,
-        lin_mom,
-        ang_mom,
-        pos,
-        vel,
-        tuple(r[0] for r in terms.reel),
-        kin.tail_tip,
-    )
+    return kinetic, lin_mom, ang_mom
+
+
+def marker(xs: dict[str, sp.Symbol], p: dict[str, sp.Symbol]) -> tuple[sp.Matrix, sp.Matrix]:
+    """World position and velocity of the tracked point (``marker_x, marker_y`` in the head frame)."""
+    theta = xs["Theta"]
+    offset = sp.Matrix([p["marker_x"], p["marker_y"]])
+    head_rot = rot(sp.cos(theta), sp.sin(theta))
+    pos = sp.Matrix([xs["X"], xs["Y"]]) + head_rot * offset
+    vel = sp.Matrix([xs["dX"], xs["dY"]]) + xs["dTheta"] * head_rot * perp(offset)
+    return pos, vel

@@ -10,14 +10,10 @@ velocity of CM_i relative to the water,
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import sympy as sp
 
+from codegen.context import Context
 from codegen.effects.base import LinkForce, Load
-
-if TYPE_CHECKING:
-    from codegen.derive import Context
 
 
 def paper_loads(ctx: Context) -> tuple[Load, ...]:

@@ -11,6 +11,10 @@ to O_0 and S the 90-degree rotation,
 
 with A = R^T d2P_0/dt2. Time derivatives of rho_i run through the shape
 scalars (prescribed inputs, chord lengths, passive angles) by the chain rule.
+Drag needs each CM's velocity relative to the water in its own link frame,
+v_rel,i = R(psi_i)^T (w_i - u_w), with u_w the water's head-frame velocity: a
+pair of symbols (``ChainKinematics.water``) that ``derive`` defines from the
+effects' currents, so the kinematics need not know which effects exist.
 
 Orientations are unit phasors (cos, sin) of the joint half-angles and passive
 angles, composed by complex multiplication: link angles are sums of those, so
@@ -110,7 +114,7 @@ class LinkKinematics:
     length: sp.Expr
     partials: list[sp.Matrix]  # dw_i/du_k, head frame
     omega_partials: list[sp.Expr]  # domega_i/du_k
-    v_rel: sp.Matrix = None  # link-frame velocity relative to the water, set by derive
+    v_rel: sp.Matrix = field(init=False, default=None)  # link frame, relative to the water (see chain_kinematics)
 
     @property
     def mass(self) -> float:
@@ -144,6 +148,12 @@ class ChainKinematics:
     lengths: dict[int, tuple[sp.Symbol, sp.Symbol, sp.Symbol]]  # arc link -> chord (l, dl, ddl)
     springs: list[tuple[str, sp.Symbol, sp.Expr, str]]  # (coordinate, value, rest angle, stiffness)
     tail_tip: sp.Matrix
+    water: sp.Matrix  # symbols of the water's head-frame velocity, defined by derive
+
+    @property
+    def coordinate_index(self) -> dict[str, int]:
+        """Row of each coordinate a generalized force may act on (speeds: ux, uy, dTheta, passive...)."""
+        return {"Theta": 2} | {spring[0]: 3 + k for k, spring in enumerate(self.springs)}
 
 
 def _turn(c: sp.Expr, s: sp.Expr, dc: sp.Expr, ds: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
@@ -240,4 +250,7 @@ def chain_kinematics(chain: Chain) -> ChainKinematics:
     for lk in links:  # a passive joint further down the chain does not move earlier links
         lk.partials += [sp.zeros(2, 1)] * (len(speeds) - len(lk.partials))
         lk.omega_partials += [sp.Integer(0)] * (len(speeds) - len(lk.omega_partials))
-    return ChainKinematics(links, ts, speeds, unknowns, inputs, lengths, springs, start)
+    water = sp.Matrix(sp.symbols("uc_hx uc_hy"))
+    for lk in links:  # named last, after every other kinematic symbol (their definitions come first)
+        lk.v_rel = ts.name(f"vrel{lk.index}", lk.to_link(lk.w - water))
+    return ChainKinematics(links, ts, speeds, unknowns, inputs, lengths, springs, start, water)

@@ -2,8 +2,9 @@
 
 The parameter vector ``p`` of every generated function is ``layout()`` in order:
 the paper's eight identified hydrodynamic parameters (MODEL.md Sec. 4), then each
-effect's parameters (effects in library order), then the CPG (Table I), the wire
-ratios and the marker offset. ``emit.py`` writes this table into
+library effect's parameters (effects in library order), then the CPG (Table I),
+the wire ratios and the marker offset, and last the parameters of a user's own
+effects (``effects.parameter_layout``). ``emit.py`` writes this table into
 ``generated/manifest.json``; the runtime reads it from there.
 """
 
@@ -104,9 +105,14 @@ A_REF = 0.085
 GAMMA_REF = (0.66, 0.57)
 
 
-def layout(effect_params: tuple[Param, ...]) -> tuple[Param, ...]:
-    """The full parameter vector in order, given the effects' parameters."""
-    params = HYDRO + effect_params + CPG + DRIVE + MARKER
+def layout(effect_params: tuple[Param, ...], user_params: tuple[Param, ...] = ()) -> tuple[Param, ...]:
+    """The full parameter vector in order, given the library effects' and a user's effects' parameters.
+
+    The vector is an ABI: a user's parameters come last, so that adding a user
+    effect, or the library adding a parameter of its own, moves no existing index
+    that a user's code or data may hold.
+    """
+    params = HYDRO + effect_params + CPG + DRIVE + MARKER + user_params
     names = [p.name for p in params]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -41,7 +41,7 @@ def test_codegen_twice_is_identical(regenerated, tmp_path):
 
 def test_runtime_never_imports_sympy():
     code = (
-        "import sys, werofi_cg, werofi_cg.simulate, werofi_cg.dataset\n"
+        "import sys, werofi_cg, werofi_cg.cli.simulate, werofi_cg.measurements.dataset\n"
         "werofi_cg.simulate(duration=1.0)\n"
         "assert 'sympy' not in sys.modules, 'sympy imported'\n"
     )

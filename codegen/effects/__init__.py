@@ -1,50 +1,141 @@
 """The effect library: every module here (but ``base``) defines one ``EFFECT``.
 
-A user adds an effect by writing one more module with a subclass of
-``base.Effect`` and a module-level ``EFFECT = MyEffect()``, then ``make codegen``.
-Effect files may also live outside the repo: ``WEROFI_EXTRA_EFFECTS`` lists folders
-(separated by ``os.pathsep``) whose ``*.py`` files are loaded the same way.
-Effects are ordered by module name; that order fixes their parameters' place in
-the parameter vector (written to generated/manifest.json).
+An effect is one module with a subclass of ``base.Effect`` and a module-level
+``EFFECT = MyEffect()``. A module added to this package is a library effect and
+takes its place by module name (moving the parameters after it: a new
+generated/ ABI). A user's own effects live outside: ``library(extra_folders)``
+(or ``python -m codegen --effects DIR``) loads the ``*.py`` files of each folder
+the same way, and their parameters move nothing.
+
+The parameter vector is an ABI, so the order is fixed by where an effect comes
+from, never by its name alone: the library's effects by module name, their
+parameters after the paper's hydrodynamic ones (as in generated/manifest.json);
+a user's effects after them, folder by folder in the order given and by file name
+within a folder, their parameters at the very end of the vector. Adding a user
+effect therefore moves no library parameter, and neither does one the library
+gains later.
+
+A broken effect file is refused before any derivation with an ``EffectError``
+whose message is one line naming the file.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
-import os
 import pkgutil
+import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from codegen.effects.base import Effect
+from codegen.parameters import CPG, DRIVE, HYDRO, MARKER, STATE, Param, layout
+
+#: Module-name prefix of effects loaded from user folders (not importable by name).
+USER_PREFIX = "werofi_user_effects"
 
 
-def library() -> tuple[Effect, ...]:
-    """All effects found in this package, ordered by module name."""
-    modules = {
-        info.name: lambda n=info.name: importlib.import_module(f"{__name__}.{n}")
-        for info in pkgutil.iter_modules(__path__)
-        if info.name != "base" and not info.name.startswith("_")
-    }
-    for folder in filter(None, os.environ.get("WEROFI_EXTRA_EFFECTS", "").split(os.pathsep)):
-        for path in sorted(Path(folder).glob("*.py")):
-            if path.stem in modules:
-                raise ValueError(f"effect module {path} has the name of an existing effect module")
-            modules[path.stem] = lambda p=path: _load_file(p)
-    found = []
-    for name in sorted(modules):
-        effect = getattr(modules[name](), "EFFECT", None)
-        if not isinstance(effect, Effect):
-            raise TypeError(f"effect module {name}.py must define EFFECT = <an Effect instance>")
-        found.append(effect)
-    names = [e.name for e in found]
-    if len(set(names)) != len(names):
-        raise ValueError(f"effect names must be unique, got {names}")
-    return tuple(found)
+class EffectError(ValueError):
+    """An effect file that cannot be used; the message is one line naming the file."""
 
 
-def _load_file(path: Path) -> object:
-    spec = importlib.util.spec_from_file_location(f"codegen.effects.{path.stem}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+def library(extra_folders: Sequence[Path] = ()) -> tuple[Effect, ...]:
+    """The library's effects by module name, then those of ``extra_folders`` in the order given."""
+    found = [_effect(importlib.import_module(f"{__name__}.{name}"), name) for name in _library_modules()]
+    for k, folder in enumerate(extra_folders):
+        folder = Path(folder)
+        if not folder.is_dir():
+            raise EffectError(f"{folder}: no such effect folder")
+        for path in sorted(folder.glob("*.py")):
+            found.append(_effect(_load_file(path, f"{USER_PREFIX}.f{k}_{path.stem}"), str(path)))
+    effects = tuple(found)
+    check(effects)
+    return effects
+
+
+def _library_modules() -> list[str]:
+    return sorted(
+        info.name for info in pkgutil.iter_modules(__path__) if info.name != "base" and not info.name.startswith("_")
+    )
+
+
+def _load_file(path: Path, module_name: str) -> object:
+    """Import one effect file, turning whatever goes wrong into a one-line EffectError."""
+    try:
+        spec = importlib.util.spec_from_file_location(module_name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[module_name] = module  # so that origin() and dataclasses find it
+        spec.loader.exec_module(module)
+    except SyntaxError as exc:
+        sys.modules.pop(module_name, None)
+        raise EffectError(f"{path}: syntax error at line {exc.lineno}: {exc.msg}") from None
+    except Exception as exc:  # any error while importing a user's file is that file's problem
+        sys.modules.pop(module_name, None)
+        raise EffectError(f"{path}: importing it raised {type(exc).__name__}: {one_line(exc)}") from None
     return module
+
+
+def _effect(module: object, where: str) -> Effect:
+    effect = getattr(module, "EFFECT", None)
+    if effect is None:
+        raise EffectError(f"{where}: defines no EFFECT (expected EFFECT = <an Effect instance>)")
+    if not isinstance(effect, Effect):
+        raise EffectError(f"{where}: EFFECT is a {type(effect).__name__}, not an instance of an Effect subclass")
+    return effect
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def origin(effect: object) -> str:
+    """The file an effect was defined in (for error messages), or its module's name."""
+    module = sys.modules.get(type(effect).__module__)
+    return getattr(module, "__file__", None) or type(effect).__module__
+
+
+def is_library(effect: Effect) -> bool:
+    """Whether ``effect`` is one of the library's own (a module of this package)."""
+    return type(effect).__module__.rpartition(".")[0] == __name__
+
+
+def check(effects: Sequence[Effect]) -> None:
+    """Refuse effects whose metadata cannot go into the model: names, parameters, clashes."""
+    reserved = {q.name: "a library parameter" for q in HYDRO + CPG + DRIVE + MARKER}
+    reserved |= {name: "a state variable" for name in STATE}
+    names: dict[str, str] = {}
+    for eff in effects:
+        where = origin(eff)
+        if not isinstance(eff, Effect):
+            raise EffectError(f"{where}: {eff!r} is not an instance of an Effect subclass")
+        name = getattr(type(eff), "name", None)
+        if not isinstance(name, str) or not name.isidentifier():
+            raise EffectError(f"{where}: the effect's name must be an identifier string, got {name!r}")
+        if name in names:
+            raise EffectError(f"{where}: effect name {name!r} is already used by {names[name]}")
+        names[name] = where
+        params = getattr(type(eff), "parameters", None)
+        if not isinstance(params, tuple) or not all(isinstance(q, Param) for q in params):
+            raise EffectError(f"{where}: parameters must be a tuple of Param (use effect_param), got {params!r}")
+        if not isinstance(eff.reveal, str):
+            raise EffectError(f"{where}: reveal must be a string, got {eff.reveal!r}")
+        for q in params:
+            if not isinstance(q.name, str) or not q.name.isidentifier():
+                raise EffectError(f"{where}: parameter name {q.name!r} is not an identifier")
+            if q.name in reserved:
+                raise EffectError(f"{where}: parameter {q.name!r} clashes with {reserved[q.name]}")
+            reserved[q.name] = f"a parameter of effect {name!r} ({where})"
+
+
+def parameter_layout(effects: Sequence[Effect]) -> tuple[Param, ...]:
+    """The parameter vector for ``effects``: library effects' parameters in place, a user's at the end."""
+    check(effects)
+    lib = tuple(q for e in effects if is_library(e) for q in e.parameters)
+    user = tuple(q for e in effects if not is_library(e) for q in e.parameters)
+    return layout(lib, user)
+
+
+def in_layout_order(effects: Sequence[Effect]) -> tuple[Effect, ...]:
+    """``effects`` in the order of their parameters in ``parameter_layout`` (library ones first)."""
+    return tuple(e for e in effects if is_library(e)) + tuple(e for e in effects if not is_library(e))

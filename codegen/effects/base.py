@@ -2,7 +2,7 @@
 
 An effect has a ``name``, a docstring of its physics, its ``parameters`` (each off
 at 0) and one method, ``terms(ctx)``, returning the ``Terms`` it adds. The
-context ``ctx`` (``derive.Context``) offers the symbols an effect may use:
+context ``ctx`` (``codegen.context.Context``) offers the symbols an effect may use:
 
     ctx.p[name]             any parameter symbol (its own included)
     ctx.links[i].w          head-frame velocity of CM_i (2-vector)
@@ -24,14 +24,12 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar, Literal
+from typing import ClassVar, Literal
 
 import sympy as sp
 
+from codegen.context import Context
 from codegen.parameters import Param
-
-if TYPE_CHECKING:
-    from codegen.derive import Context
 
 
 @dataclass(frozen=True)
