@@ -4,7 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from werofi_cg.swim import experiment_params, initial_state, integrate, simulate
+from werofi_cg.model.simulation import experiment_params, initial_state, integrate, simulate
 
 MODERATE = {"c_s": 0.01, "u_cx": 0.05, "u_cy": -0.03, "c_r": 0.05, "c_my": 0.5, "d": 0.05, "c_n": 2.0}
 
