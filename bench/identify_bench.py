@@ -46,6 +46,7 @@ from scipy.optimize import least_squares
 from bench.table import Row, row, table, yes
 from bench.timing import fmt_ratio, fmt_time
 from werofi_cg.identify.fit import SPEED_EPS, Bounds, Identification, free_bounds
+from werofi_cg.identify.problem import Problem
 from werofi_cg.identify.runs import Setup, setup
 from werofi_cg.measurements.dataset import Dataset, load_dataset
 from werofi_cg.measurements.synth import make_dataset, paper_preset
@@ -145,12 +146,12 @@ def _load() -> float | None:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else None
 
 
-def check_agreement(prob: dict, resid: NumpyResiduals, points: dict[str, np.ndarray]) -> dict[str, object]:
+def check_agreement(prob: Problem, resid: NumpyResiduals, points: dict[str, np.ndarray]) -> dict[str, object]:
     """Max |r_numpy - r_casadi| at each point (lambda by name); raises above AGREE_TOL."""
-    scale = prob["scale"]
+    scale = prob.scale
     diffs = {}
     for label, lam in points.items():
-        r_ca = np.asarray(prob["residuals"](lam / scale)).ravel()
+        r_ca = np.asarray(prob.residuals(lam / scale)).ravel()
         diffs[label] = float(np.max(np.abs(resid(lam) - r_ca)))
     worst = max(diffs.values())
     if not worst <= AGREE_TOL:
@@ -158,7 +159,7 @@ def check_agreement(prob: dict, resid: NumpyResiduals, points: dict[str, np.ndar
             f"bench: the NumPy residual of the least_squares baseline disagrees with the CasADi "
             f"residuals (max |difference| {worst:.3g} > {AGREE_TOL:g} m/s); not timing it: {diffs}"
         )
-    return {"tolerance_m_per_s": AGREE_TOL, "max_abs_diff": worst, "points": diffs, "samples": prob["n_res"]}
+    return {"tolerance_m_per_s": AGREE_TOL, "max_abs_diff": worst, "points": diffs, "samples": prob.n_res}
 
 
 def _errors(params: dict[str, float]) -> dict[str, float]:
@@ -261,13 +262,13 @@ def run(model: CompiledModel) -> dict[str, object]:
     agreement = check_agreement(prob, resid, {"start (Table III)": start_vals, "truth": truth})
 
     print("bench: identify: residual and Jacobian evaluations (CasADi, NumPy) ...", flush=True)
-    theta0 = start_vals / prob["scale"]
-    ca_res = _median_time(lambda: prob["residuals"](theta0))
+    theta0 = start_vals / prob.scale
+    ca_res = _median_time(lambda: prob.residuals(theta0))
     np_res = _median_time(lambda: resid(start_vals))
     with ThreadPoolExecutor(2) as pool:
         np_res2 = _median_time(lambda: resid.threaded(start_vals, pool))
     theta = ca.MX.sym("theta", len(names))
-    jac_fn = ca.Function("jac_residuals", [theta], [ca.jacobian(prob["residuals"](theta), theta)])
+    jac_fn = ca.Function("jac_residuals", [theta], [ca.jacobian(prob.residuals(theta), theta)])
     ca_jac = _median_time(lambda: jac_fn(theta0), repeats=2)
     fd_jac_s = (len(names) + 1) * np_res[0]  # 2-point: f(x) and one step per parameter
 
@@ -301,7 +302,7 @@ def run(model: CompiledModel) -> dict[str, object]:
         "data": DATA
         | {
             "experiments": [e.name for e in dataset.identify],
-            "samples": int(prob["n_res"]),
+            "samples": int(prob.n_res),
             "rk4_steps_per_experiment": [s.n_steps for s in setups],
             "synth_s": synth_s,
         },
@@ -327,7 +328,6 @@ def run(model: CompiledModel) -> dict[str, object]:
         "fits": fits,
         "objectives_at": objectives,
         "fit_py_sha256": source,
-        "ipopt_opts_env": os.environ.get("WEROFI_IPOPT_OPTS"),
         "load_average_1min": load,
         "cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
     }

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from werofi_cg.cli.common import run
+from werofi_cg.cli.synth import main
 from werofi_cg.errors import UsageError
 from werofi_cg.measurements.dataset import load_dataset
-from werofi_cg.cli.synth import main
 from werofi_cg.measurements.synth import DEMO, Spec, make_dataset, paper_preset, parse_spec, reel_angles
 from werofi_cg.model.simulation import simulate
 

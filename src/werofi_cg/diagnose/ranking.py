@@ -73,11 +73,11 @@ def linearize(fit: Identification) -> Linearization:
         verbose=False,
     )
     prob = probe.build(model, fit.setups_)
-    names = prob["names"]
-    theta0 = np.array([fit.params_.get(n, 0.0) for n in names]) / prob["scale"]
-    jac, r = prob["speed_jacobian"](theta0)
+    jac, r = prob.speed_jacobian(prob.theta(fit.params_))
     groups, rates = blocks(fit.setups_)
-    return Linearization(names, np.asarray(jac) / prob["scale"], np.asarray(r).ravel(), prob["w"], groups, rates)
+    return Linearization(
+        list(prob.names), np.asarray(jac) / prob.scale, np.asarray(r).ravel(), prob.weights, groups, rates
+    )
 
 
 def effective_samples(r: np.ndarray, groups: list[int], rates: list[float]) -> float:
@@ -184,7 +184,7 @@ def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
 def delta_aic(fit_before: Identification, fit_after: Identification, k: int) -> float:
     """Delta AIC of Eq. 22 (Laplace likelihood) with correlated residuals (module docstring)."""
     r0, r1 = fit_before.residuals(), fit_after.residuals()
-    w = fit_before._prob["w"]
+    w = fit_before.problem_.weights
     groups, rates = blocks(fit_before.setups_)
     n_eff = effective_samples(r0, groups, rates)
     s0, s1 = float(np.sum(w * np.abs(r0))), float(np.sum(w * np.abs(r1)))
