@@ -25,15 +25,12 @@ drag coefficients.
 
 from __future__ import annotations
 
-import io
 import json
-import math
 import os
-import re
 import shlex
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -42,180 +39,49 @@ from werofi_cg.errors import SimulationError, UsageError
 from werofi_cg.measurements.dataset import (
     CPG_KEYS,
     MANIFEST,
-    MAX_AMPLITUDE_M,
     MIN_TAIL_BEATS,
-    ROLES,
     DataError,
     load_dataset,
 )
+from werofi_cg.measurements.formats import TRUTH, manifest_text, track_csv
+from werofi_cg.measurements.specs import (
+    DEFAULT_AMPLITUDE,
+    DEFAULT_DURATION,
+    DEFAULT_NOISE,
+    DEFAULT_RATE,
+    DEFAULT_STEP,
+    PRESETS,
+    SPEC_KEYS,
+    Spec,
+    finite,
+    paper_preset,
+    parse_spec,
+    positive,
+)
 from werofi_cg.model.compiled import CompiledModel, compiled
-from werofi_cg.model.simulation import Swim, simulate
+from werofi_cg.model.simulation import simulate
 
-TRUTH = "synth.json"
+__all__ = [
+    "DEFAULT_AMPLITUDE",
+    "DEFAULT_DURATION",
+    "DEFAULT_NOISE",
+    "DEFAULT_RATE",
+    "DEFAULT_STEP",
+    "DEMO",
+    "PRESETS",
+    "SPEC_KEYS",
+    "TRUTH",
+    "Spec",
+    "make_dataset",
+    "paper_preset",
+    "parse_spec",
+    "reel_angles",
+]
+
 #: The bundled demo set (see ``python -m werofi_cg.synth --help`` for how it was made).
 DEMO = Path(__file__).resolve().parents[1] / "data" / "demo"
 #: Set per experiment from f, a and b; a global override would make the manifest lie.
 PER_EXPERIMENT = ("nu1", "nu2", "gamma1", "gamma2", "b1", "b2")
-#: Safe as a file name on every OS, and readable in a manifest.
-NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-POSITION_FMT = "%.6f"  # 1 micrometre, far below any camera's resolution
-VALUE_FMT = "%.6f"  # speed [m/s] and reel angles [rad]
-TIME_FMT = "%.4f"
-
-DEFAULT_AMPLITUDE = 0.085
-DEFAULT_NOISE = 0.001
-DEFAULT_RATE = 50.0
-DEFAULT_DURATION = 30.0
-DEFAULT_STEP = 1 / 300
-
-
-def _finite(name: str, value: object) -> float:
-    # bool is an int: True as a frequency is a typo, not 1 Hz.
-    if isinstance(value, bool):
-        raise UsageError(f"{name} must be a number, got {value!r}")
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise UsageError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise UsageError(f"{name} must be finite, got {value!r}")
-    return v
-
-
-def _positive(name: str, value: object) -> float:
-    v = _finite(name, value)
-    if v <= 0:
-        raise UsageError(f"{name} must be a positive number, got {value!r}")
-    return v
-
-
-@dataclass(frozen=True)
-class Spec:
-    """One synthetic experiment.
-
-    Parameters
-    ----------
-    name : str
-        Unique within the set; also the CSV's name (``<name>.csv``), so letters, digits,
-        ``.``, ``_`` and ``-`` only.
-    f : float
-        Swing frequency [Hz] (nu_1 = nu_2 = f).
-    a : float
-        Tail-tip amplitude [m] (gamma_i = gamma_ref_i * a / 0.085 m).
-    b : float
-        CPG offset b_1 = b_2 [rad]; non-zero turns.
-    heading : float
-        Initial heading Theta [rad].
-    role : {"identify", "validate"}
-        Whether the run is for identification or held out.
-    duration : float or None
-        Simulated time [s]; None takes the set's duration.
-
-    Raises
-    ------
-    UsageError
-        If a field is out of range; the message names it.
-    """
-
-    name: str
-    f: float
-    a: float = DEFAULT_AMPLITUDE
-    b: float = 0.0
-    heading: float = 0.0
-    role: str = "identify"
-    duration: float | None = None
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not NAME_RE.fullmatch(self.name):
-            raise UsageError(
-                f"experiment name {self.name!r}: expected 1-100 letters, digits, '.', '_' or '-', "
-                "starting with a letter or digit (it becomes the CSV file name)"
-            )
-        label = f"experiment {self.name}"
-        object.__setattr__(self, "f", _positive(f"{label}: f", self.f))
-        a = _positive(f"{label}: a", self.a)
-        if a > MAX_AMPLITUDE_M:
-            # The reader refuses these too (they look like centimetres): say so before simulating.
-            raise UsageError(f"{label}: a = {a:g} m is longer than the tail; expected metres")
-        object.__setattr__(self, "a", a)
-        object.__setattr__(self, "b", _finite(f"{label}: b", self.b))
-        object.__setattr__(self, "heading", _finite(f"{label}: heading", self.heading))
-        if self.role not in ROLES:
-            raise UsageError(f"{label}: role must be 'identify' or 'validate', got {self.role!r}")
-        if self.duration is not None:
-            object.__setattr__(self, "duration", _positive(f"{label}: duration", self.duration))
-
-
-SPEC_KEYS = tuple(f.name for f in fields(Spec))
-
-
-def parse_spec(text: str) -> Spec:
-    """An ``--experiment`` value, ``key=value`` pairs separated by commas, as a :class:`Spec`.
-
-    Parameters
-    ----------
-    text : str
-        E.g. ``"name=turn,f=2,b=0.47,role=validate"``. Keys: name, f (required), a, b,
-        heading, role, duration. Without ``name`` the run is called ``f<f:.2f>``.
-
-    Returns
-    -------
-    Spec
-
-    Raises
-    ------
-    UsageError
-        Unknown or repeated key, missing f, a value that is not a number, a bad role.
-    """
-    where = f"--experiment {text!r}"
-    values: dict[str, str] = {}
-    for item in text.split(","):
-        key, sep, value = (s.strip() for s in item.partition("="))
-        if not sep or not key or not value:
-            raise UsageError(f"{where}: expected key=value pairs separated by commas, got {item.strip()!r}")
-        if key not in SPEC_KEYS:
-            raise UsageError(f"{where}: unknown key {key!r}; keys: {', '.join(SPEC_KEYS)}")
-        if key in values:
-            raise UsageError(f"{where}: key {key!r} given twice")
-        values[key] = value
-    if "f" not in values:
-        raise UsageError(f"{where}: missing f (the swing frequency in Hz), e.g. f=2")
-    kw: dict[str, object] = {}
-    for key, value in values.items():
-        if key in ("name", "role"):
-            kw[key] = value
-            continue
-        try:
-            kw[key] = float(value)
-        except ValueError:
-            raise UsageError(f"{where}: {key} must be a number, got {value!r}") from None
-    kw.setdefault("name", f"f{_positive(f'{where}: f', kw['f']):.2f}")
-    return Spec(**kw)  # type: ignore[arg-type]
-
-
-def paper_preset() -> list[Spec]:
-    """The paper's data set (MODEL.md Sec. 5), with headings spread around the circle.
-
-    Nine straight identification runs ``f1.00`` ... ``f3.00`` (f = 1 + 0.25 k Hz,
-    a = 0.085 m, heading k * 40 degrees for k = 0..8, so that a pool current is met from
-    nine directions and shows as a heading-dependent drift), and two validation runs:
-    ``turn`` (2 Hz, 0.085 m, b = 0.47 rad, heading 0) and ``f5.00a9`` (5 Hz, 0.09 m).
-
-    Returns
-    -------
-    list of Spec
-        In that order; durations are left to the set (None).
-    """
-    runs = [Spec(f"f{1 + 0.25 * k:.2f}", 1 + 0.25 * k, heading=math.radians(40.0 * k)) for k in range(9)]
-    runs.append(Spec("turn", 2.0, b=0.47, role="validate"))
-    runs.append(Spec("f5.00a9", 5.0, a=0.09, role="validate"))
-    return runs
-
-
-PRESETS = {"paper": paper_preset}
-
-
-# --------------------------------------------------------------------------- checks
 
 
 def _check_params(model: CompiledModel, params: dict[str, float]) -> np.ndarray:
@@ -277,102 +143,6 @@ def _check_out(out: Path, files: list[str], force: bool) -> None:
 
 
 # --------------------------------------------------------------------------- writing
-
-
-def _toml_value(v: object) -> str:
-    if isinstance(v, str):
-        return json.dumps(v)  # a JSON string is a valid TOML basic string
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return repr(float(v))  # repr round-trips the float exactly, so the reader gets our value
-
-
-def manifest_text(name: str, runs: list[Spec], rate: float, marker: tuple[float, float], cpg: dict[str, float]) -> str:
-    """``dataset.toml`` for ``runs``: DATA.md keys only, the truth stays in synth.json.
-
-    Parameters
-    ----------
-    name : str
-        The data set's name.
-    runs : list of Spec
-        The experiments, in order; each file is ``<name>.csv``.
-    rate : float
-        Output sample rate [Hz] (informative in DATA.md).
-    marker : tuple of float
-        The tracked point in the head frame [m].
-    cpg : dict of str to float
-        CPG parameters of Table I overridden for the whole set (known to the experimenter).
-
-    Returns
-    -------
-    str
-    """
-    lines = [
-        f"# Synthetic data written by werofi_cg.synth; the true parameters are in {TRUTH}.",
-        f"name = {_toml_value(name)}",
-        "",
-        "[defaults]",
-        f"marker = {_toml_value(marker)}",
-        f"sample_rate_hz = {_toml_value(rate)}",
-    ]
-    lines += [f"{k} = {_toml_value(v)}" for k, v in cpg.items()]
-    for s in runs:
-        lines += [
-            "",
-            "[[experiment]]",
-            f"name = {_toml_value(s.name)}",
-            f"file = {_toml_value(s.name + '.csv')}",
-            f"frequency_hz = {_toml_value(s.f)}",
-            f"role = {_toml_value(s.role)}",
-            f"amplitude_m = {_toml_value(s.a)}",
-            f"bias_rad = {_toml_value(s.b)}",
-            f"heading0_rad = {_toml_value(s.heading)}",
-        ]
-    return "\n".join(lines) + "\n"
-
-
-def _time_format(rate: float) -> str:
-    # %.4f is exact for every rate dividing 10 kHz (all usual camera rates); otherwise
-    # its rounding would jitter the steps and make the speed estimator resample.
-    ratio = 1e4 / rate
-    return TIME_FMT if abs(ratio - round(ratio)) < 1e-9 else "%.9f"
-
-
-def track_csv(
-    swim: Swim, noise_xy: np.ndarray, rate: float, speed: bool = False, reels: np.ndarray | None = None
-) -> str:
-    """One experiment's CSV: t, x, y (+ noise), optionally speed and A1, A2.
-
-    Parameters
-    ----------
-    swim : Swim
-        The simulated swim, at the output rate.
-    noise_xy : numpy.ndarray
-        (n, 2) position noise [m] added to x and y.
-    rate : float
-        Output rate [Hz]; picks the time format.
-    speed : bool
-        Also write the model's exact (noise-free) marker speed.
-    reels : numpy.ndarray or None
-        (n, 2) reel angles A1, A2 [rad] to write.
-
-    Returns
-    -------
-    str
-    """
-    cols = [swim.t, swim.x + noise_xy[:, 0], swim.y + noise_xy[:, 1]]
-    names, fmt = ["t", "x", "y"], [_time_format(rate), POSITION_FMT, POSITION_FMT]
-    if speed:
-        cols.append(swim.speed)
-        names.append("speed")
-        fmt.append(VALUE_FMT)
-    if reels is not None:
-        cols += [reels[:, 0], reels[:, 1]]
-        names += ["A1", "A2"]
-        fmt += [VALUE_FMT, VALUE_FMT]
-    buf = io.StringIO()
-    np.savetxt(buf, np.column_stack(cols), delimiter=",", header=",".join(names), comments="", fmt=fmt)
-    return buf.getvalue()
 
 
 def reel_angles(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -499,14 +269,14 @@ def make_dataset(
     """
     out = Path(out)
     params = {} if params is None else {str(k): v for k, v in params.items()}
-    noise = _finite("noise", noise)
+    noise = finite("noise", noise)
     if noise < 0:
         raise UsageError(f"noise must be >= 0 (a standard deviation in metres), got {noise:g}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise UsageError(f"seed must be a non-negative integer, got {seed!r}")
-    rate = _positive("rate", rate)
-    duration = _positive("duration", duration)
-    step = _positive("step", step)
+    rate = positive("rate", rate)
+    duration = positive("duration", duration)
+    step = positive("step", step)
     name = (out.resolve().name or "synthetic") if name is None else name
     if not isinstance(name, str) or not name.strip():
         raise UsageError(f"data set name must be a non-empty string, got {name!r}")
