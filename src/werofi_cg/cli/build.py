@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-import sys
-
+from werofi_cg.cli.common import Parser
 from werofi_cg.model.build import build
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    path = build(force="--force" in argv)
-    print(f"built {path}")
+    ap = Parser(
+        prog="python -m werofi_cg.build",
+        description="Compile generated/ with gcc into the library the runtime loads (skipped when a library "
+        "for exactly this C source exists: its name carries the source's hash).",
+    )
+    ap.add_argument("--force", action="store_true", help="compile even when the library exists")
+    args = ap.parse_args(argv)
+    print(f"built {build(force=args.force)}")
     return 0
