@@ -24,7 +24,8 @@ build: $(STAMP)
 	$(BIN)/python -m werofi_cg.build
 
 lint: $(STAMP)
-	$(BIN)/ruff check codegen src tests bench
+	$(BIN)/ruff check codegen src tests bench examples
+	$(BIN)/ruff format --check codegen src tests bench examples
 
 test: build lint
 	$(BIN)/python -m pytest -q
