@@ -1,10 +1,19 @@
-"""Compile generated/ into a shared library with gcc, and find it again.
+"""Find a generated model's C and compile it into a shared library with gcc, once.
 
-``python -m werofi_cg.build`` (``make build``) compiles; the runtime calls
-``library()`` which builds on first use when the library is missing. The
-library's name carries a hash of the C source, so an edited generated/ is never
-served by a stale binary. Locations: ``WEROFI_GENERATED`` (default: the repo's
-generated/) and ``WEROFI_BUILD`` (default: the repo's build/).
+A *generated folder* holds what ``python -m codegen`` wrote: ``werofi.c``,
+``werofi_sim.c``, their headers and ``manifest.json``. The library's model is the
+repository's ``generated/`` in a checkout, or the copy a wheel carries as package data
+(``werofi_cg/_generated``) in an installed package.
+
+Libraries go to a per-user cache (``cache_root()``), named by a hash of the C sources
+and the compiler flags, so an edited generated/ is never served by a stale binary and
+two models never collide. A library is compiled on first use, with one line on stderr
+saying so, into a temporary file that is then renamed into place: two processes
+compiling at once each produce a whole library and the last rename wins, so no process
+ever loads a half-written file.
+
+Locations can be moved (tests, sandboxes): ``WEROFI_CACHE`` for the cache root;
+``WEROFI_GENERATED`` for the default model's folder.
 """
 
 from __future__ import annotations
@@ -14,7 +23,9 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
+from importlib import resources
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -24,51 +35,66 @@ CFLAGS = ("-O3", "-fPIC", "-shared")
 
 
 def generated_dir() -> Path:
-    return Path(os.environ.get("WEROFI_GENERATED", ROOT / "generated"))
+    """The default model's generated folder: the checkout's generated/, else the installed copy."""
+    if "WEROFI_GENERATED" in os.environ:
+        return Path(os.environ["WEROFI_GENERATED"])
+    checkout = ROOT / "generated"
+    if (checkout / "manifest.json").is_file() and (ROOT / "codegen").is_dir():
+        return checkout
+    return Path(str(resources.files("werofi_cg") / "_generated"))
 
 
-def build_dir() -> Path:
-    return Path(os.environ.get("WEROFI_BUILD", ROOT / "build"))
+def cache_root() -> Path:
+    """Per-user cache of compiled libraries and extended models."""
+    if "WEROFI_CACHE" in os.environ:
+        return Path(os.environ["WEROFI_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "werofi_cg"
 
 
-def manifest() -> dict:
-    """The layout and parameter table written by ``make codegen``."""
-    path = generated_dir() / "manifest.json"
+def manifest(generated: Path | None = None) -> dict:
+    """The layout and parameter table written by ``python -m codegen``."""
+    path = (generated or generated_dir()) / "manifest.json"
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: run `make codegen`")
     return json.loads(path.read_text())
 
 
-def library_path() -> Path:
-    digest = hashlib.sha256()
+def library_path(generated: Path | None = None) -> Path:
+    gen = generated or generated_dir()
+    digest = hashlib.sha256(" ".join(CFLAGS).encode())
     for name in SOURCES:
-        digest.update((generated_dir() / name).read_bytes())
-    digest = digest.hexdigest()[:16]
-    return build_dir() / f"lib{NAME}_{digest}.so"
+        digest.update((gen / name).read_bytes())
+    return cache_root() / "lib" / f"lib{NAME}_{digest.hexdigest()[:16]}.so"
 
 
-def build(force: bool = False) -> Path:
-    """Compile generated/ unless a library for exactly this source exists."""
-    target = library_path()
+def build(generated: Path | None = None, force: bool = False, quiet: bool = False) -> Path:
+    """Compile ``generated`` (default: the library's model) unless a library for exactly this source exists."""
+    gen = generated or generated_dir()
+    target = library_path(gen)
     if target.exists() and not force:
         return target
     cc = os.environ.get("CC", "gcc")
     if shutil.which(cc) is None:
         raise RuntimeError(f"no C compiler '{cc}' on PATH: install gcc or set CC")
     target.parent.mkdir(parents=True, exist_ok=True)
-    # Compile to a temporary name and rename, so concurrent first uses never load a half-written file.
-    fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".so")
+    if not quiet:
+        sys.stderr.write(f"werofi_cg: compiling the model in {gen} (once; cached in {target.parent})\n")
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".so")
     os.close(fd)
-    gen = generated_dir()
     cmd = [cc, *CFLAGS, f"-I{gen}", *(str(gen / name) for name in SOURCES), "-o", tmp, "-lm"]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        os.unlink(tmp)
-        raise RuntimeError(f"compiling {gen} failed: {done.stderr.strip()[:500]}")
-    os.replace(tmp, target)
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise RuntimeError(f"compiling {gen} failed: {done.stderr.strip()[:500]}")
+        os.chmod(tmp, 0o755)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     return target
 
 
-def library() -> Path:
+def library(generated: Path | None = None) -> Path:
     """Path of the compiled model, building it first if needed."""
-    return build()
+    return build(generated)

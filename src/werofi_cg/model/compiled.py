@@ -11,6 +11,7 @@ import ctypes
 import functools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -42,8 +43,9 @@ def _num(v: object) -> float | None:
 class CompiledModel:
     """Layout, parameter table and compiled functions of one generated model."""
 
-    def __init__(self) -> None:
-        man = build.manifest()
+    def __init__(self, generated: Path | None = None) -> None:
+        self.generated = Path(generated) if generated is not None else build.generated_dir()
+        man = build.manifest(self.generated)
         self.manifest = man
         self.state_names: tuple[str, ...] = tuple(man["state"])
         self.param_info: dict[str, ParamInfo] = {
@@ -67,7 +69,7 @@ class CompiledModel:
         self.body_length: float = float(man["chain"]["body_length"])
         self.a_ref: float = float(man["amplitude"]["a_ref"])
         self.gamma_ref: tuple[float, float] = tuple(man["amplitude"]["gamma_ref"])
-        self.library = build.library()
+        self.library = build.library(self.generated)
         self._funcs: dict[str, ca.Function] = {}
         lib = ctypes.CDLL(str(self.library))
         self._simulate = lib.werofi_simulate
@@ -122,8 +124,26 @@ class CompiledModel:
     def as_dict(self, p: np.ndarray) -> dict[str, float]:
         return dict(zip(self.param_names, (float(v) for v in p)))
 
+    def state_index(self, name: str) -> int:
+        """Index of a state by name (the manifest's state layout)."""
+        return self.state_names.index(name)
+
+
+_ACTIVE: list[Path] = []  # the model a command selected (``--effects``); empty: the library's
+
 
 @functools.cache
-def compiled() -> CompiledModel:
-    """The process-wide compiled model (loaded once)."""
-    return CompiledModel()
+def _load(generated: Path) -> CompiledModel:
+    return CompiledModel(generated)
+
+
+def compiled(generated: Path | None = None) -> CompiledModel:
+    """The compiled model of ``generated`` (default: the one in use), loaded once per process."""
+    if generated is None:
+        generated = _ACTIVE[-1] if _ACTIVE else build.generated_dir()
+    return _load(Path(generated).resolve())
+
+
+def use(generated: Path | None) -> None:
+    """Make ``generated`` the model that ``compiled()`` returns from now on (None: the library's)."""
+    _ACTIVE[:] = [Path(generated)] if generated is not None else []
