@@ -133,3 +133,14 @@ def test_every_command_answers_help(command):
         [sys.executable, "-m", f"werofi_cg.{command}", "--help"], cwd=ROOT, capture_output=True, text=True
     )
     assert done.returncode == 0 and f"python -m werofi_cg.{command}" in done.stdout, done.stderr
+
+
+def test_wheel_lists_every_package():
+    import tomllib
+
+    conf = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(conf["packages"])
+    on_disk = {_module_name(p) for p in PKG.rglob("__init__.py")}
+    on_disk |= {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "codegen").rglob("__init__.py")}
+    assert on_disk | {"werofi_cg._generated"} == listed
+    assert conf["package-dir"]["werofi_cg._generated"] == "generated"
