@@ -5,7 +5,9 @@ needs that does not depend on the fitted parameters: the parameter vector with
 the experiment's CPG settings, the initial state (at rest, marker on the first
 sample, MODEL.md Sec. 2 / DATA.md), the RK4 grid, the sparse matrix taking the
 simulated states to the sample times, the measured speed and the speed
-estimator (the same for both tracks).
+estimator (the same for both tracks). Sample times may be irregular (dropped
+frames, jitter, gaps): the RK4 grid is interpolated at the actual times, the
+estimator fits the actual times, and gaps (``Setup.gaps``) get no weight.
 """
 
 from __future__ import annotations
@@ -16,8 +18,17 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sps
 
+from werofi_cg.errors import UsageError
 from werofi_cg.measurements.dataset import Experiment
-from werofi_cg.measurements.estimator import estimate_speed, trapezoid_weights, velocity_operator
+from werofi_cg.measurements.estimator import (
+    UNIFORM_JITTER,
+    estimate_speed,
+    find_gaps,
+    segments,
+    trapezoid_weights,
+    velocity_operator,
+)
+from werofi_cg.model import ranges
 from werofi_cg.model.compiled import CompiledModel
 from werofi_cg.model.simulation import experiment_params, initial_state
 
@@ -35,6 +46,7 @@ class Setup:
     weights: np.ndarray  # trapezoid weights of the samples [s]: sum_j w_j e_j ~ integral e dt
     v_meas: np.ndarray  # measured resultant speed at the samples
     velocity: sps.csr_matrix | None  # speed estimator, None when the CSV gives the speed
+    gaps: tuple[tuple[float, float], ...] = ()  # (start, end) [s] of gaps the comparison skips
 
     @property
     def t(self) -> np.ndarray:
@@ -53,8 +65,23 @@ def setup(model: CompiledModel, exp: Experiment, step: float, params: dict[str, 
     p = experiment_params(model, exp.frequency_hz, exp.amplitude_m, exp.bias_rad, exp.gamma, **values)
     x0 = initial_state(model, p, heading=exp.heading0_rad, marker=(float(exp.x[0]), float(exp.y[0])))
     tau = np.asarray(exp.t, dtype=float) - exp.t0_s  # time since the CPG started
-    n_steps = max(int(math.ceil(tau[-1] / step - 1e-9)), 1)
-    pos = np.clip(tau / step, 0.0, n_steps)  # before the CPG starts the fish is at rest: state x0
+    n_steps = max(ranges.check_steps(float(tau[-1]), step, f"experiment {exp.name}", UsageError), 1)
+    sample = sample_operator(tau, step, n_steps)
+    if exp.speed is not None:
+        v_meas, velocity = np.asarray(exp.speed, dtype=float), None
+    else:
+        v_meas, velocity = estimate_speed(exp.t, exp.x, exp.y), velocity_operator(exp.t)
+    weights = trapezoid_weights(exp.t)
+    return Setup(exp, p, x0, step, n_steps, sample, weights, v_meas, velocity, find_gaps(exp.t))
+
+
+def sample_operator(tau: np.ndarray, step: float, n_steps: int) -> sps.csr_matrix:
+    """Linear interpolation of the RK4 grid states 0..n_steps at times ``tau`` (any spacing).
+
+    Canonical CSR (sorted indices, no duplicates), as ``casadi.DM`` needs. Times before
+    0 (the CPG start) take state 0: the fish is at rest until then.
+    """
+    pos = np.clip(tau / step, 0.0, n_steps)
     k = np.minimum(np.floor(pos + 1e-9).astype(int), n_steps - 1)
     frac = np.clip(pos - k, 0.0, 1.0)
     frac[np.abs(frac) < 1e-9] = 0.0
@@ -63,11 +90,9 @@ def setup(model: CompiledModel, exp: Experiment, step: float, params: dict[str, 
     vals = np.column_stack([1 - frac, frac]).ravel()
     sample = sps.csr_matrix((vals, (rows, cols)), shape=(tau.size, n_steps + 1))
     sample.eliminate_zeros()
-    if exp.speed is not None:
-        v_meas, velocity = np.asarray(exp.speed, dtype=float), None
-    else:
-        v_meas, velocity = estimate_speed(exp.t, exp.x, exp.y), velocity_operator(exp.t)
-    return Setup(exp, p, x0, step, n_steps, sample, trapezoid_weights(exp.t), v_meas, velocity)
+    sample.sum_duplicates()
+    sample.sort_indices()
+    return sample
 
 
 def position_noise(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
@@ -75,10 +100,35 @@ def position_noise(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
 
     White noise of std s gives 4th differences of std s sqrt(70); a swimming fish's own
     motion contributes (2 pi f_speed h)^4 of its amplitude, negligible at camera rates.
+    At irregular times the 4th divided differences within each segment between gaps,
+    each divided by the norm of its coefficients, play that role (std s each): plain
+    differences would read the motion between jittered times as noise.
     """
+    t = np.asarray(t, dtype=float)
+    dt = np.diff(t)
+    step = float(np.median(dt))
+    if np.max(np.abs(dt - step)) > UNIFORM_JITTER * step:
+        z = np.concatenate([_divided4(t, x), _divided4(t, y)])
+        return float(1.4826 * np.median(np.abs(z - np.median(z))))
     d4 = np.concatenate([np.diff(x, 4), np.diff(y, 4)])
     mad = np.median(np.abs(d4 - np.median(d4)))
     return float(1.4826 * mad / math.sqrt(70.0))
+
+
+def _divided4(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """4th divided differences of v over each 5 consecutive samples of a segment, unit noise gain."""
+    v = np.asarray(v, dtype=float)
+    out = []
+    for a, b in segments(t):
+        if b - a < 5:
+            continue
+        ts = np.lib.stride_tricks.sliding_window_view(t[a:b], 5)  # (m, 5)
+        vs = np.lib.stride_tricks.sliding_window_view(v[a:b], 5)
+        diff = ts[:, :, None] - ts[:, None, :]
+        np.einsum("kii->ki", diff)[:] = 1.0  # the product skips m = i
+        c = 1.0 / np.prod(diff, axis=2)  # divided-difference coefficients c_i = 1 / prod (t_i - t_m)
+        out.append(np.sum(c * vs, axis=1) / np.linalg.norm(c, axis=1))
+    return np.concatenate(out) if out else np.zeros(1)
 
 
 def speed_noise(s: Setup) -> np.ndarray:

@@ -19,11 +19,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from werofi_cg.errors import SimulationError, UsageError
+from werofi_cg.model import ranges
 from werofi_cg.model.compiled import CompiledModel, compiled
 
 SETTLE_TOL = 1e-3
 #: Beyond these the state has blown up (a swimming fish stays far inside).
 BLOWUP = {"position": 1e3, "rate": 1e4}
+#: State groups by name (the manifest's state list), never by raw index.
+POSITION = ("X", "Y")
+Q = ("X", "Y", "Theta", "Phi")
+Q_RATES = ("dX", "dY", "dTheta", "dPhi")
+
+
+def state_index(model: CompiledModel, *names: str) -> list[int]:
+    """Indices of the named states in the model's state vector (generated/manifest.json)."""
+    try:
+        return [model.state_names.index(n) for n in names]
+    except ValueError:
+        raise ValueError(f"unknown state in {names}; the model's states: {', '.join(model.state_names)}") from None
 
 
 @dataclass(frozen=True)
@@ -51,6 +64,7 @@ class Swim:
     swimming_number: float
     turning_radius: float | None  # m; None when it does not turn
     p: np.ndarray
+    warnings: tuple[str, ...] = ()  # settings outside the operating range (MODEL.md Sec. 9)
 
     @property
     def U(self) -> float:  # noqa: N802 - the paper's symbol
@@ -75,11 +89,11 @@ def experiment_params(
     """Parameter vector for a swim at ``frequency`` Hz, tail amplitude ``amplitude`` m and ``bias`` rad.
 
     ``amplitude`` sets gamma_i = gamma_ref_i * a / a_ref (MODEL.md Sec. 2) unless ``gamma`` is
-    given; explicit ``params`` (any parameter by name) win over both.
+    given (None: a = a_ref of the manifest); explicit ``params`` (any parameter by name) win over both.
     """
     frequency = _check_positive("frequency", frequency)
     if gamma is None:
-        amp = _check_positive("amplitude", 0.085 if amplitude is None else amplitude)
+        amp = _check_positive("amplitude", model.a_ref if amplitude is None else amplitude)
         gamma = tuple(g * amp / model.a_ref for g in model.gamma_ref)
     values = {
         "nu1": frequency,
@@ -105,23 +119,27 @@ def initial_state(
 
     ``position`` places O_0; ``marker`` instead places the marker point there.
     """
+    i_x, i_y, i_theta, i_phi, i_xi1, i_xi2 = state_index(model, "X", "Y", "Theta", "Phi", "xi1", "xi2")
     x0 = np.zeros(len(model.state_names))
-    x0[2] = heading
-    x0[8], x0[9] = cpg
+    x0[i_theta] = heading
+    x0[i_xi1], x0[i_xi2] = cpg
     beta = np.asarray(model.function("shape")(x0, p)[1]).ravel()
-    x0[3] = beta[1] / 2
+    x0[i_phi] = beta[1] / 2
     if marker is not None:
         m = np.array([p[model.index("marker_x")], p[model.index("marker_y")]])
         c, s = math.cos(heading), math.sin(heading)
         position = (marker[0] - (c * m[0] - s * m[1]), marker[1] - (s * m[0] + c * m[1]))
-    x0[0], x0[1] = position
+    x0[i_x], x0[i_y] = position
     return x0
 
 
 def integrate(model: CompiledModel, x0: np.ndarray, p: np.ndarray, step: float, n_steps: int) -> np.ndarray:
     """States at steps 0..n_steps, shape (n_steps + 1, 14); raises on NaN or blow-up."""
     traj, failed = model.simulate_steps(x0, p, step, n_steps)
-    bad = (np.abs(traj[:, :2]).max(axis=1) > BLOWUP["position"]) | (np.abs(traj[:, 4:8]).max(axis=1) > BLOWUP["rate"])
+    pos, rates = state_index(model, *POSITION), state_index(model, *Q_RATES)
+    bad = (np.abs(traj[:, pos]).max(axis=1) > BLOWUP["position"]) | (
+        np.abs(traj[:, rates]).max(axis=1) > BLOWUP["rate"]
+    )
     first = failed if failed else (int(np.argmax(bad)) + 1 if bad.any() else 0)
     if first:
         raise SimulationError(
@@ -156,9 +174,43 @@ def steady_speed(t: np.ndarray, speed: np.ndarray, frequency: float) -> SteadySp
     return SteadySpeed(float(means[-1]), bool(change < SETTLE_TOL), float(change), means)
 
 
+def _check_ranges(
+    model: CompiledModel,
+    frequency: float,
+    amplitude: float | None,
+    bias: float,
+    gamma: tuple[float, float] | None,
+    params: dict[str, float],
+) -> list[str]:
+    """MODEL.md Sec. 9 on a swim's settings: refuse outside accepted, return the warnings."""
+    said = [ranges.check("frequency", float(frequency), "frequency")]
+    if gamma is None:
+        a = model.a_ref if amplitude is None else float(amplitude)
+        said.append(ranges.check("amplitude", a, "amplitude"))
+    else:
+        said += [ranges.check_cpg(f"gamma{i + 1}", float(g), f"gamma[{i}]") for i, g in enumerate(gamma)]
+    said.append(ranges.check("bias", float(bias), "bias"))
+    for name, value in params.items():
+        if name in ranges.CPG_ROWS:
+            said.append(ranges.check_cpg(name, float(value), name))
+    if "marker_x" in params or "marker_y" in params:
+        defaults = model.defaults()
+        marker = (params.get("marker_x", defaults["marker_x"]), params.get("marker_y", defaults["marker_y"]))
+        said.append(ranges.check_marker(marker, "marker_x, marker_y"))
+    return [w for w in said if w]
+
+
+def _check_run(duration: float, rate: float, step: float) -> tuple[int, list[str]]:
+    """RK4 steps for the run, refused above 1e8 steps or 1 GiB of state arrays; duration warnings."""
+    warning = ranges.check("duration", duration, "duration")
+    n_steps = ranges.check_steps(duration, step, "duration")
+    ranges.check_memory(n_steps, int(min(math.floor(duration * rate) + 1, 2**62)), "duration x rate")
+    return n_steps, [warning] if warning else []
+
+
 def simulate(
     frequency: float = 2.0,
-    amplitude: float | None = 0.085,
+    amplitude: float | None = None,
     bias: float = 0.0,
     duration: float = 40.0,
     rate: float = 50.0,
@@ -173,7 +225,8 @@ def simulate(
 
     Parameters
     ----------
-    frequency, amplitude, bias : swing frequency [Hz], tail-tip amplitude a [m], CPG offset b [rad].
+    frequency, amplitude, bias : swing frequency [Hz], tail-tip amplitude a [m] (None: the
+        manifest's a_ref, 0.085 m), CPG offset b [rad].
     duration, rate, step : simulated time [s], output rate [Hz], RK4 step [s].
     heading0, position0 : initial Theta [rad] and position of O_0 [m].
     gamma : CPG amplitudes instead of ``amplitude``.
@@ -182,7 +235,14 @@ def simulate(
 
     Returns
     -------
-    Swim with arrays ``t, x, y, speed`` (marker, output rate), ``q`` (n, 4) and the measures.
+    Swim with arrays ``t, x, y, speed`` (marker, output rate), ``q`` (n, 4), the measures and
+    ``warnings`` (settings outside the operating range of MODEL.md Sec. 9).
+
+    Raises
+    ------
+    UsageError
+        A value outside the accepted range of MODEL.md Sec. 9, more than 1e8 RK4 steps, or
+        state arrays (fine grid plus output samples, 14 x 8 bytes each) above 1 GiB.
     """
     model = compiled()
     duration = _check_positive("duration", duration)
@@ -191,8 +251,9 @@ def simulate(
     if step > duration:
         raise UsageError(f"step {step:g} s must not exceed the duration {duration:g} s")
     p = experiment_params(model, frequency, amplitude, bias, gamma, **params)
+    warnings = _check_ranges(model, frequency, amplitude, bias, gamma, params)
+    n_steps, said = _check_run(duration, rate, step)
     x0 = initial_state(model, p, heading0, position0, cpg=cpg0)
-    n_steps = int(math.ceil(duration / step - 1e-9))
     states = integrate(model, x0, p, step, n_steps)
     t_fine = step * np.arange(n_steps + 1)
     _, speed_fine = marker_track(model, states, p)
@@ -208,13 +269,23 @@ def simulate(
     freq = float(p[model.index("nu1")])
     steady = steady_speed(t_fine, speed_fine, freq)
     sw = steady.U / (freq * model.body_length)
-    radius = None
-    if abs(p[model.index("b1")]) > 0 or abs(p[model.index("b2")]) > 0:
-        period = 1.0 / freq
-        k = int(math.floor(t_fine[-1] / period + 1e-9))
-        if k >= 1:
-            t_a, t_b = (k - 1) * period, k * period
-            dtheta = np.interp(t_b, t_fine, states[:, 2]) - np.interp(t_a, t_fine, states[:, 2])
-            yaw = dtheta / period
-            radius = steady.U / abs(yaw) if yaw != 0 else math.inf
-    return Swim(t_out, pos[:, 0], pos[:, 1], speed, out_states[:, :4], out_states, freq, steady, sw, radius, p)
+    radius = _turning_radius(model, p, t_fine, states, steady.U, freq)
+    q = out_states[:, state_index(model, *Q)]
+    return Swim(t_out, pos[:, 0], pos[:, 1], speed, q, out_states, freq, steady, sw, radius, p, (*warnings, *said))
+
+
+def _turning_radius(
+    model: CompiledModel, p: np.ndarray, t_fine: np.ndarray, states: np.ndarray, u: float, freq: float
+) -> float | None:
+    """U over the mean yaw rate of the last whole cycle; None for a straight swim (no bias)."""
+    if not (abs(p[model.index("b1")]) > 0 or abs(p[model.index("b2")]) > 0):
+        return None
+    period = 1.0 / freq
+    k = int(math.floor(t_fine[-1] / period + 1e-9))
+    if k < 1:
+        return None
+    (i_theta,) = state_index(model, "Theta")
+    t_a, t_b = (k - 1) * period, k * period
+    dtheta = np.interp(t_b, t_fine, states[:, i_theta]) - np.interp(t_a, t_fine, states[:, i_theta])
+    yaw = dtheta / period
+    return u / abs(yaw) if yaw != 0 else math.inf

@@ -1,0 +1,214 @@
+"""The ``<experiment>.csv`` half of DATA.md: columns, rows, and whether a track is plausible.
+
+``read_csv`` refuses what cannot be a track (a one-line :class:`DataError` naming the
+file and line); ``check_track`` refuses tracks in the wrong units or clock and
+returns warnings for tracks that are legal but suspicious.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from werofi_cg.measurements.errors import DataError
+from werofi_cg.model.ranges import RANGES
+
+REQUIRED_COLUMNS = ("t", "x", "y")
+OPTIONAL_COLUMNS = ("speed", "A1", "A2", "P1", "P2")
+
+MIN_TAIL_BEATS = 2.0  # fewer cycles cannot show a settled speed to fit against
+MIN_SAMPLES = 5  # the speed estimator's shortest window (a cubic needs 4, one more to smooth)
+MAX_SPREAD_M = 20.0  # far larger than any pool: such numbers are millimetres
+MAX_MEDIAN_SPEED = 10.0  # [m/s], ~20x the fastest swim the paper reports
+#: No camera tracking a 1-15 Hz tail beat samples slower than once a second; a median
+#: step above this is a track in milliseconds (50 Hz in ms steps by 20 "s").
+MAX_MEDIAN_STEP_S = 1.0
+#: Times are seconds since the CPG started, and a run lasts at most the accepted
+#: duration: a time beyond it is a clock time (Unix epoch ~1.7e9 s) or another unit.
+MAX_TIME_S = RANGES["duration"].accepted[1]
+#: A whole track inside 1 cm never swam: the slowest operating swim (1 Hz, ~0.076 m/s)
+#: covers 1 cm in 0.13 s and the shortest accepted run (2 tail beats) about 15 cm.
+MIN_MOVE_M = 0.01
+
+
+def _is_float(s: str) -> bool:
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def _field(s: str, column: str, shown: str, where: str) -> float:
+    try:
+        value = float(s)
+    except ValueError:
+        raise DataError(shown, where, f"column {column!r} must be a number, got {s!r}") from None
+    if not math.isfinite(value):
+        raise DataError(shown, where, f"column {column!r} must be a finite number, got {s!r}")
+    return value
+
+
+def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
+    allowed = (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS)
+    head_line, head = lines[0]
+    names = [c.strip().strip('"') for c in head.split(",")]
+    where = f"line {head_line}"
+    if all(_is_float(c) for c in names):
+        raise DataError(
+            shown,
+            where,
+            f"no header; expected a first line naming the columns (required {','.join(REQUIRED_COLUMNS)}), got numbers",
+        )
+    for name in names:
+        if name not in allowed:
+            raise DataError(shown, where, f"unknown column {name!r}; allowed columns: {','.join(allowed)}")
+        if names.count(name) > 1:
+            raise DataError(shown, where, f"column {name!r} appears twice")
+    for name in REQUIRED_COLUMNS:
+        if name not in names:
+            raise DataError(shown, where, f"missing column {name!r}; required columns: {','.join(REQUIRED_COLUMNS)}")
+    return names
+
+
+def _rows(lines: list[tuple[int, str]], names: list[str], shown: str) -> list[list[float]]:
+    rows: list[list[float]] = []
+    it = names.index("t")
+    prev_t = ""
+    for number, line in lines:
+        fields = [f.strip() for f in line.split(",")]
+        where = f"line {number}"
+        if len(fields) != len(names):
+            raise DataError(
+                shown,
+                where,
+                f"expected {len(names)} comma-separated fields ({','.join(names)}), got {len(fields)}",
+            )
+        values = [_field(s, col, shown, where) for s, col in zip(fields, names, strict=True)]
+        if rows and values[it] <= rows[-1][it]:
+            found = f"duplicate time {prev_t}" if values[it] == rows[-1][it] else f"{fields[it]} after {prev_t}"
+            raise DataError(shown, where, f"column 't' must be strictly increasing ({found})")
+        if "speed" in names and values[names.index("speed")] < 0:
+            raise DataError(
+                shown,
+                where,
+                f"column 'speed' must be >= 0 (a resultant speed), got {fields[names.index('speed')]}",
+            )
+        prev_t = fields[it]
+        rows.append(values)
+    return rows
+
+
+def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
+    """One experiment's columns by name, and the ``lines a-b`` span that messages cite.
+
+    ``shown`` is the file's name in messages. Refuses malformed files and fewer
+    than MIN_SAMPLES rows; the plausibility of the track is ``check_track``'s job.
+    """
+    try:
+        text = path.read_text(encoding="utf-8-sig")  # -sig: spreadsheets write a BOM
+    except UnicodeDecodeError:
+        raise DataError(shown, "", "expected a UTF-8 text file") from None
+    lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip()]
+    if not lines:
+        raise DataError(shown, "line 1", "empty file; expected a header line t,x,y,...")
+    names = _header(lines, shown)
+    rows = _rows(lines[1:], names, shown)
+    span = f"lines {lines[1][0]}-{lines[-1][0]}" if len(rows) > 1 else f"line {lines[0][0]}"
+    if len(rows) < 2:
+        raise DataError(shown, span, f"expected at least 2 data rows, got {len(rows)}")
+    if len(rows) < MIN_SAMPLES:
+        raise DataError(
+            shown,
+            span,
+            f"expected at least {MIN_SAMPLES} data rows (the speed estimator's shortest window), got {len(rows)}",
+        )
+    data = np.array(rows)
+    return {name: data[:, i] for i, name in enumerate(names)}, span
+
+
+def check_clock(t: np.ndarray, shown: str, span: str, sample_rate_hz: float | None) -> list[str]:
+    """Refuse times in another unit or clock; warn when the spacing contradicts sample_rate_hz.
+
+    Rule: times are seconds since the CPG started, so (1) a median step above
+    MAX_MEDIAN_STEP_S (1 s) is milliseconds (or worse); (2) any |t| above MAX_TIME_S
+    (the accepted run length, 3600 s) is a clock time such as Unix epoch seconds;
+    (3) with ``sample_rate_hz`` given, a median step more than 10x off 1/rate is a
+    unit slip (refused) and more than 5% off a wrong rate (warned; the times count).
+    """
+    step = float(np.median(np.diff(t)))
+    if step > MAX_MEDIAN_STEP_S:
+        raise DataError(
+            shown,
+            span,
+            f"column 't' steps by a median {step:g} s, which looks like milliseconds; expected seconds",
+        )
+    first, last = float(t[0]), float(t[-1])
+    worst = first if abs(first) >= abs(last) else last
+    if abs(worst) > MAX_TIME_S:
+        raise DataError(
+            shown,
+            span,
+            f"column 't' reaches {worst:.6g} s, which looks like a clock or epoch time; expected seconds "
+            f"since the CPG started (|t| <= {MAX_TIME_S:g} s): subtract the start time",
+        )
+    if sample_rate_hz is None:
+        return []
+    ratio = step * sample_rate_hz
+    if not 0.1 <= ratio <= 10.0:
+        unit = "milliseconds" if ratio > 10 else "a different unit"
+        raise DataError(
+            shown,
+            span,
+            f"column 't' steps by a median {step:g} s but sample_rate_hz = {sample_rate_hz:g} means "
+            f"{1 / sample_rate_hz:g} s; looks like {unit}; expected seconds",
+        )
+    if abs(ratio - 1.0) > 0.05:
+        return [
+            f"{shown}: column 't' steps by a median {step:g} s ({1 / step:.4g} Hz), not the "
+            f"{sample_rate_hz:g} Hz of sample_rate_hz; the times are used"
+        ]
+    return []
+
+
+def check_track(c: dict[str, np.ndarray], shown: str, span: str, frequency_hz: float) -> list[str]:
+    """Plausibility of a whole track (units, length); returns warnings for a track that never moves."""
+    t, x, y = c["t"], c["x"], c["y"]
+    beats = (t[-1] - t[0]) * frequency_hz
+    if beats < MIN_TAIL_BEATS:
+        raise DataError(
+            shown,
+            span,
+            f"{t[-1] - t[0]:g} s at frequency_hz = {frequency_hz:g} is "
+            f"{beats:.3g} tail beats; expected at least {MIN_TAIL_BEATS:g}",
+        )
+    for name, v in (("x", x), ("y", y)):
+        spread = float(v.max() - v.min())
+        if spread > MAX_SPREAD_M:
+            raise DataError(
+                shown, span, f"column {name!r} spans {spread:g}, which looks like millimetres; expected metres"
+            )
+    step_speed = float(np.median(np.hypot(np.diff(x), np.diff(y)) / np.diff(t)))
+    if step_speed > MAX_MEDIAN_SPEED:
+        raise DataError(
+            shown,
+            span,
+            f"columns 'x','y' move a median {step_speed:g} per second, which looks like millimetres; expected metres",
+        )
+    if "speed" in c:
+        median = float(np.median(c["speed"]))
+        if median > MAX_MEDIAN_SPEED:
+            raise DataError(
+                shown,
+                span,
+                f"column 'speed' has median {median:g}, which looks like millimetres per second; expected m/s",
+            )
+    moved = math.hypot(float(np.ptp(x)), float(np.ptp(y)))
+    if moved < MIN_MOVE_M:
+        return [
+            f"{shown}: the track never moves (x, y within {1000 * moved:.3g} mm, below {100 * MIN_MOVE_M:g} cm): "
+            "a lost tracker or a tethered fish? The model swims freely"
+        ]
+    return []
