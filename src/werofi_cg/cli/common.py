@@ -1,17 +1,20 @@
-"""What every command line shares: one-line errors with exit code 2, atomic output."""
+"""What every command line shares: one-line errors with exit code 2, interrupts, NAME=VALUE options."""
 
 from __future__ import annotations
 
 import argparse
-import os
+import signal
 import sys
-import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
 from werofi_cg.errors import SimulationError, UsageError
+from werofi_cg.outputs import check_file, published, write_atomic
 
 EXIT_USAGE = 2
+EXIT_SIGINT = 128 + signal.SIGINT  # 130, what a shell reports for Ctrl-C
+EXIT_SIGTERM = 128 + signal.SIGTERM  # 143
 
 
 class Parser(argparse.ArgumentParser):
@@ -22,57 +25,78 @@ class Parser(argparse.ArgumentParser):
         sys.exit(EXIT_USAGE)
 
 
-def run(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
-    """Run ``main``; a user error becomes one line on stderr and exit code 2, never a traceback."""
+class Terminated(BaseException):  # noqa: N818 -- like KeyboardInterrupt, it is not an error
+    """Raised by the SIGTERM handler of :func:`run`, so that ``finally`` and ``with`` clean up."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+def _user_error(exc: BaseException) -> bool:
     from werofi_cg.measurements.dataset import DataError
 
+    return isinstance(exc, UsageError | DataError | SimulationError)
+
+
+def _interrupted(prog: str) -> str:
+    done = published()
+    what = "nothing was written" if not done else f"already written: {', '.join(map(str, done))}"
+    return f"{prog}: interrupted; {what}\n"
+
+
+def run(main: Callable[[list[str] | None], int], argv: list[str] | None = None) -> int:
+    """Run ``main`` and return its exit code; what a user causes never ends in a traceback.
+
+    A user error is one line on stderr and exit code 2. Ctrl-C (SIGINT) and SIGTERM end
+    in one line and 130 / 143, after the ``with`` blocks of the outputs (werofi_cg.outputs)
+    removed what the run had not published: the SIGTERM handler raises, because Python's
+    default for SIGTERM kills the process without running any cleanup.
+    """
+    prog = main.__module__.rsplit(".", 1)[-1]
+    in_main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGTERM, _terminate) if in_main else None
     try:
         return main(argv)
-    except (UsageError, DataError, SimulationError) as exc:
-        prog = Path(sys.argv[0]).stem if sys.argv and sys.argv[0] else "werofi_cg"
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2, already printed)
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    except KeyboardInterrupt:
+        sys.stderr.write(_interrupted(prog))
+        return EXIT_SIGINT
+    except Terminated:
+        sys.stderr.write(_interrupted(prog))
+        return EXIT_SIGTERM
+    except Exception as exc:
+        if not _user_error(exc):
+            raise
         sys.stderr.write(f"{prog}: error: {exc}\n")
         return EXIT_USAGE
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
 
 
-def check_writable(path: Path, force: bool = True) -> Path:
-    """Fail early (before any work) when ``path`` cannot be written."""
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise UsageError(f"output {path} is a folder; expected a file name")
-    if not parent.is_dir():
-        raise UsageError(f"output {path}: folder {parent} does not exist")
-    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UsageError(f"output {path} is not writable")
-    if path.exists() and not force:
-        raise UsageError(f"output {path} exists; pass --force to overwrite it")
-    return path
+def check_writable(path: Path, force: bool = True, header: str | None = None) -> Path:
+    """Fail early (before any work) when ``path`` must not be written; see :func:`werofi_cg.outputs.check_file`."""
+    return check_file(path, force, "--out", header)
 
 
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write to a temporary file beside ``path``, then rename: never a partial file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def parse_sets(items: list[str]) -> dict[str, float]:
-    """``NAME=VALUE`` pairs from --set into a dict (names are checked by the model)."""
+def parse_sets(items: list[str], option: str = "--set") -> dict[str, float]:
+    """``NAME=VALUE`` pairs of ``option`` into a dict (names are checked by the model); each name once."""
     out: dict[str, float] = {}
     for item in items:
         name, sep, value = item.partition("=")
+        name = name.strip()
         if not sep or not name:
-            raise UsageError(f"--set {item!r}: expected NAME=VALUE, e.g. --set c_d0=2.0")
+            raise UsageError(f"{option} {item!r}: expected NAME=VALUE, e.g. {option} c_d0=2.0")
         try:
-            out[name.strip()] = float(value)
+            number = float(value)
         except ValueError:
-            raise UsageError(f"--set {item!r}: VALUE must be a number") from None
+            raise UsageError(f"{option} {item!r}: VALUE must be a number") from None
+        if name in out:
+            raise UsageError(f"{option} {name}: given twice ({out[name]:g} and {number:g})")
+        out[name] = number
     return out
+
+
+__all__ = ["EXIT_USAGE", "Parser", "Terminated", "check_writable", "parse_sets", "run", "write_atomic"]

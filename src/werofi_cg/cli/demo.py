@@ -15,9 +15,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from werofi_cg.cli.common import Parser
+from werofi_cg.errors import UsageError
+from werofi_cg.outputs import check_folder, claim
 
 
 def plot_turn(path: Path) -> str:
+    """Simulate the paper's turn, plot it into ``path``; the line to print."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -49,15 +52,23 @@ def plot_turn(path: Path) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the demo; returns the exit code (errors raise, see :func:`werofi_cg.cli.common.run`)."""
     ap = Parser(prog="python -m werofi_cg.demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
     args = ap.parse_args(argv)
+    if not args.out.strip():
+        raise UsageError("--out '': empty path; name a folder")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    print(plot_turn(out / "turn.png"))
+    if not out.parent.exists():
+        out.parent.mkdir(parents=True)  # out/ of `make demo` on a fresh clone
+    check_folder(out)
+    # The demo's folder is its own: re-running it replaces its results (and only them).
+    with claim(out, "demo", force=True, expected=["turn.png"]) as claimed:
+        line = plot_turn(claimed.staging / "turn.png").replace(str(claimed.staging), str(out))
+        claimed.publish()
+    print(line)
     from werofi_cg.cli import diagnose, identify
 
-    # The demo's folder is its own: re-running it replaces its results.
     code = identify.main(["--out", str(out), "--force"])
     if code:
         return code

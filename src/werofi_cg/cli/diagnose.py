@@ -17,20 +17,19 @@ words what it sees) and the PNG plots.
 
 from __future__ import annotations
 
+import math
 import sys
-from pathlib import Path
 
 from werofi_cg.cli.common import Parser
-from werofi_cg.diagnose.refits import diagnose
 from werofi_cg.errors import UsageError
-from werofi_cg.identify.fit import FitError
-from werofi_cg.measurements.dataset import load_dataset
-from werofi_cg.measurements.synth import DEMO
-from werofi_cg.report.diagnosis_report import sentences, write_outputs
-from werofi_cg.report.fit_report import check_out, load_fit
+from werofi_cg.outputs import check_folder, claim
+
+# Known before the run; the failure_*.png figures are checked when they are published.
+DIAGNOSIS_FILES = ("diagnosis.json", "diagnosis.html")
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code (errors raise, see :func:`werofi_cg.cli.common.run`)."""
     ap = Parser(
         prog="python -m werofi_cg.diagnose",
         description=__doc__.split("\n\n")[0].split(": ", 1)[1],
@@ -41,20 +40,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     ap.add_argument("--top", type=int, default=3, metavar="N", help="refit the N best candidates (default 3)")
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
-    ap.add_argument("--force", action="store_true", help="overwrite an existing DIR/diagnosis.json")
+    ap.add_argument(
+        "--force", action="store_true", help="replace the outputs of an earlier diagnose run in DIR (only those)"
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     args = ap.parse_args(argv)
     if args.top < 0:
         raise UsageError("--top must be >= 0")
-    out = check_out(Path(args.out), args.force, "diagnosis.json")
+    if not (args.step > 0 and math.isfinite(args.step)):
+        raise UsageError(f"--step must be a positive number, got {args.step!r}")
+    if args.fit is not None and not args.fit.strip():
+        raise UsageError("--fit '': empty path; name a fit.json")
+    out = check_folder(args.out)
+    # The heavy imports (casadi, the compiled model) after the cheap checks and inside run().
+    from werofi_cg.diagnose.refits import diagnose
+    from werofi_cg.identify.fit import FitError
+    from werofi_cg.measurements.dataset import load_dataset
+    from werofi_cg.measurements.synth import DEMO
+    from werofi_cg.report.diagnosis_report import sentences, write_outputs
+    from werofi_cg.report.fit_report import load_fit
+
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
-    params = load_fit(Path(args.fit)) if args.fit else None
-    try:
-        record, base, records = diagnose(dataset, params, top=args.top, verbose=not args.quiet, step=args.step)
-    except FitError as exc:
-        sys.stderr.write(f"diagnose: error: {exc}\n")
-        return 1
-    write_outputs(out, record, records, base, args.force)
+    params = load_fit(args.fit) if args.fit else None
+    with claim(out, "diagnose", args.force, DIAGNOSIS_FILES) as claimed:
+        try:
+            record, base, records = diagnose(dataset, params, top=args.top, verbose=not args.quiet, step=args.step)
+        except FitError as exc:
+            sys.stderr.write(f"diagnose: error: {exc}\n")
+            return 1
+        # write_outputs moves its files into the folder it is given: the claim's staging folder.
+        write_outputs(claimed.staging, record, records, base, True)
+        claimed.publish()
     for line in sentences(record):
         print(line)
     print(f"\nwrote {out}/diagnosis.json and {out}/diagnosis.html")

@@ -10,37 +10,99 @@ DIR/experiment_<name>.png per experiment.
 
 from __future__ import annotations
 
+import math
 import sys
-from pathlib import Path
+from typing import TYPE_CHECKING
 
-from werofi_cg.cli.common import Parser
-from werofi_cg.cli.simulate import parse_sets
+from werofi_cg.cli.common import Parser, parse_sets
 from werofi_cg.errors import UsageError
-from werofi_cg.identify.fit import OBJECTIVES, SOLVERS, FitError, Identification
-from werofi_cg.measurements.dataset import load_dataset
-from werofi_cg.measurements.synth import DEMO
-from werofi_cg.report.fit_report import check_out, summary, write_fit
+from werofi_cg.identify.options import OBJECTIVES, SOLVERS
+from werofi_cg.outputs import check_folder, claim
+
+if TYPE_CHECKING:
+    from werofi_cg.measurements.dataset import Dataset
+    from werofi_cg.model.compiled import CompiledModel
+
+# Set for every experiment from the data set's manifest: a --fix of them would be overridden
+# (the marker) or would override each experiment's own frequency, amplitude and bias.
+FROM_MANIFEST = {
+    "marker_x": "the marker comes from the data set's manifest (key 'marker', default [0.1315, 0.0])",
+    "marker_y": "the marker comes from the data set's manifest (key 'marker', default [0.1315, 0.0])",
+    **dict.fromkeys(
+        ("nu1", "nu2", "gamma1", "gamma2", "b1", "b2"),
+        "each experiment's CPG comes from the data set's manifest (frequency_hz, amplitude_m or gamma, bias_rad)",
+    ),
+}
 
 
 def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
-    out = {}
+    """``NAME=LO:HI`` pairs of --bounds; each name once."""
+    out: dict[str, tuple[float, float]] = {}
     for item in items:
         name, sep, rng = item.partition("=")
         lo, sep2, hi = rng.partition(":")
         try:
             if not (sep and sep2 and name):
                 raise ValueError
-            out[name.strip()] = (float(lo), float(hi))
+            pair = (float(lo), float(hi))
         except ValueError:
             raise UsageError(f"--bounds {item!r}: expected NAME=LOWER:UPPER, e.g. --bounds c_d0=0.1:5") from None
+        if name.strip() in out:
+            raise UsageError(f"--bounds {name.strip()}: given twice")
+        out[name.strip()] = pair
     return out
 
 
 def parse_names(items: list[str]) -> list[str]:
-    return [n.strip() for item in items for n in item.split(",") if n.strip()]
+    """Names of --free, comma-separated or repeated, in order, each once."""
+    names = [n.strip() for item in items for n in item.split(",") if n.strip()]
+    return list(dict.fromkeys(names))
+
+
+def check_options(
+    model: CompiledModel,
+    dataset: Dataset,
+    free: list[str],
+    fix: dict[str, float],
+    bounds: dict[str, tuple[float, float]],
+    start: dict[str, float],
+) -> None:
+    """Refuse every option that would be ignored or contradicted, before any work.
+
+    identify.fit.free_bounds checks the names of --free and the values of --bounds and
+    --start of free parameters; it silently skips --bounds/--start of other names and a
+    --fix that is also --free (the fix wins), so those are checked here.
+    """
+    from werofi_cg.identify.fit import BASELINE
+
+    known = ", ".join(model.param_names)
+    for name in fix:
+        if name in free:
+            raise UsageError(f"--fix {name}: also given to --free; a parameter is either fitted or fixed")
+        if name in FROM_MANIFEST:
+            raise UsageError(f"--fix {name}: {FROM_MANIFEST[name]}; change it there, not with --fix")
+        set_by = [e.name for e in dataset.experiments if name in e.cpg]
+        if set_by:
+            raise UsageError(f"--fix {name}: the data set's manifest sets it for experiment {set_by[0]!r}")
+    fitted = [n for n in BASELINE if n not in fix] + [n for n in free if n not in BASELINE]
+    for option, table in (("--bounds", bounds), ("--start", start)):
+        for name in table:
+            if name not in model.param_info:
+                raise UsageError(f"{option} {name}: unknown parameter; known: {known}")
+            if name in fix:
+                raise UsageError(f"{option} {name}: the parameter is fixed by --fix, not fitted")
+            if name not in fitted:
+                raise UsageError(
+                    f"{option} {name}: not a fitted parameter (fitted: {', '.join(fitted)}); add --free {name}"
+                )
+    for name, (lo, hi) in bounds.items():
+        minimum = model.param_info[name].minimum
+        if math.isnan(lo) or math.isnan(hi) or lo < minimum:
+            raise UsageError(f"--bounds {name}={lo:g}:{hi:g}: the lower bound must be a number >= {minimum:g}")
 
 
 def build_parser() -> Parser:
+    """The command line of ``python -m werofi_cg.identify``."""
     ap = Parser(
         prog="python -m werofi_cg.identify",
         description=__doc__.split("\n\n")[0].split(": ", 1)[1],
@@ -86,41 +148,60 @@ def build_parser() -> Parser:
     ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts (default 0)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random starts")
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
-    ap.add_argument("--force", action="store_true", help="overwrite an existing DIR/fit.json")
+    ap.add_argument(
+        "--force", action="store_true", help="replace the outputs of an earlier identify run in DIR (only those)"
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code (errors raise, see :func:`werofi_cg.cli.common.run`)."""
     args = build_parser().parse_args(argv)
     if args.multistart < 0:
         raise UsageError("--multistart must be >= 0")
-    out = check_out(Path(args.out), args.force)
+    if args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    out = check_folder(args.out)
+    free, fix, start = parse_names(args.free), parse_sets(args.fix, "--fix"), parse_sets(args.start, "--start")
+    bounds = parse_bounds(args.bounds)
+    # The heavy imports (casadi, the compiled model) after the cheap checks and inside run().
+    from werofi_cg.identify.fit import FitError, Identification
+    from werofi_cg.measurements.dataset import load_dataset
+    from werofi_cg.measurements.synth import DEMO
+    from werofi_cg.model.compiled import compiled
+    from werofi_cg.report.fit_report import fit_files, summary, write_fit_files
+
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
+    model = compiled()
+    check_options(model, dataset, free, fix, bounds, start)
     fit = Identification(
-        extra_free=parse_names(args.free),
-        fix=parse_sets(args.fix),
+        extra_free=free,
+        fix=fix,
         objective=args.objective,
         step=args.step,
         solver=args.solver,
         multistart=args.multistart,
         seed=args.seed,
-        bounds=parse_bounds(args.bounds),
-        start=parse_sets(args.start),
+        bounds=bounds,
+        start=start,
         verbose=not args.quiet,
     )
-    fit.check()
-    print(
-        f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "
-        f"'{dataset.name}' ({len(dataset.validate)} held out)",
-        file=sys.stderr,
-    )
-    try:
-        fit.fit(dataset)
-    except FitError as exc:
-        sys.stderr.write(f"identify: error: {exc}\n")
-        return 1
-    write_fit(out, fit, args.force)
+    fit.check(model)
+    expected = fit_files([e.name for e in dataset.experiments])
+    with claim(out, "identify", args.force, expected) as claimed:
+        print(
+            f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "
+            f"'{dataset.name}' ({len(dataset.validate)} held out)",
+            file=sys.stderr,
+        )
+        try:
+            fit.fit(dataset, model)
+        except FitError as exc:
+            sys.stderr.write(f"identify: error: {exc}\n")
+            return 1
+        write_fit_files(claimed.staging, fit)
+        claimed.publish()
     print(summary(fit))
     print(f"\nwrote {out}/fit.json, correlation.csv, errors.png and {len(fit.experiments_)} experiment plots")
     return 0

@@ -8,18 +8,24 @@ swimming number Sw = U/(f L) and, for a turn, the turning radius.
 from __future__ import annotations
 
 import io
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from werofi_cg.cli.common import Parser, check_writable, parse_sets, write_atomic
+from werofi_cg.cli.common import Parser, parse_sets
 from werofi_cg.errors import UsageError
-from werofi_cg.model.simulation import Swim, simulate
+from werofi_cg.outputs import check_file, note_published, write_atomic
+
+if TYPE_CHECKING:
+    from werofi_cg.model.simulation import Swim
+
+HEADER = "t,x,y,speed,X,Y,Theta,Phi"
 
 
 def swim_csv(swim: Swim) -> str:
     buf = io.StringIO()
     cols = np.column_stack([swim.t, swim.x, swim.y, swim.speed, swim.q])
-    np.savetxt(buf, cols, delimiter=",", header="t,x,y,speed,X,Y,Theta,Phi", comments="", fmt="%.9g")
+    np.savetxt(buf, cols, delimiter=",", header=HEADER, comments="", fmt="%.9g")
     return buf.getvalue()
 
 
@@ -63,13 +69,20 @@ def main(argv: list[str] | None = None) -> int:
         help="set any model parameter, repeatable (e.g. --set c_d0=2.0 --set c_s=0.01)",
     )
     ap.add_argument("--out", metavar="FILE.csv", help="write the track here (t,x,y,speed,X,Y,Theta,Phi)")
+    ap.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing FILE.csv written by simulate (never a CSV of a data set)",
+    )
     args = ap.parse_args(argv)
     sets = parse_sets(args.set)
     for name in ("frequency", "amplitude", "bias", "heading0"):
         if name in sets:
             raise UsageError(f"--set {name}: use --{name}")
-    if args.out:
-        check_writable(args.out)
+    if args.out is not None:  # "" too: it must be refused, not mean "no output"
+        check_file(args.out, args.force, "--out", header=HEADER)
+    from werofi_cg.model.simulation import simulate  # loads the compiled model: after the cheap checks
+
     swim = simulate(
         frequency=args.frequency,
         amplitude=args.amplitude,
@@ -80,7 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         heading0=args.heading0,
         **sets,
     )
-    if args.out:
+    if args.out is not None:
         write_atomic(args.out, swim_csv(swim))
+        note_published(args.out)
     print(summary(swim))
     return 0

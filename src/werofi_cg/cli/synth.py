@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from werofi_cg.cli.common import Parser, parse_sets
+from werofi_cg.errors import UsageError
 from werofi_cg.measurements.synth import (
     DEFAULT_DURATION,
     DEFAULT_NOISE,
@@ -103,6 +104,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (errors raise, see :func:`werofi_cg.cli.run`)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
+    if not args.out.strip():
+        raise UsageError("--out '': empty path; name the data set folder to write")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be a non-negative integer, got {args.seed}")
     # No --preset means the paper's set, unless the runs are given one by one.
     preset = args.preset or (None if args.experiment else "paper")
     runs = PRESETS[preset]() if preset else []
@@ -110,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     out = make_dataset(
         Path(args.out),
         runs,
-        parse_sets(args.set),
+        parse_sets(args.set, "--set"),
         noise=args.noise,
         seed=args.seed,
         rate=args.rate,

@@ -1,32 +1,42 @@
-"""What a fit writes: fit.json, the correlation matrix and the plots a person reads first.
+"""What a fit writes: fit.json, the correlation matrix and the plots a person reads first; reading fit.json.
 
-All files of one run are written into a temporary folder beside DIR and moved in,
-fit.json last, so DIR never holds a half-written result.
+The files of one run are written into the staging folder of a claim on DIR
+(werofi_cg.outputs) and published together, fit.json last, so DIR never holds a
+half-written result, nor plots of an earlier run beside a new fit.json.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
+import math
 from pathlib import Path
-
-import numpy as np
+from typing import Any
 
 from werofi_cg.errors import UsageError
+from werofi_cg.outputs import check_folder, claim
+
+FIT_FILES = ("fit.json", "correlation.csv", "errors.png")
+
+
+def plot_name(experiment: str) -> str:
+    """The file of an experiment's plot; refused when the experiment's name cannot be part of a file name."""
+    name = f"experiment_{experiment}.png"
+    if Path(name).name != name or "\0" in name or name.startswith("."):
+        raise UsageError(f"experiment name {experiment!r} cannot be part of a file name ({name!r})")
+    return name
+
+
+def fit_files(experiments: list[str]) -> list[str]:
+    """Every file a fit of these experiments writes (for werofi_cg.outputs.claim's ``expected``)."""
+    return [*FIT_FILES, *(plot_name(e) for e in experiments)]
 
 
 def check_out(out: Path, force: bool, name: str = "fit.json") -> Path:
-    """Refuse early: an existing DIR/name without --force, or a folder that cannot be written."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a folder")
-    parent = out if out.exists() else out.parent
-    if not parent.exists():
-        raise UsageError(f"--out {out}: folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise UsageError(f"--out {out}: folder {parent} is not writable")
+    """Refuse early an output folder that can never be used, or an existing DIR/name without --force.
+
+    Kept for callers that do not claim their folder yet; werofi_cg.outputs.claim checks more.
+    """
+    out = check_folder(out)
     if (out / name).exists() and not force:
         raise UsageError(f"--out {out}: {out / name} exists; pass --force to overwrite it")
     return out
@@ -118,32 +128,28 @@ def _plot_table(path: Path, fit) -> None:
     plt.close(fig)
 
 
-def write_fit(out: Path, fit, force: bool) -> list[Path]:
-    """Write fit.json, correlation.csv and the PNGs into ``out`` atomically; returns the paths."""
-    out = check_out(out, force)
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out, prefix=".fit-"))
-    try:
-        names = []
-        for e in fit.experiments_:
-            name = f"experiment_{e['name']}.png"
-            _plot_experiment(tmp / name, e)
-            names.append(name)
-        _plot_table(tmp / "errors.png", fit)
-        names.append("errors.png")
-        corr = fit.uncertainty_.correlation
-        lines = ["," + ",".join(fit.names_)] + [
-            f"{n}," + ",".join(f"{v:.6f}" for v in row) for n, row in zip(fit.names_, corr)
-        ]
-        (tmp / "correlation.csv").write_text("\n".join(lines) + "\n")
-        names.append("correlation.csv")
-        (tmp / "fit.json").write_text(json.dumps(fit_record(fit), indent=1) + "\n")
-        names.append("fit.json")  # last: its presence means the rest is complete
-        for name in names:
-            os.replace(tmp / name, out / name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return [out / n for n in names]
+def write_fit_files(folder: Path, fit: Any) -> list[Path]:
+    """Write fit.json, correlation.csv and the PNGs into ``folder`` (a claim's staging folder)."""
+    folder = Path(folder)
+    paths = []
+    for e in fit.experiments_:
+        paths.append(folder / plot_name(e["name"]))
+        _plot_experiment(paths[-1], e)
+    _plot_table(folder / "errors.png", fit)
+    corr = fit.uncertainty_.correlation
+    lines = ["," + ",".join(fit.names_)] + [
+        f"{n}," + ",".join(f"{v:.6f}" for v in row) for n, row in zip(fit.names_, corr)
+    ]
+    (folder / "correlation.csv").write_text("\n".join(lines) + "\n")
+    (folder / "fit.json").write_text(json.dumps(fit_record(fit), indent=1) + "\n")
+    return [*paths, folder / "errors.png", folder / "correlation.csv", folder / "fit.json"]
+
+
+def write_fit(out: Path, fit: Any, force: bool = False) -> list[Path]:
+    """Write a fit's files into ``out`` as ``python -m werofi_cg.identify --out`` does; returns the paths."""
+    with claim(out, "identify", force, fit_files([e["name"] for e in fit.experiments_])) as claimed:
+        write_fit_files(claimed.staging, fit)
+        return claimed.publish()
 
 
 def summary(fit) -> str:
@@ -174,22 +180,93 @@ def summary(fit) -> str:
     return "\n".join(lines)
 
 
-def load_fit(path: Path) -> dict:
-    """Read a fit.json (for diagnose --fit)."""
+def _number(path: Path, section: str, key: str, value: object) -> float:
+    # bool is an int to Python, but true is no coefficient; NaN and Infinity are JSON to Python only.
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise UsageError(f"--fit {path}: {section}.{key} must be a finite number, got {json.dumps(value)}")
+    return float(value)
+
+
+def read_fit(path: Path) -> dict[str, dict[str, float]]:
+    """The parameter tables of a fit.json (parameters, fixed, other_parameters), each value checked.
+
+    Any malformed file (not a file, not UTF-8 JSON, not an object, 'parameters' missing,
+    a value that is not a finite number) is a UsageError naming the file and key.
+    """
     path = Path(path)
     if not path.exists():
         raise UsageError(f"--fit {path}: no such file")
+    if not path.is_file():
+        raise UsageError(f"--fit {path}: not a file (expected a fit.json)")
     try:
-        data = json.loads(path.read_text())
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise UsageError(f"--fit {path}: not a text file (expected a fit.json)") from None
+    except OSError as exc:
+        raise UsageError(f"--fit {path}: cannot be read ({exc.strerror})") from None
+    try:
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise UsageError(f"--fit {path} line {exc.lineno}: not valid JSON ({exc.msg})") from None
-    if not isinstance(data.get("parameters"), dict):
-        raise UsageError(f"--fit {path}: key 'parameters' missing or not a table")
-    return (
-        {k: float(v) for k, v in data["parameters"].items()}
-        | {k: float(v) for k, v in data.get("fixed", {}).items()}
-        | {k: float(v) for k, v in data.get("other_parameters", {}).items()}
-    )
+    if not isinstance(data, dict):
+        raise UsageError(f"--fit {path}: expected a JSON object with 'parameters', got a {type(data).__name__}")
+    if not isinstance(data.get("parameters"), dict) or not data["parameters"]:
+        raise UsageError(f"--fit {path}: key 'parameters' missing, empty or not an object")
+    tables = {}
+    for section in ("parameters", "fixed", "other_parameters"):
+        table = data.get(section, {})
+        if not isinstance(table, dict):
+            raise UsageError(f"--fit {path}: key '{section}' must be an object of parameter values")
+        tables[section] = {str(k): _number(path, section, k, v) for k, v in table.items()}
+    return tables
 
 
-__all__ = ["check_out", "fit_record", "load_fit", "summary", "write_fit", "np"]
+def load_fit(path: Path, model: Any = None) -> dict[str, float]:
+    """The baseline parameters of a fit.json (for diagnose --fit), checked against the model.
+
+    diagnose evaluates the baseline model (the eight of MODEL.md Sec. 4), so a file is
+    refused (UsageError naming file and key) when it names a parameter the model lacks,
+    holds a baseline value outside its bounds (it would be clipped), or holds any other
+    parameter at a value other than its default (it would be ignored).
+    """
+    from werofi_cg.identify.fit import BASELINE
+    from werofi_cg.model.compiled import compiled
+
+    path = Path(path)
+    tables = read_fit(path)
+    model = model or compiled()
+    out: dict[str, float] = {}
+    for section, table in tables.items():
+        for key, value in table.items():
+            info = model.param_info.get(key)
+            where = f"--fit {path}: {section}.{key}"
+            if info is None:
+                raise UsageError(f"{where}: the model has no such parameter (known: {', '.join(model.param_names)})")
+            if key in out and out[key] != value:
+                raise UsageError(f"{where} = {value:g} contradicts {out[key]:g} given before in the file")
+            if key in BASELINE:
+                if not info.lower <= value <= info.upper:
+                    raise UsageError(f"{where} = {value:g} is outside its bounds [{info.lower:g}, {info.upper:g}]")
+            elif value != info.default:
+                raise UsageError(
+                    f"{where} = {value:g}: diagnose evaluates the baseline model ({', '.join(BASELINE)}) and "
+                    f"would ignore it (default {info.default:g}); diagnose a fit without --free/--fix of it"
+                )
+            out[key] = value
+    missing = [n for n in BASELINE if n not in out]
+    if missing:
+        raise UsageError(f"--fit {path}: 'parameters' lacks {', '.join(missing)}")
+    return {n: out[n] for n in BASELINE}
+
+
+__all__ = [
+    "check_out",
+    "fit_files",
+    "fit_record",
+    "load_fit",
+    "plot_name",
+    "read_fit",
+    "summary",
+    "write_fit",
+    "write_fit_files",
+]
