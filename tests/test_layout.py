@@ -23,7 +23,7 @@ SRC = ROOT / "src"
 PKG = SRC / "werofi_cg"
 MAX_LINES = 400
 #: ``python -m werofi_cg.X`` entry points: three lines that hand over to werofi_cg.cli.X.
-SHIMS = {"werofi_cg.simulate", "werofi_cg.synth", "werofi_cg.demo", "werofi_cg.build"}
+SHIMS = {"werofi_cg.simulate", "werofi_cg.synth", "werofi_cg.demo", "werofi_cg.build", "werofi_cg.effect"}
 
 
 def _module_name(path: Path) -> str:
@@ -127,7 +127,7 @@ def test_package_docstring_example_runs():
     assert result.attempted >= 3 and result.failed == 0
 
 
-@pytest.mark.parametrize("command", ["simulate", "synth", "identify", "diagnose", "demo", "build"])
+@pytest.mark.parametrize("command", ["simulate", "synth", "identify", "diagnose", "demo", "build", "effect"])
 def test_every_command_answers_help(command):
     done = subprocess.run(
         [sys.executable, "-m", f"werofi_cg.{command}", "--help"], cwd=ROOT, capture_output=True, text=True
