@@ -314,3 +314,14 @@ def test_blank_lines_and_bom_are_tolerated(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- speed
+
+
+def test_public_names_stay_importable_from_dataset() -> None:
+    # The reader is split into manifest.py and tracks.py; callers import from dataset.
+    from werofi_cg.measurements import dataset
+    from werofi_cg.model.compiled import compiled
+
+    for name in dataset.__all__:
+        assert getattr(dataset, name) is not None
+    assert dataset.MANIFEST == "dataset.toml" and dataset.DEFAULT_MARKER == (0.1315, 0.0)
+    assert dataset.DEFAULT_AMPLITUDE_M == compiled().a_ref  # from the manifest, not a literal

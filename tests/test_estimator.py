@@ -64,3 +64,20 @@ def test_rejects_bad_input():
         estimate_speed(t[:4], t[:4], t[:4])
     with pytest.raises(ValueError, match="increasing"):
         estimate_speed(t[::-1], t, t)
+
+
+def test_irregular_branch_is_the_uniform_filter_on_uniform_times():
+    # The generalised filter (used when steps vary by > 1%) reduces to Savitzky-Golay exactly.
+    from werofi_cg.measurements.estimator import _irregular_operator, _uniform_operator
+
+    for rate in (10, 50, 300):
+        t = np.arange(0.0, 5.0, 1 / rate)
+        uniform = _uniform_operator(t.size, 1 / rate).toarray()
+        np.testing.assert_allclose(_irregular_operator(t, 1 / rate).toarray(), uniform, atol=1e-11)
+
+
+def test_operators_are_canonical_for_casadi():
+    rng = np.random.default_rng(2)
+    for t in (np.arange(0.0, 3.0, 0.02), np.sort(rng.uniform(0.0, 3.0, 150)), np.r_[0:2:0.02, 3:5:0.02]):
+        d = velocity_operator(t)
+        assert d.has_canonical_format and d.has_sorted_indices

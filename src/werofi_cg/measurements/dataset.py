@@ -339,16 +339,12 @@ def _check_settings(merged: dict[str, Any], where: dict[str, str], manifest: str
 
 
 def _check_times(t: np.ndarray, t0: float, shown: str, span: str, manifest: str, where: dict[str, str]) -> list[str]:
-    """The record's duration and its start against the CPG start t0_s (MODEL.md Sec. 9)."""
+    """The record's start and end against the CPG start t0_s (MODEL.md Sec. 9)."""
 
     def track_fail(expected: str) -> DataError:
         return DataError(shown, span, expected)
 
     warnings: list[str] = []
-    duration = float(t[-1] - t[0])
-    said = ranges.check("duration", duration, "the track's duration (last t - first t)", track_fail)
-    if said:
-        warnings.append(f"{shown}: {said}")
     key_where = f"{where.get('t0_s', '[defaults]')} key 't0_s'"
     if t[-1] <= t0:
         raise DataError(

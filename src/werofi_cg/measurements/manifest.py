@@ -80,7 +80,8 @@ def _positive(value: Any, fail: Fail) -> float:
 
 def _amplitude(value: Any, fail: Fail) -> float:
     number = _positive(value, fail)
-    if number > MAX_AMPLITUDE_M and number / 100 <= MAX_AMPLITUDE_M:
+    # Only where the value in cm would be a valid amplitude; the range check says the rest.
+    if number > MAX_AMPLITUDE_M and RANGES["amplitude"].accepted[0] <= number / 100 <= MAX_AMPLITUDE_M:
         raise fail(f"{value!r} m is longer than the tail; looks like centimetres; expected metres")
     return number
 

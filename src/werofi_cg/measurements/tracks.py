@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from werofi_cg.measurements.errors import DataError
+from werofi_cg.model import ranges
 from werofi_cg.model.ranges import RANGES
 
 REQUIRED_COLUMNS = ("t", "x", "y")
@@ -132,12 +133,18 @@ def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
 def check_clock(t: np.ndarray, shown: str, span: str, sample_rate_hz: float | None) -> list[str]:
     """Refuse times in another unit or clock; warn when the spacing contradicts sample_rate_hz.
 
-    Rule: times are seconds since the CPG started, so (1) a median step above
+    The record's duration (last t - first t) is checked against MODEL.md Sec. 9 (refused
+    above 3600 s, warned outside 10-60 s) before the clock, so that a long record is
+    not mistaken for a clock time. Rule: times are seconds since the CPG started, so (1) a median step above
     MAX_MEDIAN_STEP_S (1 s) is milliseconds (or worse); (2) any |t| above MAX_TIME_S
     (the accepted run length, 3600 s) is a clock time such as Unix epoch seconds;
     (3) with ``sample_rate_hz`` given, a median step more than 10x off 1/rate is a
     unit slip (refused) and more than 5% off a wrong rate (warned; the times count).
     """
+
+    def fail(expected: str) -> DataError:
+        return DataError(shown, span, expected)
+
     step = float(np.median(np.diff(t)))
     if step > MAX_MEDIAN_STEP_S:
         raise DataError(
@@ -145,6 +152,8 @@ def check_clock(t: np.ndarray, shown: str, span: str, sample_rate_hz: float | No
             span,
             f"column 't' steps by a median {step:g} s, which looks like milliseconds; expected seconds",
         )
+    said = ranges.check("duration", float(t[-1] - t[0]), "the track's duration (last t - first t)", fail)
+    warnings = [f"{shown}: {said}"] if said else []
     first, last = float(t[0]), float(t[-1])
     worst = first if abs(first) >= abs(last) else last
     if abs(worst) > MAX_TIME_S:
@@ -155,7 +164,7 @@ def check_clock(t: np.ndarray, shown: str, span: str, sample_rate_hz: float | No
             f"since the CPG started (|t| <= {MAX_TIME_S:g} s): subtract the start time",
         )
     if sample_rate_hz is None:
-        return []
+        return warnings
     ratio = step * sample_rate_hz
     if not 0.1 <= ratio <= 10.0:
         unit = "milliseconds" if ratio > 10 else "a different unit"
@@ -166,11 +175,11 @@ def check_clock(t: np.ndarray, shown: str, span: str, sample_rate_hz: float | No
             f"{1 / sample_rate_hz:g} s; looks like {unit}; expected seconds",
         )
     if abs(ratio - 1.0) > 0.05:
-        return [
+        warnings.append(
             f"{shown}: column 't' steps by a median {step:g} s ({1 / step:.4g} Hz), not the "
             f"{sample_rate_hz:g} Hz of sample_rate_hz; the times are used"
-        ]
-    return []
+        )
+    return warnings
 
 
 def check_track(c: dict[str, np.ndarray], shown: str, span: str, frequency_hz: float) -> list[str]:

@@ -172,6 +172,11 @@ def check_cpg(key: str, value: float, name: str, fail: Fail = UsageError) -> str
     row = CPG_ROWS.get(key)
     if row is None:
         return None
+    if key == "alpha" and value <= 0:
+        raise fail(
+            f"{name} = {value:g}: with alpha <= 0 the CPG's amplitude never grows (the CPG never starts); "
+            "expected alpha > 0"
+        )
     if row == "amplitude":
         which = 0 if key == "gamma1" else 1
         if not math.isfinite(value):
