@@ -10,6 +10,10 @@ generated/manifest.json next to the code.
     energy(x, p) -> T, V                      kinetic (physical masses) and spring energy
     momentum(x, p) -> P (2), H                linear momentum (world), angular momentum about the CM
     shape(x, p) -> A (2), beta (2), tip (2)   reel angles, arc angles, tail tip in the head frame
+    servo(x, p) -> Q_beta (2), tau (2), P (2), A (2), dA (2), P_water
+                                              inverse dynamics of the wires along the state (servo.py):
+                                              generalized forces on beta, reel torques, servo powers,
+                                              reel angles and rates, the power the water takes
     rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
     fwd1_, fwd8_, adj1_ + rk4, marker        their forward (1 and 8 directions) and adjoint derivatives
 
@@ -24,8 +28,10 @@ symbolically.
 from __future__ import annotations
 
 import casadi as ca
+import sympy as sp
 
 from codegen.derive import Model
+from codegen.servo import servo_terms
 from codegen.to_casadi import Translator, translate_cse
 
 
@@ -47,6 +53,29 @@ def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
     for i in reversed(range(n)):
         z[i] = y[i] * inv[i] - sum((low[k][i] * z[k] for k in range(i + 1, n)), ca.SX(0))
     return ca.vertcat(*z)
+
+
+def servo_function(model: Model, tr: Translator, x: ca.SX, p: ca.SX, z: ca.SX) -> ca.Function:
+    """``servo(x, p)``: the wires' inverse dynamics at the accelerations ``z`` that M z = F gives.
+
+    Q_beta is linear in z, so binding z's symbols to the solved SX evaluates the beta
+    equations along the model's own motion; nothing but (x, p) goes in. Its own CSE
+    symbols (``_srv``) keep it apart from the cached M, F subexpressions.
+    """
+    terms = servo_terms(model)
+    for sym, value in zip(terms.unknowns, ca.vertsplit(z)):
+        tr.env[sym] = value
+    exprs = [*terms.q_beta, *terms.reel, *terms.reel_rate, terms.water_power]
+    reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_srv"), order="canonical")
+    for sym, sub in reps:
+        tr.bind(sym, sub)
+    q1, q2, a1, a2, da1, da2, water = (tr(e) for e in reduced)
+    k1, k2 = p[model.p.index(sp.Symbol("k1"))], p[model.p.index(sp.Symbol("k2"))]
+    tau = ca.vertcat(k1 * (q1 - q2), k2 * q2)
+    da = ca.vertcat(da1, da2)
+    outputs = [ca.vertcat(q1, q2), tau, tau * da, ca.vertcat(a1, a2), da, water]
+    names = ["Q_beta", "tau", "P", "A", "dA", "P_water"]
+    return ca.Function("servo", [x, p], outputs, ["x", "p"], names, {"cse": True})
 
 
 def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
@@ -102,6 +131,7 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
         ["A", "beta", "tip"],
         opts,
     )
+    servo = servo_function(model, tr, x, p, z)
 
     # RK4 in MX calls ode four times, so the C holds ode (and its derivatives) once.
     xm, pm, hm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0]), ca.MX.sym("h")
@@ -115,4 +145,4 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
     # an external function finds fwd<n>_<name> and adj1_<name> in the library and batches
     # n directions by the largest available n (8 covers the baseline parameters in one pass).
     derivs = [g for f in (rk4, marker) for g in (f.forward(1), f.forward(8), f.reverse(1))]
-    return [ode, eom, marker, energy, momentum, shape, rk4, *derivs], counts
+    return [ode, eom, marker, energy, momentum, shape, servo, rk4, *derivs], counts

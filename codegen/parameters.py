@@ -3,9 +3,14 @@
 The parameter vector ``p`` of every generated function is ``layout()`` in order:
 the paper's eight identified hydrodynamic parameters (MODEL.md Sec. 4), then each
 library effect's parameters (effects in library order), then the CPG (Table I),
-the wire ratios and the marker offset, and last the parameters of a user's own
-effects (``effects.parameter_layout``). ``emit.py`` writes this table into
-``generated/manifest.json``; the runtime reads it from there.
+the wire ratios, the marker offset, the spine's bending stiffness (MODEL.md Sec. 6:
+it loads the servos but never moves q, so only the ``servo`` function reads it),
+and last the parameters of a user's own effects (``effects.parameter_layout``).
+The spine comes after the marker because the vector is an ABI: appended at the end
+of the library block it moved no library index that a user's code or data held
+(only a user's own parameters, which always follow the library's, moved by two).
+``emit.py`` writes this table into ``generated/manifest.json``; the runtime reads
+it from there.
 """
 
 from __future__ import annotations
@@ -100,6 +105,17 @@ MARKER = (
     Param("marker_y", "m", 0.0, "tracked point in the head frame C0, along Y_0", "marker"),
 )
 
+#: MODEL.md Sec. 6 (Eq. 15): E_i = 1/2 (EI_i / lh_i) beta_i^2, one per elastic arc, in chain order.
+#: An assumption: the paper gives no spine thickness; 0.05 N m^2 is MODEL.md's default.
+SPINE = (
+    Param(
+        "EI_1", "N m^2", 0.05, "bending stiffness of spine arc 1 (assumed: the paper gives none)", "spine", minimum=0.0
+    ),
+    Param(
+        "EI_2", "N m^2", 0.05, "bending stiffness of spine arc 2 (assumed: the paper gives none)", "spine", minimum=0.0
+    ),
+)
+
 #: The reference amplitude behind Table I's gamma: gamma_i = gamma_ref_i * a / A_REF.
 A_REF = 0.085
 GAMMA_REF = (0.66, 0.57)
@@ -112,7 +128,7 @@ def layout(effect_params: tuple[Param, ...], user_params: tuple[Param, ...] = ()
     effect, or the library adding a parameter of its own, moves no existing index
     that a user's code or data may hold.
     """
-    params = HYDRO + effect_params + CPG + DRIVE + MARKER + user_params
+    params = HYDRO + effect_params + CPG + DRIVE + MARKER + SPINE + user_params
     names = [p.name for p in params]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -17,6 +17,12 @@ applied forces.  Every derivative is taken numerically:
 Added mass makes the generalized forces depend on the unknown accelerations;
 the residual of Lagrange's equations is affine in ddq, so it is evaluated at
 ddq = 0 and at the four unit vectors and the resulting 4x4 system is solved.
+
+``wires`` (MODEL.md Sec. 6) takes beta as two more coordinates of the same
+Lagrangian, with the spine's energy 1/2 (EI_i / lh_i) beta_i^2 added to V, and
+returns what the wires must supply, d/dt dL/d(dbeta) - dL/dbeta - Q_beta, along
+the motion that ``xdot`` gives; the PF damper's moment is reacted on the end
+tangent of arc 2 (angle theta_2 + beta_2/2), where the fin spring sits.
 """
 
 from __future__ import annotations
@@ -57,6 +63,8 @@ PARAMS = (
     "k2",
     "marker_x",
     "marker_y",
+    "EI_1",
+    "EI_2",
 )
 
 DEFAULTS: dict[str, float] = {
@@ -94,6 +102,9 @@ DEFAULTS: dict[str, float] = {
     # Marker at the head CM.
     "marker_x": 0.1315,
     "marker_y": 0.0,
+    # Spine bending stiffness, MODEL.md Sec. 6 (assumed).
+    "EI_1": 0.05,
+    "EI_2": 0.05,
 }
 
 RHO = 1000.0
@@ -399,3 +410,71 @@ def marker(x: np.ndarray, p: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
         return ss[:2] + np.array([c * m[0] - sn * m[1], sn * m[0] + c * m[1]])
 
     return pos(s), pos(s + 1j * H_CS * ds).imag / H_CS
+
+
+def _potential(s: np.ndarray, p: dict[str, float]) -> np.ndarray:
+    """Fin spring and spine: K_s/2 (Phi - beta2/2)^2 + sum EI_i/(2 lh_i) beta_i^2."""
+    spine = 0.5 * (p["EI_1"] / ARC[1] * s[..., 4] ** 2 + p["EI_2"] / ARC[2] * s[..., 5] ** 2)
+    return 0.5 * p["K_s"] * (s[..., 3] - 0.5 * s[..., 5]) ** 2 + spine
+
+
+def _momenta6(s: np.ndarray, ds: np.ndarray) -> np.ndarray:
+    """dT/d(ds) (..., 6) for all six coordinates, beta included (exact for quadratic T)."""
+    s, ds = s[..., None, :], ds[..., None, :]
+    return 0.5 * (_kinetic(s, ds + np.eye(6)) - _kinetic(s, ds - np.eye(6)))
+
+
+def _applied6(s: np.ndarray, ds: np.ndarray, acc: np.ndarray, p: dict[str, float]) -> np.ndarray:
+    """Generalized forces (6,) of every water load and effect at CM accelerations ``acc`` (4, 2)."""
+    _, th = _pose(s)
+    c, sn = np.cos(th), np.sin(th)
+    v, _ = _vel(s, ds)
+    jr, jth = _vel(s, np.eye(6))  # dr_i/ds_k (6, 4, 2), dtheta_i/ds_k (6, 4)
+    rel = v - np.array([p["u_cx"], p["u_cy"]])
+    vx, vy = c * rel[:, 0] + sn * rel[:, 1], -sn * rel[:, 0] + c * rel[:, 1]
+    cf = np.array([p["c_f0"], p["c_f12"], p["c_f12"], p["c_f3"]])
+    cd = np.array([p["c_d0"], p["c_d12"], p["c_d12"], p["c_d3"]])
+    fx = -0.5 * cf * RHO * S_X * np.abs(vx) * vx
+    fy = -0.5 * cd * RHO * S_Y * np.abs(vy) * vy
+    fy[3] += -0.5 * p["c_n"] * RHO * S_Y[3] * np.hypot(vx[3], vy[3]) * vy[3]
+    normal = np.stack([-sn, c], axis=-1)
+    a_lat = np.sum(acc * normal, axis=-1)
+    force = np.stack([c * fx - sn * fy, sn * fx + c * fy], axis=-1)
+    force += -p["c_m"] * MASS[:, None] * acc - p["c_my"] * (MASS * a_lat)[:, None] * normal
+    q = np.einsum("kid,id->k", jr, force)
+    q += jth[:, 0] * (-p["c_r"] * abs(ds[2]) * ds[2])
+    # PF damper: + on the fin, - on arc 2's end tangent theta_2 + beta_2/2.
+    tangent = jth[:, 2] + 0.5 * np.eye(6)[5]
+    q += (jth[:, 3] - tangent) * (-p["c_s"] * (ds[3] - 0.5 * ds[5]))
+    return q
+
+
+def wires(x: np.ndarray, p: dict[str, float]) -> dict[str, np.ndarray]:
+    """What the wires supply along the motion: Q_beta (2), reel torques tau (2) and powers P (2).
+
+    Parameters
+    ----------
+    x : np.ndarray
+        State (14,).
+    p : dict[str, float]
+        Parameters by name.
+
+    Returns
+    -------
+    dict[str, np.ndarray]
+        ``Q_beta`` = d/dt dL/d(dbeta) - dL/dbeta - Q_beta^loads at the ddq of ``xdot``,
+        ``tau`` = (k1 (Q1 - Q2), k2 Q2) and ``P`` = tau dA/dt.
+    """
+    p = _params(p)
+    x = np.asarray(x, dtype=float)
+    s, ds, ddbeta = _split(x, p)
+    dds = np.concatenate([xdot(x, p)[4:8], ddbeta])
+    dp_dt = _along(lambda pts: _momenta6(pts, np.broadcast_to(ds, pts.shape)), s, ds)
+    dp_dt = dp_dt + 0.5 * (_momenta6(s, ds + dds) - _momenta6(s, ds - dds))
+    lagr = lambda pts: _kinetic(pts, np.broadcast_to(ds, pts.shape)) - _potential(pts, p)  # noqa: E731
+    dl_s = _along(lagr, s, np.eye(6))
+    acc = _along(lambda pts: _vel(pts, np.broadcast_to(ds, pts.shape))[0], s, ds) + _vel(s, dds)[0]
+    q_beta = (dp_dt - dl_s - _applied6(s, ds, acc, p))[4:6]
+    tau = np.array([p["k1"] * (q_beta[0] - q_beta[1]), p["k2"] * q_beta[1]])
+    d_reel = np.array([ds[4] / p["k1"], (ds[5] + ds[4]) / p["k2"]])  # from beta1 = k1 A1, beta2 = k2 A2 - beta1
+    return {"Q_beta": q_beta, "tau": tau, "P": tau * d_reel}
