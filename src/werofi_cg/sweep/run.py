@@ -1,0 +1,157 @@
+"""A sweep from start (or resume) to the sorted rows file, with progress on stderr.
+
+The output folder is held with ``flock`` on ``.werofi-sweep.lock`` for the whole run
+(the kernel drops it when the process dies, so a killed sweep never leaves the folder
+"in use"). ``sweep.json`` records the settings a sweep started with, before the first
+gait: a resumed sweep must have the same grid, parameters and model, or its rows
+would mix two fish. Rows are appended as tasks complete (rows.py); at the end the rows
+file is rewritten sorted and ``sweep.json`` marked complete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, TextIO
+
+from werofi_cg.errors import UsageError
+from werofi_cg.outputs import FolderBusyError, write_atomic
+from werofi_cg.sweep.executor import plan_tasks
+from werofi_cg.sweep.gait import GaitSettings, Row
+from werofi_cg.sweep.grid import Grid
+from werofi_cg.sweep.rows import RowWriter, check_against
+
+SETTINGS_FILE = "sweep.json"
+LOCK_FILE = ".werofi-sweep.lock"
+FORMAT = 1
+
+
+@contextlib.contextmanager
+def hold_folder(folder: Path) -> Iterator[Path]:
+    """Create ``folder`` if needed and hold its sweep lock; FolderBusyError when another sweep holds it."""
+    folder.mkdir(exist_ok=True)
+    fd = os.open(folder / LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise FolderBusyError(
+                f"--out {folder}: in use by another sweep; wait for it or choose another folder"
+            ) from None
+        yield folder
+    finally:
+        os.close(fd)
+
+
+def settings_record(grid: Grid, settings: GaitSettings) -> dict[str, Any]:
+    """What determines the rows: the axes, the gait settings and the model (JSON-able)."""
+    return {
+        "format": FORMAT,
+        "axes": {"frequency": grid.frequency, "amplitude": grid.amplitude, "bias": grid.bias},
+        "settings": {k: v for k, v in asdict(settings).items() if k != "params"} | {"params": dict(settings.params)},
+    }
+
+
+def _normal(record: dict[str, Any]) -> str:
+    return json.dumps(record, sort_keys=True)
+
+
+def check_resumable(folder: Path, record: dict[str, Any]) -> None:
+    """Refuse to resume rows computed with other settings (the first differing key is named)."""
+    path = folder / SETTINGS_FILE
+    if not path.exists():
+        raise UsageError(f"--resume: {path} is missing, so the rows' settings are unknown; start over with --force")
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+        old = {k: old[k] for k in ("format", "axes", "settings")}
+    except (OSError, ValueError, KeyError, TypeError):
+        raise UsageError(f"--resume: {path} is not a settings record of a sweep; start over with --force") from None
+    new = json.loads(_normal(record))
+    if _normal(old) != _normal(new):
+        for section in ("format", "axes", "settings"):
+            a, b = old.get(section), new.get(section)
+            keys = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)] if isinstance(a, dict) else [section]
+            if keys:
+                raise UsageError(
+                    f"--resume: {path}: the rows were computed with other settings ({section}.{keys[0]}: "
+                    f"{json.dumps(a.get(keys[0]) if isinstance(a, dict) else a)} here, now "
+                    f"{json.dumps(b.get(keys[0]) if isinstance(b, dict) else b)}); resume with the same options"
+                )
+
+
+class Progress:
+    """Gaits done / total and the rate, on stderr, at most once a second (and at the end)."""
+
+    def __init__(self, total: int, done: int, workers: int, stream: TextIO | None = None) -> None:
+        self.total, self.done, self.start_done = total, done, done
+        self.workers, self.stream = workers, stream if stream is not None else sys.stderr
+        self.start = self.last = time.perf_counter()
+        self.unsettled = 0
+
+    def update(self, rows: list[Row]) -> None:
+        self.done += len(rows)
+        self.unsettled += sum(not r.settled for r in rows)
+        now = time.perf_counter()
+        if now - self.last >= 1.0 and self.done < self.total:
+            self.last = now
+            rate = (self.done - self.start_done) / (now - self.start)
+            eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+            self._say(f"{self.done}/{self.total} gaits, {rate:.3g} gaits/s, about {eta:.0f} s to go")
+
+    def finish(self) -> float:
+        wall = time.perf_counter() - self.start
+        rate = (self.done - self.start_done) / wall if wall > 0 else float("inf")
+        self._say(
+            f"{self.done}/{self.total} gaits in {wall:.2f} s ({rate:.3g} gaits/s on {self.workers} workers); "
+            f"{self.unsettled} of the new ones not settled"
+        )
+        return wall
+
+    def _say(self, text: str) -> None:
+        self.stream.write(f"sweep: {text}\n")
+        self.stream.flush()
+
+
+def run_sweep(
+    grid: Grid,
+    settings: GaitSettings,
+    executor: Any,
+    folder: Path,
+    resume: bool = False,
+    task_seconds: float = 1.0,
+    progress: Callable[[int, int, int], Progress] | None = Progress,
+) -> dict[int, Row]:
+    """Compute every gait of ``grid`` not yet in ``folder/rows.csv``; all rows by gait index.
+
+    The caller holds the folder (``hold_folder``) and owns ``executor``.
+    """
+    record = settings_record(grid, settings)
+    if resume and (folder / "rows.csv").exists():
+        check_resumable(folder, record)
+    with RowWriter(folder, resume) as writer:
+        check_against(writer.rows, grid.gaits, writer.path)
+        write_atomic(folder / SETTINGS_FILE, json.dumps(record | {"complete": False}, indent=1) + "\n")
+        todo = [g for g in grid.gaits if g.i not in writer.rows]
+        if resume and writer.rows:
+            sys.stderr.write(f"sweep: resuming: {len(writer.rows)} of {len(grid)} gaits already in {writer.path}\n")
+        tasks = plan_tasks(todo, settings, task_seconds, executor.workers)
+        shown = progress(len(grid), len(writer.rows), executor.workers) if progress else None
+        for rows in executor.run(tasks, settings):
+            writer.append(rows)
+            if shown:
+                shown.update(rows)
+        wall = shown.finish() if shown else None
+        writer.finish()
+    summary = {"complete": True, "gaits": len(grid), "tasks": len(tasks), "wall_s_last_run": wall}
+    write_atomic(folder / SETTINGS_FILE, json.dumps(record | summary, indent=1) + "\n")
+    return writer.rows
+
+
+__all__ = ["Progress", "hold_folder", "run_sweep", "settings_record"]
