@@ -14,6 +14,7 @@ generated/manifest.json next to the code.
                                               inverse dynamics of the wires along the state (servo.py):
                                               generalized forces on beta, reel torques, servo powers,
                                               reel angles and rates, the power the water takes
+    servo_map256(x (14x256), p) -> the same, one column per state (a swim in chunks)
     rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
     fwd1_, fwd8_, adj1_ + rk4, marker        their forward (1 and 8 directions) and adjoint derivatives
 
@@ -33,6 +34,9 @@ import sympy as sp
 from codegen.derive import Model
 from codegen.servo import servo_terms
 from codegen.to_casadi import Translator, translate_cse
+
+#: States per call of ``servo_map<n>``: large enough that the call's overhead vanishes.
+SERVO_CHUNK = 256
 
 
 def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
@@ -132,6 +136,9 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
         opts,
     )
     servo = servo_function(model, tr, x, p, z)
+    # The same over SERVO_CHUNK states (columns of x, one p) in one C loop: a swim's power
+    # is evaluated chunk by chunk without a call per sample.
+    servo_map = servo.map(f"servo_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
 
     # RK4 in MX calls ode four times, so the C holds ode (and its derivatives) once.
     xm, pm, hm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0]), ca.MX.sym("h")
@@ -145,4 +152,4 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
     # an external function finds fwd<n>_<name> and adj1_<name> in the library and batches
     # n directions by the largest available n (8 covers the baseline parameters in one pass).
     derivs = [g for f in (rk4, marker) for g in (f.forward(1), f.forward(8), f.reverse(1))]
-    return [ode, eom, marker, energy, momentum, shape, servo, rk4, *derivs], counts
+    return [ode, eom, marker, energy, momentum, shape, servo, servo_map, rk4, *derivs], counts

@@ -147,6 +147,24 @@ int servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, 
 #define servo_SZ_RES 6
 #define servo_SZ_IW 0
 #define servo_SZ_W 0
+int servo_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int servo_map256_checkout(void);
+void servo_map256_release(int mem);
+void servo_map256_incref(void);
+void servo_map256_decref(void);
+casadi_int servo_map256_n_in(void);
+casadi_int servo_map256_n_out(void);
+casadi_real servo_map256_default_in(casadi_int i);
+const char* servo_map256_name_in(casadi_int i);
+const char* servo_map256_name_out(casadi_int i);
+const casadi_int* servo_map256_sparsity_in(casadi_int i);
+const casadi_int* servo_map256_sparsity_out(casadi_int i);
+int servo_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define servo_map256_SZ_ARG 6
+#define servo_map256_SZ_RES 18
+#define servo_map256_SZ_IW 0
+#define servo_map256_SZ_W 11133
 int rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rk4_checkout(void);
 void rk4_release(int mem);
