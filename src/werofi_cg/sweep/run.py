@@ -74,16 +74,21 @@ def check_resumable(folder: Path, record: dict[str, Any]) -> None:
     except (OSError, ValueError, KeyError, TypeError):
         raise UsageError(f"--resume: {path} is not a settings record of a sweep; start over with --force") from None
     new = json.loads(_normal(record))
-    if _normal(old) != _normal(new):
-        for section in ("format", "axes", "settings"):
-            a, b = old.get(section), new.get(section)
-            keys = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)] if isinstance(a, dict) else [section]
-            if keys:
-                raise UsageError(
-                    f"--resume: {path}: the rows were computed with other settings ({section}.{keys[0]}: "
-                    f"{json.dumps(a.get(keys[0]) if isinstance(a, dict) else a)} here, now "
-                    f"{json.dumps(b.get(keys[0]) if isinstance(b, dict) else b)}); resume with the same options"
-                )
+    for key, was, now in _differences(old, new):
+        raise UsageError(
+            f"--resume: {path}: the rows were computed with other settings ({key} was {json.dumps(was)}, "
+            f"now {json.dumps(now)}); resume with the same options, or start over with --force"
+        )
+
+
+def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any, Any]]:
+    """(dotted key, old value, new value) of every leaf that differs."""
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            yield from _differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            yield f"{prefix}{key}", a, b
 
 
 class Progress:
