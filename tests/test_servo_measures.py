@@ -70,3 +70,14 @@ def test_figure_is_written(measures, tmp_path):
     path = servo_figure(measures, tmp_path / "servo.png", "2 Hz")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [p.name for p in tmp_path.iterdir()] == ["servo.png"]  # no temporary left behind
+
+
+def test_reference_servo_power_at_1hz(model):
+    # The README's numbers (Table III, EI = 0.05 N m^2, 1 Hz, 8.5 cm, 240 s, 50 Hz samples).
+    swim = simulate(frequency=1.0, duration=240.0)
+    m = servo_measures(model, swim.states, swim.p, swim.t, swim.frequency)
+    assert swim.steady.settled
+    np.testing.assert_allclose(m.mean_power, (0.32345, -0.31159), rtol=1e-3)
+    np.testing.assert_allclose(m.ptp_power, (1.4332, 0.69045), rtol=1e-3)
+    np.testing.assert_allclose(m.mean_abs_tau, (0.21880, 0.12251), rtol=1e-3)
+    assert m.cot == pytest.approx(0.15525, rel=1e-3)
