@@ -59,12 +59,14 @@ def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
     return ca.vertcat(*z)
 
 
-def servo_function(model: Model, tr: Translator, x: ca.SX, p: ca.SX, z: ca.SX) -> ca.Function:
-    """``servo(x, p)``: the wires' inverse dynamics at the accelerations ``z`` that M z = F gives.
+def servo_functions(model: Model, tr: Translator, x: ca.SX, p: ca.SX, z: ca.SX) -> tuple[ca.Function, ca.Function]:
+    """``servo(x, p)``, the wires' inverse dynamics at the accelerations ``z`` that M z = F gives, and its map.
 
     Q_beta is linear in z, so binding z's symbols to the solved SX evaluates the beta
     equations along the model's own motion; nothing but (x, p) goes in. Its own CSE
-    symbols (``_srv``) keep it apart from the cached M, F subexpressions.
+    symbols (``_srv``) keep it apart from the cached M, F subexpressions. The map runs
+    SERVO_CHUNK states (columns of x, one p) in one C loop, so a swim's power is
+    evaluated chunk by chunk without a call per sample.
     """
     terms = servo_terms(model)
     for sym, value in zip(terms.unknowns, ca.vertsplit(z)):
@@ -79,7 +81,8 @@ def servo_function(model: Model, tr: Translator, x: ca.SX, p: ca.SX, z: ca.SX) -
     da = ca.vertcat(da1, da2)
     outputs = [ca.vertcat(q1, q2), tau, tau * da, ca.vertcat(a1, a2), da, water]
     names = ["Q_beta", "tau", "P", "A", "dA", "P_water"]
-    return ca.Function("servo", [x, p], outputs, ["x", "p"], names, {"cse": True})
+    servo = ca.Function("servo", [x, p], outputs, ["x", "p"], names, {"cse": True})
+    return servo, servo.map(f"servo_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
 
 
 def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
@@ -135,10 +138,7 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
         ["A", "beta", "tip"],
         opts,
     )
-    servo = servo_function(model, tr, x, p, z)
-    # The same over SERVO_CHUNK states (columns of x, one p) in one C loop: a swim's power
-    # is evaluated chunk by chunk without a call per sample.
-    servo_map = servo.map(f"servo_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
+    servo, servo_map = servo_functions(model, tr, x, p, z)
 
     # RK4 in MX calls ode four times, so the C holds ode (and its derivatives) once.
     xm, pm, hm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0]), ca.MX.sym("h")
