@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from werofi_cg.model import ranges
+from werofi_cg.model import ranges, servo
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.simulation import SETTLE_TOL, cycle_means, experiment_params, initial_state, integrate
 from werofi_cg.sweep.grid import Gait
@@ -35,7 +35,7 @@ from werofi_cg.sweep.grid import Gait
 CHUNK_S = 5.0
 #: At least this many whole cycles before a gait may count as settled (the start-up transient).
 MIN_CYCLES = 4
-#: The servo columns; NaN until werofi_cg.model.servo provides them (see ``servo_columns``).
+#: The servo columns (werofi_cg.model.servo): mean power and peak-to-peak power per servo, and COT.
 SERVO_COLUMNS = ("P1", "P2", "PTP1", "PTP2", "COT")
 
 
@@ -110,12 +110,19 @@ def holds_at(means: np.ndarray, k: int) -> bool:
 
 
 def servo_columns(model: CompiledModel, states: np.ndarray, p: np.ndarray, t: np.ndarray, frequency: float) -> dict:
-    """Per-servo mean power, peak-to-peak power and COT over the steady cycles ``states`` (at times ``t``).
+    """Per-servo mean power, peak-to-peak power [W] and COT [J/m] over the steady cycles ``states`` (at ``t``).
 
-    NaN for now: werofi_cg.model.servo (inverse dynamics of MODEL.md Sec. 6, issue 11 part 1)
-    is not in the tree yet. This is the one place to wire ``servo_measures`` in.
+    werofi_cg.model.servo takes them over the last whole CPG cycle of the states given
+    (MODEL.md Sec. 6), here the cycle U is taken from, on the RK4 grid (PTP on the step
+    grid is the true max - min; the paper's sensors sampled at 50 Hz). NaN when the
+    model has no servo function (a model generated before it, e.g. an --effects folder).
     """
-    return dict.fromkeys(SERVO_COLUMNS, math.nan)
+    try:
+        m = servo.servo_measures(model, states, p, t, frequency)
+    except ValueError:
+        return dict.fromkeys(SERVO_COLUMNS, math.nan)
+    values = (*m.mean_power, *m.ptp_power, m.cot)
+    return dict(zip(SERVO_COLUMNS, (float(v) for v in values)))
 
 
 def _integrate_until_settled(
