@@ -11,7 +11,7 @@ from pathlib import Path
 from codegen.chain import WEROFI
 from codegen.derive import derive
 from codegen.effects import in_layout_order, library, parameter_layout
-from codegen.parameters import MARKER
+from codegen.parameters import MARKER, SPINE
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "effects"
@@ -22,7 +22,9 @@ def test_user_effect_moves_no_library_parameter():
     with_user = [q.name for q in parameter_layout(library([EXAMPLES]))]
     assert with_user[: len(without)] == without  # every library index unchanged
     assert with_user[len(without) :] == ["c_t"]
-    assert without[-len(MARKER) :] == [q.name for q in MARKER]
+    # The library's block ends with the marker, then the spine (appended later, after the marker).
+    assert without[-len(MARKER) - len(SPINE) : -len(SPINE)] == [q.name for q in MARKER]
+    assert without[-len(SPINE) :] == [q.name for q in SPINE]
 
 
 def test_library_layout_is_the_committed_manifest():

@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from codegen.effects.base import Effect
-from codegen.parameters import CPG, DRIVE, HYDRO, MARKER, STATE, Param, layout
+from codegen.parameters import CPG, DRIVE, HYDRO, MARKER, SPINE, STATE, Param, layout
 
 #: Module-name prefix of effects loaded from user folders (not importable by name).
 USER_PREFIX = "werofi_user_effects"
@@ -102,7 +102,7 @@ def is_library(effect: Effect) -> bool:
 
 def check(effects: Sequence[Effect]) -> None:
     """Refuse effects whose metadata cannot go into the model: names, parameters, clashes."""
-    reserved = {q.name: "a library parameter" for q in HYDRO + CPG + DRIVE + MARKER}
+    reserved = {q.name: "a library parameter" for q in HYDRO + CPG + DRIVE + MARKER + SPINE}
     reserved |= {name: "a state variable" for name in STATE}
     names: dict[str, str] = {}
     for eff in effects:
