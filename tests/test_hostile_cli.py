@@ -114,6 +114,7 @@ CASES = [
     case(ID, ["--out", "{set}"], "holds a data set"),
     case(ID, ["--out", "{w}/out"], "exists and is not a folder", _set_with_out_file),
     case(ID, ["--out", "{w}/no/such/dir"], "does not exist"),
+    case(ID, ["--out", "/proc/werofi-out"], "folder /proc is not writable"),  # os.access says yes to root
     case(ID, ["--out", "{w}/out"], "fit.json exists; pass --force", _earlier_fit),
     case(ID, ["--out", "{w}/out", "--force"], "fit.json exists and is not written by an earlier identify", _user_fit),
     case(ID, ["--out", "{w}/out", "--force"], "fit.json was changed since identify wrote it", _changed_fit),
@@ -151,6 +152,7 @@ CASES = [
     case(DG, ["--out", ""], "--out '': empty path"),
     case(DG, ["--out", "{set}"], "holds a data set"),
     case(DG, ["--top", "-1"], "--top must be >= 0"),
+    case(DG, ["--out", "/sys/werofi-out"], "folder /sys is not writable"),
     case(DG, ["--step", "nan"], "--step must be a positive number"),
     case(
         DG,
@@ -165,6 +167,7 @@ CASES = [
     case(SI, ["--out", "{w}/mine.csv", "--force"], "mine.csv: not written by this command", _tracks),
     case(SI, ["--out", "{w}/old.csv"], "old.csv exists; pass --force", _tracks),
     case(SI, ["--out", "{w}"], "is a folder; expected a file name"),
+    case(SI, ["--out", "/proc/werofi.csv"], "folder /proc is not writable"),
     case(SI, ["--set", "c_d0=1", "--set", "c_d0=2"], "--set c_d0: given twice"),
     case(SI, ["--set", "frequency=3"], "--set frequency: use --frequency"),
     # synth

@@ -47,9 +47,10 @@ OWNED: dict[str, tuple[str, ...]] = {
     "identify": ("fit.json", "correlation.csv", "errors.png", "experiment_*.png"),
     "diagnose": ("diagnosis.json", "diagnosis.html", "failure_*.png"),
     "demo": ("turn.png",),
+    "synth": (DATASET_MANIFEST, "synth.json", "*.csv"),  # the one command that writes a data set folder
 }
 # Moved in last: its presence means the rest of the run's files are complete.
-INDEX: dict[str, str] = {"identify": "fit.json", "diagnose": "diagnosis.json"}
+INDEX: dict[str, str] = {"identify": "fit.json", "diagnose": "diagnosis.json", "synth": DATASET_MANIFEST}
 # Temporary folders of versions before this module; removed under the command's lock.
 LEGACY_STAGING: dict[str, str] = {"identify": ".fit-*", "diagnose": ".diagnose-*"}
 FORMAT = 1
@@ -65,25 +66,35 @@ class FolderBusyError(OutputError):
     """Another run of the same command holds the folder."""
 
 
-def write_atomic(path: str | os.PathLike[str], data: str | bytes, mode: int = 0o644) -> Path:
-    """Write ``data`` to ``path`` through a temporary file beside it and a rename: never a partial file.
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str], mode: int = 0o644) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write by any means; renamed onto ``path`` when the block ends.
 
-    The file gets ``mode`` (mkstemp would leave it private, but outputs are meant to be
-    read by others); the temporary file is removed on any error, an interrupt included.
+    For writers that want a file name, not data (``fig.savefig``, ``gcc -o``). The name
+    keeps ``path``'s suffix, so a format inferred from it is right. On any error, an
+    interrupt included, the temporary file is removed and ``path`` is left as it was.
+    The file gets ``mode``: mkstemp makes it private, outputs are meant to be read by others.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}")
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield tmp
         os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
-    return path
+
+
+def write_atomic(path: str | os.PathLike[str], data: str | bytes, mode: int = 0o644) -> Path:
+    """Write ``data`` (str as UTF-8) to ``path`` through a temporary file and a rename: never a partial file."""
+    with atomic_path(path, mode) as tmp, open(tmp, "wb") as fh:
+        fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return Path(path)
 
 
 def published() -> list[Path]:
@@ -103,12 +114,24 @@ def _as_path(value: str | os.PathLike[str], option: str) -> Path:
     return Path(value)
 
 
+def _probe(folder: Path) -> str | None:
+    """Why a file cannot be created in ``folder``, or None. os.access is no answer: it says yes
+    to root everywhere, and knows nothing of /proc, read-only mounts or full quotas."""
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".werofi-probe-")
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    os.close(fd)
+    os.unlink(name)
+    return None
+
+
 def _dataset_in(folder: Path) -> Path | None:
     manifest = folder / DATASET_MANIFEST
     return manifest if manifest.exists() else None
 
 
-def check_folder(folder: str | os.PathLike[str], option: str = "--out") -> Path:
+def check_folder(folder: str | os.PathLike[str], option: str = "--out", allow_dataset: bool = False) -> Path:
     """Refuse, without touching anything, an output folder that can never be used.
 
     Empty path, an existing non-folder, a missing parent, a data set folder, a folder
@@ -120,10 +143,10 @@ def check_folder(folder: str | os.PathLike[str], option: str = "--out") -> Path:
     parent = out if out.is_dir() else (out.parent if str(out.parent) else Path("."))
     if not parent.is_dir():
         raise OutputError(f"{option} {out}: folder {parent} does not exist")
-    if out.is_dir() and (manifest := _dataset_in(out)):
+    if out.is_dir() and not allow_dataset and (manifest := _dataset_in(out)):
         raise OutputError(f"{option} {out}: holds a data set ({manifest}); write the outputs into another folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{option} {out}: folder {parent} is not writable")
+    if why := _probe(parent):
+        raise OutputError(f"{option} {out}: folder {parent} is not writable ({why})")
     return out
 
 
@@ -154,8 +177,8 @@ def check_file(path: str | os.PathLike[str], force: bool, option: str = "--out",
         raise OutputError(f"{option} {path} is a folder; expected a file name")
     if not parent.is_dir():
         raise OutputError(f"{option} {path}: folder {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise OutputError(f"{option} {path} is not writable")
+    if why := _probe(parent):
+        raise OutputError(f"{option} {path}: folder {parent} is not writable ({why})")
     if not path.exists():
         return path
     if not force:
@@ -185,13 +208,6 @@ def _sha256(path: Path) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             digest.update(chunk)
     return digest.hexdigest()
-
-
-def _owned_by(name: str) -> str | None:
-    for command, patterns in OWNED.items():
-        if any(fnmatch.fnmatchcase(name, p) for p in patterns):
-            return command
-    return None
 
 
 @contextlib.contextmanager
@@ -227,7 +243,7 @@ class OutputClaim:
 
     # ------------------------------------------------------------ acquiring
     def __enter__(self) -> OutputClaim:
-        check_folder(self.folder, self.option)
+        check_folder(self.folder, self.option, allow_dataset=self.command == "synth")
         try:
             self._acquire()
             self._own = self._read_manifest(self.manifest_path)
@@ -309,7 +325,7 @@ class OutputClaim:
         target = self.folder / name
         if not (target.exists() or target.is_symlink()):
             return
-        where = f"{self.option} {self.folder}: {target}"
+        where = f"{self.option} {self.folder}: {name}"
         if name not in self._own:
             other = self._others().get(name)
             owner = f"written by {other}" if other else f"not written by an earlier {self.command} run"
@@ -352,8 +368,7 @@ class OutputClaim:
             raise RuntimeError("the claim is not active")
         names = sorted(e.name for e in self.staging.iterdir() if e.is_file() and not e.name.startswith("."))
         for name in names:
-            owner = _owned_by(name)
-            if owner != self.command:
+            if not any(fnmatch.fnmatchcase(name, p) for p in OWNED[self.command]):
                 raise RuntimeError(f"{self.command} staged {name}, which is not one of its outputs (OWNED)")
             self._check_replace(name)
         index = INDEX.get(self.command)
@@ -409,38 +424,17 @@ def claim(
     expected: Iterable[str] = (),
     option: str = "--out",
 ) -> OutputClaim:
-    """Claim ``folder`` for one run of ``command``; use as a context manager, see the module docstring.
+    """Claim ``folder`` (created if missing) for one run of ``command`` (a key of ``OWNED``); a context manager.
 
-    Parameters
-    ----------
-    folder : the output folder; created if missing (its parent must exist).
-    command : a key of ``OWNED``: which files the run may write and which manifest records them.
-    force : replace this command's earlier outputs (only those its manifest lists, unchanged).
-    expected : file names the run will write, known in advance: checked on entry, before
-        any work, so that a refusal does not come after a long fit. Every published file
-        is checked again at :meth:`OutputClaim.publish`.
-    option : the command-line option that named the folder, for messages.
-
-    Raises
-    ------
-    OutputError
-        On entry: empty path, not a folder, missing parent, a data set folder, not
-        writable, or an earlier output that must not be replaced. ``FolderBusyError`` when
-        another run of ``command`` holds the folder.
+    ``force`` replaces this command's earlier outputs, only those its manifest lists,
+    unchanged. ``expected`` names files the run will write, known in advance: they are
+    checked on entry, so that a refusal never comes after a long fit (every published file
+    is checked again by publish). ``option`` names the folder in messages. On entry,
+    OutputError (exit code 2) for a folder or an earlier output that must not be used,
+    FolderBusyError when another run of ``command`` holds the folder.
     """
     return OutputClaim(_as_path(folder, option), command, force, expected, option)
 
 
-__all__ = [
-    "DATASET_MANIFEST",
-    "OWNED",
-    "FolderBusyError",
-    "OutputClaim",
-    "OutputError",
-    "check_file",
-    "check_folder",
-    "claim",
-    "note_published",
-    "published",
-    "write_atomic",
-]
+__all__ = ["FolderBusyError", "OutputClaim", "OutputError", "atomic_path", "check_file", "check_folder", "claim"]
+__all__ += ["note_published", "published", "write_atomic"]

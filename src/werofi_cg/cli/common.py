@@ -39,8 +39,8 @@ def _user_error(exc: BaseException) -> bool:
     return isinstance(exc, UsageError | DataError | SimulationError)
 
 
-def _interrupted(prog: str) -> str:
-    done = published()
+def _interrupted(prog: str, before: int) -> str:
+    done = published()[before:]
     what = "nothing was written" if not done else f"already written: {', '.join(map(str, done))}"
     return f"{prog}: interrupted; {what}\n"
 
@@ -56,15 +56,16 @@ def run(main: Callable[[list[str] | None], int], argv: list[str] | None = None) 
     prog = main.__module__.rsplit(".", 1)[-1]
     in_main = threading.current_thread() is threading.main_thread()
     old = signal.signal(signal.SIGTERM, _terminate) if in_main else None
+    before = len(published())
     try:
         return main(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2, already printed)
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     except KeyboardInterrupt:
-        sys.stderr.write(_interrupted(prog))
+        sys.stderr.write(_interrupted(prog, before))
         return EXIT_SIGINT
     except Terminated:
-        sys.stderr.write(_interrupted(prog))
+        sys.stderr.write(_interrupted(prog, before))
         return EXIT_SIGTERM
     except Exception as exc:
         if not _user_error(exc):
