@@ -18,7 +18,7 @@ from werofi_cg.cli.common import run
 from werofi_cg.cli.sweep import main
 from werofi_cg.errors import UsageError
 from werofi_cg.sweep.executor import ProcessExecutor, SerialExecutor, Task, plan_tasks
-from werofi_cg.sweep.gait import MIN_CYCLES, GaitSettings, run_gait, settled_cycle
+from werofi_cg.sweep.gait import MIN_CYCLES, SERVO_COLUMNS, GaitSettings, run_gait, settled_cycle
 from werofi_cg.sweep.grid import Gait, make_grid, parse_axis
 from werofi_cg.sweep.rows import HEADER, RowWriter, format_row, parse_row, read_rows
 from werofi_cg.sweep.run import hold_folder, run_sweep
@@ -72,6 +72,7 @@ def test_gait_is_bit_identical_to_simulate_of_its_length():
         assert row.settled and row.duration < 60
         swim = simulate(frequency=gait.frequency, amplitude=gait.amplitude, bias=gait.bias, duration=row.duration)
         assert row.U == swim.U and row.Sw == swim.swimming_number
+        assert all(math.isfinite(getattr(row, c)) for c in SERVO_COLUMNS) and row.COT > 0
         if gait.bias:
             assert row.turning_radius == swim.turning_radius
         else:
