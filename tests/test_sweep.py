@@ -9,6 +9,7 @@ executors (serial and local processes), and across an interrupted-and-resumed sw
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from werofi_cg.sweep.grid import Gait, make_grid, parse_axis
 from werofi_cg.sweep.rows import HEADER, RowWriter, format_row, parse_row, read_rows
 from werofi_cg.sweep.run import hold_folder, run_sweep
 
+ROOT = Path(__file__).resolve().parents[1]
 SHORT = GaitSettings(max_duration=8.0)  # 4-5 Hz gaits settle within it; lower ones do not
 
 
@@ -210,3 +212,16 @@ def test_command_writes_rows_figures_and_refuses_to_overwrite(tmp_path, capsys):
     assert run(main, [*argv, "--set", "c_d0=2.0", "--out", str(out), "--resume"]) == 0
     assert run(main, [*argv, "--out", str(out), "--resume"]) == 2  # another fish: c_d0 differs
     assert "params" in capsys.readouterr().err
+
+
+def test_measured_points_and_figures(tmp_path):
+    from werofi_cg.report.sweep_figures import markdown_table, speed_map, swimming_number
+    from werofi_cg.sweep.measured import measured_points
+
+    points = measured_points(ROOT / "src/werofi_cg/data/demo", 0.5585)
+    assert len(points) == 11 and all(math.isfinite(m.U) and 0.02 < m.U < 1.0 for m in points)
+    rows = [run_gait(g, SHORT) for g in small_grid().gaits]
+    for draw, name in ((speed_map, "map.png"), (swimming_number, "sw.png")):
+        assert draw(rows, points, tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+    table = markdown_table(rows)
+    assert table.count("| 4 |") == 2 and "*" in table  # two biases; 4 Hz does not settle in 8 s
