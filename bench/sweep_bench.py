@@ -15,6 +15,7 @@ Repeats alternate between the compared runs, so drift in the machine's load hits
 from __future__ import annotations
 
 import json
+import logging
 import os
 import sys
 import tempfile
@@ -77,6 +78,7 @@ def throughput(repeats: int = REPEATS) -> dict[str, object]:
 
 
 def scaling(repeats: int = REPEATS) -> dict[str, object]:
+    logging.getLogger("distributed").setLevel(logging.ERROR)  # closing one cluster restores INFO for the other
     grid = make_grid(*SCALING_GRID)[0]
     settings = GaitSettings(duration=SCALING_S)
     tasks = len(plan_tasks(grid.gaits, settings, SCALING_TASK_S, 2))

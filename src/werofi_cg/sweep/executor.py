@@ -141,7 +141,8 @@ class DaskExecutor:
                 n_workers=n,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # a free port: 8787 may be another cluster's
+                scheduler_kwargs={"dashboard": False},
                 silence_logs=logging.ERROR,
             )
             self.client = Client(self.cluster)
