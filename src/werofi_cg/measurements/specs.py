@@ -7,11 +7,12 @@ import re
 from dataclasses import dataclass, fields
 
 from werofi_cg.errors import UsageError
-from werofi_cg.measurements.dataset import MAX_AMPLITUDE_M, ROLES
+from werofi_cg.measurements.dataset import ROLES
+from werofi_cg.model import ranges
 
 #: Safe as a file name on every OS, and readable in a manifest.
 NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-DEFAULT_AMPLITUDE = 0.085
+DEFAULT_AMPLITUDE = 0.085  # the paper's runs' tail-tip amplitude (MODEL.md Sec. 5), a default of a run
 DEFAULT_NOISE = 0.001
 DEFAULT_RATE = 50.0
 DEFAULT_DURATION = 30.0
@@ -81,13 +82,13 @@ class Spec:
                 "starting with a letter or digit (it becomes the CSV file name)"
             )
         label = f"experiment {self.name}"
+        # MODEL.md Sec. 9: outside the accepted ranges the set could not be read back; refuse before simulating.
         object.__setattr__(self, "f", positive(f"{label}: f", self.f))
-        a = positive(f"{label}: a", self.a)
-        if a > MAX_AMPLITUDE_M:
-            # The reader refuses these too (they look like centimetres): say so before simulating.
-            raise UsageError(f"{label}: a = {a:g} m is longer than the tail; expected metres")
-        object.__setattr__(self, "a", a)
+        ranges.check("frequency", self.f, f"{label}: f")
+        object.__setattr__(self, "a", positive(f"{label}: a", self.a))
+        ranges.check("amplitude", self.a, f"{label}: a")
         object.__setattr__(self, "b", finite(f"{label}: b", self.b))
+        ranges.check("bias", self.b, f"{label}: b")
         object.__setattr__(self, "heading", finite(f"{label}: heading", self.heading))
         if self.role not in ROLES:
             raise UsageError(f"{label}: role must be 'identify' or 'validate', got {self.role!r}")
