@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from werofi_cg.measurements.checks import check_settings, check_times, shared_file_warnings
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.measurements.estimator import estimate_speed, find_gaps
 from werofi_cg.measurements.manifest import (
@@ -30,14 +31,12 @@ from werofi_cg.measurements.manifest import (
     TOP_KEYS,
     describe,
     experiment_label,
-    failer,
     parse_table,
     read_manifest,
 )
 from werofi_cg.measurements.tracks import (
     MAX_MEDIAN_SPEED,
     MAX_SPREAD_M,
-    MAX_TIME_S,
     MIN_SAMPLES,
     MIN_TAIL_BEATS,
     OPTIONAL_COLUMNS,
@@ -51,9 +50,6 @@ from werofi_cg.model import ranges
 #: The reference tail-tip amplitude a_ref, read from generated/manifest.json (MODEL.md Sec. 2).
 DEFAULT_AMPLITUDE_M = ranges.a_ref()
 DEFAULT_MARKER = (0.1315, 0.0)  # head CM r_0 in the head frame C_0 (MODEL.md Sec. 5)
-#: A track starting this long after (or before) the CPG start is suspicious: the model
-#: swims that unrecorded time from rest, longer than the shortest operating run.
-MAX_START_OFFSET_S = 10.0
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -215,7 +211,7 @@ def load_dataset(path: str | Path, require_identify: bool = True) -> Dataset:
         seen[experiment.name] = number
         experiments.append(experiment)
 
-    warnings = [w for e in experiments for w in e.warnings] + _shared_file_warnings(experiments, manifest)
+    warnings = [w for e in experiments for w in e.warnings] + shared_file_warnings(experiments, manifest)
     dataset = Dataset(name=top["name"], root=root, experiments=tuple(experiments), warnings=tuple(warnings))
     if require_identify and not dataset.identify:
         raise DataError(
@@ -266,7 +262,7 @@ def _build_experiment(
             raise DataError(manifest, f"{label} key {key!r}", f"missing{hint}; expected {expected}")
     # A value's key is where the user wrote it: the experiment's table or [defaults].
     where = {k: (label if k in own else "[defaults]") for k in merged}
-    warnings = _check_settings(merged, where, manifest)
+    warnings = check_settings(merged, where, manifest)
 
     csv_path = root / merged["file"]
     if not csv_path.is_file():
@@ -279,7 +275,7 @@ def _build_experiment(
     columns, span = read_csv(csv_path, shown)
     warnings += check_clock(columns["t"], shown, span, merged.get("sample_rate_hz"))
     warnings += check_track(columns, shown, span, merged["frequency_hz"])
-    warnings += _check_times(columns["t"], merged.get("t0_s", 0.0), shown, span, manifest, where)
+    warnings += check_times(columns["t"], merged.get("t0_s", 0.0), shown, span, manifest, where)
     experiment = Experiment(
         name=merged["name"],
         file=csv_path,
@@ -305,81 +301,6 @@ def _build_experiment(
         )
     object.__setattr__(experiment, "warnings", tuple(warnings))
     return experiment
-
-
-def _check_settings(merged: dict[str, Any], where: dict[str, str], manifest: str) -> list[str]:
-    """MODEL.md Sec. 9 on the experiment's settings: refuse outside accepted, warn outside operating."""
-
-    def fail(key: str) -> ranges.Fail:
-        return failer(manifest, where[key], key)
-
-    found: list[str | None] = []
-
-    def note(key: str, warning: str | None) -> None:
-        found.append(None if warning is None else f"{manifest} {where[key]} key {key!r}: {warning}")
-
-    note("frequency_hz", ranges.check("frequency", merged["frequency_hz"], "frequency_hz", fail("frequency_hz")))
-    if "amplitude_m" in merged:
-        note("amplitude_m", ranges.check("amplitude", merged["amplitude_m"], "amplitude_m", fail("amplitude_m")))
-    if "gamma" in merged:
-        for i, g in enumerate(merged["gamma"]):
-            note("gamma", ranges.check_cpg(f"gamma{i + 1}", g, f"gamma[{i}]", fail("gamma")))
-    if "bias_rad" in merged:
-        note("bias_rad", ranges.check("bias", merged["bias_rad"], "bias_rad", fail("bias_rad")))
-    if "marker" in merged:
-        note("marker", ranges.check_marker(merged["marker"], "marker", fail("marker")))
-    for key in CPG_KEYS:
-        if key in merged:
-            note(key, ranges.check_cpg(key, merged[key], key, fail(key)))
-    if "t0_s" in merged and abs(merged["t0_s"]) > MAX_TIME_S:
-        raise fail("t0_s")(
-            f"{merged['t0_s']:g} s; expected the CPG start in the track's clock, |t0_s| <= {MAX_TIME_S:g} s"
-        )
-    return [w for w in found if w is not None]
-
-
-def _check_times(t: np.ndarray, t0: float, shown: str, span: str, manifest: str, where: dict[str, str]) -> list[str]:
-    """The record's start and end against the CPG start t0_s (MODEL.md Sec. 9)."""
-
-    def track_fail(expected: str) -> DataError:
-        return DataError(shown, span, expected)
-
-    warnings: list[str] = []
-    key_where = f"{where.get('t0_s', '[defaults]')} key 't0_s'"
-    if t[-1] <= t0:
-        raise DataError(
-            manifest,
-            key_where,
-            f"t0_s = {t0:g} s is not before the last sample of {shown} ({t[-1]:g} s); "
-            "expected the CPG to start during the record",
-        )
-    ranges.check(
-        "duration", float(t[-1] - t0), f"the simulated time from t0_s = {t0:g} s to the last sample", track_fail
-    )
-    offset = float(t[0] - t0)
-    if abs(offset) > MAX_START_OFFSET_S:
-        side = "after" if offset > 0 else "before"
-        warnings.append(
-            f"{shown}: column 't' starts at {t[0]:g} s, {abs(offset):g} s {side} the CPG starts (t0_s = {t0:g}); "
-            "the model is simulated from the CPG start, so check the clock"
-        )
-    return warnings
-
-
-def _shared_file_warnings(experiments: list[Experiment], manifest: str) -> list[str]:
-    """The same CSV under two experiments at different frequencies cannot be both swims."""
-    by_file: dict[Path, list[Experiment]] = {}
-    for e in experiments:
-        by_file.setdefault(e.file.resolve(), []).append(e)
-    warnings = []
-    for group in by_file.values():
-        freqs = {e.frequency_hz for e in group}
-        if len(freqs) > 1:
-            names = ", ".join(f"{e.name} ({e.frequency_hz:g} Hz)" for e in group)
-            warnings.append(
-                f"{manifest}: experiments {names} read the same file {group[0].file.name}; a copy-paste slip?"
-            )
-    return warnings
 
 
 __all__ = [

@@ -1,0 +1,93 @@
+"""Plausibility checks of a data set's experiments: MODEL.md Sec. 9 ranges, clocks, shared files."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from werofi_cg.measurements.errors import DataError
+from werofi_cg.measurements.manifest import CPG_KEYS, failer
+from werofi_cg.measurements.tracks import MAX_TIME_S
+from werofi_cg.model import ranges
+
+#: A track starting this long after (or before) the CPG start is suspicious: the model
+#: swims that unrecorded time from rest, longer than the shortest operating run.
+MAX_START_OFFSET_S = 10.0
+
+
+def check_settings(merged: dict[str, Any], where: dict[str, str], manifest: str) -> list[str]:
+    """MODEL.md Sec. 9 on the experiment's settings: refuse outside accepted, warn outside operating."""
+
+    def fail(key: str) -> ranges.Fail:
+        return failer(manifest, where[key], key)
+
+    found: list[str | None] = []
+
+    def note(key: str, warning: str | None) -> None:
+        found.append(None if warning is None else f"{manifest} {where[key]} key {key!r}: {warning}")
+
+    note("frequency_hz", ranges.check("frequency", merged["frequency_hz"], "frequency_hz", fail("frequency_hz")))
+    if "amplitude_m" in merged:
+        note("amplitude_m", ranges.check("amplitude", merged["amplitude_m"], "amplitude_m", fail("amplitude_m")))
+    if "gamma" in merged:
+        for i, g in enumerate(merged["gamma"]):
+            note("gamma", ranges.check_cpg(f"gamma{i + 1}", g, f"gamma[{i}]", fail("gamma")))
+    if "bias_rad" in merged:
+        note("bias_rad", ranges.check("bias", merged["bias_rad"], "bias_rad", fail("bias_rad")))
+    if "marker" in merged:
+        note("marker", ranges.check_marker(merged["marker"], "marker", fail("marker")))
+    for key in CPG_KEYS:
+        if key in merged:
+            note(key, ranges.check_cpg(key, merged[key], key, fail(key)))
+    if "t0_s" in merged and abs(merged["t0_s"]) > MAX_TIME_S:
+        raise fail("t0_s")(
+            f"{merged['t0_s']:g} s; expected the CPG start in the track's clock, |t0_s| <= {MAX_TIME_S:g} s"
+        )
+    return [w for w in found if w is not None]
+
+
+def check_times(t: np.ndarray, t0: float, shown: str, span: str, manifest: str, where: dict[str, str]) -> list[str]:
+    """The record's start and end against the CPG start t0_s (MODEL.md Sec. 9)."""
+
+    def track_fail(expected: str) -> DataError:
+        return DataError(shown, span, expected)
+
+    warnings: list[str] = []
+    key_where = f"{where.get('t0_s', '[defaults]')} key 't0_s'"
+    if t[-1] <= t0:
+        raise DataError(
+            manifest,
+            key_where,
+            f"t0_s = {t0:g} s is not before the last sample of {shown} ({t[-1]:g} s); "
+            "expected the CPG to start during the record",
+        )
+    ranges.check(
+        "duration", float(t[-1] - t0), f"the simulated time from t0_s = {t0:g} s to the last sample", track_fail
+    )
+    offset = float(t[0] - t0)
+    if abs(offset) > MAX_START_OFFSET_S:
+        side = "after" if offset > 0 else "before"
+        warnings.append(
+            f"{shown}: column 't' starts at {t[0]:g} s, {abs(offset):g} s {side} the CPG starts (t0_s = {t0:g}); "
+            "the model is simulated from the CPG start, so check the clock"
+        )
+    return warnings
+
+
+def shared_file_warnings(experiments: Sequence[Any], manifest: str) -> list[str]:
+    """The same CSV under two experiments (``dataset.Experiment``) at different frequencies cannot be both swims."""
+    by_file: dict[Path, list[Any]] = {}
+    for e in experiments:
+        by_file.setdefault(e.file.resolve(), []).append(e)
+    warnings = []
+    for group in by_file.values():
+        freqs = {e.frequency_hz for e in group}
+        if len(freqs) > 1:
+            names = ", ".join(f"{e.name} ({e.frequency_hz:g} Hz)" for e in group)
+            warnings.append(
+                f"{manifest}: experiments {names} read the same file {group[0].file.name}; a copy-paste slip?"
+            )
+    return warnings
