@@ -35,20 +35,20 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             ds = load_dataset(make_dataset(Path(tmp) / "set", RUNS, TRUTH | params, noise=0.001, seed=5, duration=15.0))
         record, _, _ = diagnose(ds, top=3, verbose=False)
-        row = next((r for r in record["ranking"] if r["effect"] == effect), None)
+        row = next((r for r in record.ranking if r.effect == effect), None)
         if row is None:
-            rows.append(("none", "", "", "", "", "", str(record["best"])))
+            rows.append(("none", "", "", "", "", "", str(record.best)))
         else:
-            daic = "" if row["delta_aic"] is None else f"{row['delta_aic']:.1f}"
+            daic = "" if row.delta_aic is None else f"{row.delta_aic:.1f}"
             rows.append(
                 (
                     effect,
                     ", ".join(f"{k}={v:g}" for k, v in params.items()),
-                    f"{row['typical_delta_aic']:.1f}",
-                    f"{row['detection_probability']:.2f}",
-                    "yes" if row["distinguishable"] else "no",
+                    f"{row.typical_delta_aic:.1f}",
+                    f"{row.detection_probability:.2f}",
+                    "yes" if row.distinguishable else "no",
                     daic,
-                    str(record["best"]),
+                    str(record.best),
                 )
             )
         print(

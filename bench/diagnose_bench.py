@@ -70,7 +70,7 @@ def run() -> dict[str, object]:
     t0 = time.perf_counter()
     every = [refit_with(base, dataset, entry) for entry in score_tests(base, linearize(base))]
     brute_s = time.perf_counter() - t0
-    refitted = [r["effect"] for r in record["ranking"] if r["refitted"]]
+    refitted = [r.effect for r in record.ranking if r.refitted]
     return {
         "data": DATA | {"hidden": CURRENT, "experiments": [e.name for e in dataset.identify]},
         "baseline_fit_s": fit_s,
@@ -80,16 +80,16 @@ def run() -> dict[str, object]:
         "forced_top3_s": forced_s,
         "refit_every_effect_s": brute_s,
         "effects": len(every),
-        "forced_top3_delta_aic": [f["delta_aic"] for f in forced],
+        "forced_top3_delta_aic": [f.delta_aic for f in forced],
         "refitted": refitted,
-        "best": record["best"],
-        "unexplained": record["unexplained"],
-        "ranking": [r["effect"] for r in record["ranking"]],
+        "best": record.best,
+        "unexplained": record.unexplained,
+        "ranking": [r.effect for r in record.ranking],
         "target_s": TARGET_S,
-        "error_percent": record["error_percent"],
-        "noise_floor_percent": record["noise_floor_percent"],
+        "error_percent": record.error_percent,
+        "noise_floor_percent": record.noise_floor_percent,
         "error_after_best_percent": next(
-            (r["error_after_percent"] for r in record["ranking"] if r["effect"] == record["best"]), None
+            (r.error_after_percent for r in record.ranking if r.effect == record.best), None
         ),
     }
 

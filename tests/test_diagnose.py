@@ -1,4 +1,5 @@
-"""Diagnosis: the missing effect is found where the data can show it, and nothing is sold otherwise."""
+"""Diagnosis (diagnose/refits.py): the missing effect is found where the data can show it, and nothing is sold
+otherwise."""
 
 import json
 import subprocess
@@ -35,23 +36,23 @@ def current(tmp_path_factory):
 
 def test_water_current_is_found_and_recovered(current, tmp_path):
     record, base, _ = diagnose(current, top=1, verbose=False)
-    first = record["ranking"][0]
-    assert first["effect"] == "water_current" and first["distinguishable"]
-    assert record["best"] == "water_current" and not record["unexplained"]
-    assert first["error_after_percent"] <= 1.2 * record["noise_floor_percent"]
-    assert first["delta_aic"] < -10
+    first = record.ranking[0]
+    assert first.effect == "water_current" and first.distinguishable
+    assert record.best == "water_current" and not record.unexplained
+    assert first.error_after_percent <= 1.2 * record.noise_floor_percent
+    assert first.delta_aic < -10
     for name, truth in (("u_cx", 0.02), ("u_cy", -0.015)):
-        lo, hi = first["ci95"][name]
+        lo, hi = first.ci95[name]
         assert lo <= truth <= hi
     # The cheap score-test prediction already points at the current, before any refit.
-    assert first["predicted_gain"] > 0.5 * (record["error_percent"] - record["noise_floor_percent"])
+    assert first.predicted_gain > 0.5 * (record.error_percent - record.noise_floor_percent)
 
 
 def test_no_effect_nothing_is_sold(tmp_path_factory):
     record, _, _ = diagnose(data(tmp_path_factory, "none"), top=1, verbose=False)
-    assert record["best"] is None
-    assert record["unexplained"] is False
-    assert record["error_percent"] < 1.05 * record["noise_floor_percent"]
+    assert record.best is None
+    assert record.unexplained is False
+    assert record.error_percent < 1.05 * record.noise_floor_percent
 
 
 @pytest.mark.parametrize(
@@ -67,23 +68,23 @@ def test_each_library_effect_is_found_or_reported_invisible(tmp_path_factory, ef
     model = compiled()
     params = {p: model.param_info[p].typical for p in model.effects[effect]}
     record, _, _ = diagnose(data(tmp_path_factory, effect, **params), top=1, verbose=False)
-    row = next(r for r in record["ranking"] if r["effect"] == effect)
-    assert record["best"] in (None, effect)
-    assert row["would_show_it"]
-    if row["distinguishable"]:
+    row = next(r for r in record.ranking if r.effect == effect)
+    assert record.best in (None, effect)
+    assert row.would_show_it
+    if row.distinguishable:
         # Calibration: "distinguishable" promises that a refit confirms the effect at this value.
-        assert record["ranking"][0]["effect"] == effect
-        assert record["best"] == effect and row["delta_aic"] < -10
+        assert record.ranking[0].effect == effect
+        assert record.best == effect and row.delta_aic < -10
     else:
-        assert row["detection_probability"] < 0.9
-    if record["best"] == effect:
-        assert row["error_after_percent"] <= 1.2 * record["noise_floor_percent"]
+        assert row.detection_probability < 0.9
+    if record.best == effect:
+        assert row.error_after_percent <= 1.2 * record.noise_floor_percent
         for name, value in params.items():
-            lo, hi = row["ci95"][name]
+            lo, hi = row.ci95[name]
             assert lo <= value <= hi
-    if not row["distinguishable"]:
-        assert row["absorbed_by"] or row["unmimicable_share"] < 0.5
-        assert not record["unexplained"] or record["error_percent"] > 1.05 * record["noise_floor_percent"]
+    if not row.distinguishable:
+        assert row.absorbed_by or row.unmimicable_share < 0.5
+        assert not record.unexplained or record.error_percent > 1.05 * record.noise_floor_percent
 
 
 def test_cli_outputs_and_refusals(current, tmp_path):

@@ -48,8 +48,10 @@ SIGNIFICANT_DAIC = -10.0  # strong evidence (Burnham & Anderson)
 DETECT = 0.9  # distinguishable: a refit would confirm the effect at its typical value this often
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Linearization:
+    """The residual, its weights and its Jacobian at the fit; the Newey-West blocks (uncertainty.blocks)."""
+
     names: list[str]  # baseline names, then every effect parameter
     jac: np.ndarray  # (n, len(names)) d r / d lambda
     r: np.ndarray
@@ -93,91 +95,143 @@ def effective_samples(r: np.ndarray, groups: list[int], rates: list[float]) -> f
     return max(n_eff, 1.0)
 
 
-def score_tests(fit: Identification, lin: Linearization) -> list[dict]:
-    """One ranking entry per effect of the library (module docstring), best predicted gain first."""
-    model = fit.model_
-    unc = fit.uncertainty_
-    base_cols = [k for k, n in enumerate(lin.names) if n in fit.names_ and n not in unc.at_bound]
-    j0 = lin.jac[:, base_cols]
+@dataclass(frozen=True)
+class ScoreTest:
+    """One effect scored at the baseline fit (module docstring)."""
+
+    effect: str
+    parameters_tested: list[str]
+    predicted_gain: float  # error before - predicted error after [percentage points]
+    predicted_error_percent: float
+    predicted_parameters: dict[str, float]  # the Gauss-Newton step, inside the bounds
+    score_statistic: float  # LM
+    p_value: float
+    unmimicable_share: float  # of the signature at the typical value
+    typical: dict[str, float]
+    distinguishable: bool  # detection_probability >= DETECT
+    detection_probability: float
+    typical_score: float  # LM of the signature at the typical value
+    typical_delta_aic: float
+    absorbed_by: list[str]  # largest bias first
+    absorbed_bias: dict[str, float]
+    would_show_it: str  # what data would show the effect
+
+
+@dataclass(frozen=True)
+class _Baseline:
+    """What every effect's test shares: the baseline columns, their normal matrix, the score covariance's inputs."""
+
+    cols: list[int]
+    j0: np.ndarray
+    a0_inv: np.ndarray
+    denom: float  # sum w v_meas
+    err_before: float
+    n_eff: float
+
+
+def _bounded_step(a_e: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The Gauss-Newton step -a_e^-1 s, kept inside [lo, hi] (one-sided effects are >= 0).
+
+    A component that the bounds clip is fixed at 0 and the others are solved again.
+    """
+    delta = -np.linalg.lstsq(a_e, s, rcond=None)[0]
+    clipped = np.clip(delta, lo, hi)
+    if not np.allclose(clipped, delta):
+        keep = np.isclose(clipped, delta)
+        delta = np.zeros_like(delta)
+        if keep.any():
+            delta[keep] = -np.linalg.lstsq(a_e[np.ix_(keep, keep)], s[keep], rcond=None)[0]
+            delta = np.clip(delta, lo, hi)
+    return delta
+
+
+def _detection(lin: Linearization, sig_p: np.ndarray, k_e: int, n_eff: float) -> tuple[float, float]:
+    """The refit's likelihood ratio on data with the effect at its typical value, and its detection chance.
+
+    The refit's own criterion on data that had the effect at its typical value: the residual,
+    cleared of any trace of this signature, stands for the noise; with the effect it would carry
+    -sig_p on top, which the refit takes out. Its likelihood-ratio statistic is the noncentrality
+    of the refit's LR, hence the chance that the refit confirms the effect.
+    """
     w, r = lin.w, lin.r
-    a0 = j0.T @ (w[:, None] * j0)
-    a0_inv = np.linalg.pinv(a0)
+    along = float(np.sum(w * r * sig_p)) / max(float(np.sum(w * sig_p**2)), 1e-300)
+    noise = r - along * sig_p
+    s_noise = float(np.sum(w * np.abs(noise)))
+    s_with = float(np.sum(w * np.abs(noise - sig_p)))
+    lr_t = max(2 * n_eff * math.log(max(s_with, 1e-300) / max(s_noise, 1e-300)), 0.0)
+    p_detect = float(ncx2.sf(-SIGNIFICANT_DAIC + 2 * k_e, k_e, lr_t)) if lr_t > 0 else 0.0
+    return lr_t, p_detect
+
+
+def _score_test(fit: Identification, lin: Linearization, base: _Baseline, effect: str, params: list[str]) -> ScoreTest:
+    """One effect's score test, predicted step, distinguishability and absorbing parameters (module docstring)."""
+    model = fit.model_
+    w, r, j0 = lin.w, lin.r, base.j0
+    je = lin.jac[:, [lin.names.index(p) for p in params]]
+    proj = je - j0 @ (base.a0_inv @ (j0.T @ (w[:, None] * je)))
+    g = (w * r)[:, None] * proj
+    s = g.sum(axis=0)
+    v = score_covariance(g, lin.groups, lin.rates)
+    lo = np.array([model.param_info[p].lower for p in params])
+    hi = np.array([model.param_info[p].upper for p in params])
+    delta = _bounded_step(proj.T @ (w[:, None] * proj), s, lo, hi)
+    lm = float(s @ np.linalg.pinv(v) @ s) if np.any(delta != 0) else 0.0
+    err_pred = 100 * float(np.sum(w * np.abs(r + proj @ delta))) / base.denom
+    typical = np.array([model.param_info[p].typical or 0.0 for p in params])
+    sig_t = je @ typical
+    sig_p = proj @ typical
+    share = float(np.sum(w * sig_p**2) / max(np.sum(w * sig_t**2), 1e-300))
+    s_t = ((w * sig_p)[:, None] * proj).sum(axis=0)
+    lm_t = float(s_t @ np.linalg.pinv(v) @ s_t) if np.any(typical) else 0.0
+    lr_t, p_detect = _detection(lin, sig_p, len(params), base.n_eff)
+    bias = base.a0_inv @ (j0.T @ (w * sig_t))
+    sigma = dict(zip(fit.names_, fit.uncertainty_.sigma))
+    absorbed = {}
+    for k, col in enumerate(base.cols):
+        name = lin.names[col]
+        if abs(bias[k]) > max(2 * sigma.get(name, 0.0), 0.1 * abs(fit.params_[name])) * 0.25:
+            absorbed[name] = float(bias[k])
+    return ScoreTest(
+        effect=effect,
+        parameters_tested=params,
+        predicted_gain=base.err_before - err_pred,
+        predicted_error_percent=err_pred,
+        predicted_parameters=dict(zip(params, (float(d) for d in delta))),
+        score_statistic=lm,
+        p_value=float(chi2.sf(lm, len(params))) if lm > 0 else 1.0,
+        unmimicable_share=share,
+        typical=dict(zip(params, typical.tolist())),
+        distinguishable=bool(p_detect >= DETECT),
+        detection_probability=p_detect,
+        typical_score=lm_t,
+        typical_delta_aic=2 * len(params) - lr_t,
+        absorbed_by=sorted(absorbed, key=lambda n: -abs(absorbed[n])),
+        absorbed_bias=absorbed,
+        would_show_it=model.effect_reveal.get(effect, ""),
+    )
+
+
+def score_tests(fit: Identification, lin: Linearization) -> list[ScoreTest]:
+    """One score test per effect of the library (module docstring), best predicted gain first."""
+    at_bound = fit.uncertainty_.at_bound
+    cols = [k for k, n in enumerate(lin.names) if n in fit.names_ and n not in at_bound]
+    j0 = lin.jac[:, cols]
     v_meas = np.concatenate([s.v_meas for s in fit.setups_])
-    denom = float(np.sum(w * v_meas))
-    err_before = 100 * float(np.sum(w * np.abs(r))) / denom
-    sigma = dict(zip(fit.names_, unc.sigma))
-    n_eff = effective_samples(r, lin.groups, lin.rates)
+    denom = float(np.sum(lin.w * v_meas))
+    base = _Baseline(
+        cols=cols,
+        j0=j0,
+        a0_inv=np.linalg.pinv(j0.T @ (lin.w[:, None] * j0)),
+        denom=denom,
+        err_before=100 * float(np.sum(lin.w * np.abs(lin.r))) / denom,
+        n_eff=effective_samples(lin.r, lin.groups, lin.rates),
+    )
     entries = []
-    for effect, params in model.effects.items():
+    for effect, params in fit.model_.effects.items():
         params = [p for p in params if p in lin.names]
-        if not params:
-            continue
-        cols = [lin.names.index(p) for p in params]
-        je = lin.jac[:, cols]
-        proj = je - j0 @ (a0_inv @ (j0.T @ (w[:, None] * je)))
-        g = (w * r)[:, None] * proj
-        s = g.sum(axis=0)
-        v = score_covariance(g, lin.groups, lin.rates)
-        # Gauss-Newton step, kept inside the effect's bounds (one-sided effects are >= 0).
-        a_e = proj.T @ (w[:, None] * proj)
-        delta = -np.linalg.lstsq(a_e, s, rcond=None)[0]
-        lo = np.array([model.param_info[p].lower for p in params])
-        hi = np.array([model.param_info[p].upper for p in params])
-        clipped = np.clip(delta, lo, hi)
-        if not np.allclose(clipped, delta):
-            keep = np.isclose(clipped, delta)
-            delta = np.zeros_like(delta)
-            if keep.any():
-                delta[keep] = -np.linalg.lstsq(a_e[np.ix_(keep, keep)], s[keep], rcond=None)[0]
-                delta = np.clip(delta, lo, hi)
-        lm = float(s @ np.linalg.pinv(v) @ s) if np.any(delta != 0) else 0.0
-        r_pred = r + proj @ delta
-        err_pred = 100 * float(np.sum(w * np.abs(r_pred))) / denom
-        typical = np.array([model.param_info[p].typical or 0.0 for p in params])
-        sig_t = je @ typical
-        sig_p = proj @ typical
-        share = float(np.sum(w * sig_p**2) / max(np.sum(w * sig_t**2), 1e-300))
-        g_t = (w * sig_p)[:, None] * proj
-        s_t = g_t.sum(axis=0)
-        lm_t = float(s_t @ np.linalg.pinv(v) @ s_t) if np.any(typical) else 0.0
-        # The refit's own criterion on data that had the effect at its typical value: the residual,
-        # cleared of any trace of this signature, stands for the noise; with the effect it would carry
-        # -sig_p on top, which the refit takes out. Its likelihood-ratio statistic is the
-        # noncentrality of the refit's LR, hence the chance that the refit confirms the effect.
-        k_e = len(params)
-        along = float(np.sum(w * r * sig_p)) / max(float(np.sum(w * sig_p**2)), 1e-300)
-        noise = r - along * sig_p
-        s_noise = float(np.sum(w * np.abs(noise)))
-        s_with = float(np.sum(w * np.abs(noise - sig_p)))
-        lr_t = max(2 * n_eff * math.log(max(s_with, 1e-300) / max(s_noise, 1e-300)), 0.0)
-        p_detect = float(ncx2.sf(-SIGNIFICANT_DAIC + 2 * k_e, k_e, lr_t)) if lr_t > 0 else 0.0
-        bias = a0_inv @ (j0.T @ (w * sig_t))
-        absorbed = {}
-        for k, col in enumerate(base_cols):
-            name = lin.names[col]
-            if abs(bias[k]) > max(2 * sigma.get(name, 0.0), 0.1 * abs(fit.params_[name])) * 0.25:
-                absorbed[name] = float(bias[k])
-        entries.append(
-            {
-                "effect": effect,
-                "parameters_tested": params,
-                "predicted_gain": err_before - err_pred,
-                "predicted_error_percent": err_pred,
-                "predicted_parameters": dict(zip(params, (float(d) for d in delta))),
-                "score_statistic": lm,
-                "p_value": float(chi2.sf(lm, len(params))) if lm > 0 else 1.0,
-                "unmimicable_share": share,
-                "typical": dict(zip(params, typical.tolist())),
-                "distinguishable": bool(p_detect >= DETECT),
-                "detection_probability": p_detect,
-                "typical_score": lm_t,
-                "typical_delta_aic": 2 * k_e - lr_t,
-                "absorbed_by": sorted(absorbed, key=lambda n: -abs(absorbed[n])),
-                "absorbed_bias": absorbed,
-                "would_show_it": model.effect_reveal.get(effect, ""),
-            }
-        )
-    entries.sort(key=lambda e: -e["predicted_gain"])
+        if params:
+            entries.append(_score_test(fit, lin, base, effect, params))
+    entries.sort(key=lambda e: -e.predicted_gain)
     return entries
 
 
