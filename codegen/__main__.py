@@ -34,6 +34,8 @@ from codegen.derive import Model, derive
 from codegen.effects import EffectError, library
 from codegen.emit import functions
 from codegen.parameters import A_REF, GAMMA_REF, STATE
+from codegen.sensitivity import Sensitivity
+from codegen.sensitivity import generate as sensitivity_code
 
 NAME = "werofi"
 #: Legacy way to name extra effect folders; ``--effects`` is the explicit one.
@@ -65,8 +67,10 @@ def generate(out: Path, extra_folders: Sequence[Path] = ()) -> dict[str, object]
         " */\n"
     )
     c_code, h_code = layout + c_code, layout + h_code
-    sim_h, sim_c = sources(next(f for f in funcs if f.name() == "rk4"), layout)
-    manifest = manifest_of(model, funcs, counts)
+    by_name = {f.name(): f for f in funcs}
+    sens = sensitivity_code(by_name["ode"], by_name["marker"], [q.group for q in model.params])
+    sim_h, sim_c = sources(by_name["rk4"], sens, layout, [q.name for q in model.params])
+    manifest = manifest_of(model, funcs, counts, sens)
     manifest["c_sha256"] = hashlib.sha256((c_code + sim_c).encode()).hexdigest()
     out.mkdir(parents=True, exist_ok=True)
     _write(out / f"{NAME}.c", c_code)
@@ -92,8 +96,10 @@ def casadi_c(funcs: Sequence[ca.Function]) -> tuple[str, str]:
         return (Path(tmp) / f"{NAME}.c").read_text(), (Path(tmp) / f"{NAME}.h").read_text()
 
 
-def manifest_of(model: Model, funcs: Sequence[ca.Function], counts: dict[str, int]) -> dict[str, object]:
-    """The manifest the runtime reads (layout, parameter table, effects, chain), without the C's hash."""
+def manifest_of(
+    model: Model, funcs: Sequence[ca.Function], counts: dict[str, int], sens: Sensitivity
+) -> dict[str, object]:
+    """The manifest the runtime reads (layout, parameter table, effects, chain, sensitivities), without the C's hash."""
     return {
         "model": model.chain.name,
         "generator": {"sympy": sp.__version__, "casadi": ca.__version__},
@@ -110,6 +116,13 @@ def manifest_of(model: Model, funcs: Sequence[ca.Function], counts: dict[str, in
         ],
         "functions": [{"name": f.name(), "inputs": f.name_in(), "outputs": f.name_out()} for f in funcs],
         "simulate": "werofi_simulate(x0, p, h, n_steps, traj) in werofi_sim.c",
+        "sensitivities": {
+            "simulate": "werofi_simulate_sens(x0, S0, p, P, h, n_steps, traj, straj) in werofi_sim.c",
+            "marker": "werofi_marker_sens(n, xs, Ss, p, P, pos, dpos, vel, dvel, speed, dspeed) in werofi_sim.c",
+            "directions": sens.lanes,
+            "states": list(STATE[: sens.n_mech]),
+            "parameters": [model.params[i].name for i in sens.parameters],
+        },
         "chain": {
             "body_length": model.chain.body_length,
             "rho": model.chain.rho,

@@ -1,15 +1,27 @@
-"""The fixed-step simulation loop in C: one call runs one whole experiment.
+"""The simulation loops in C: one call runs one whole experiment, with or without sensitivities.
 
 CasADi's ``mapaccum`` fixes the number of steps when the code is generated and
-repeats non-accumulated inputs per step; this loop takes any number of steps and
-passes p and h once. It calls the generated ``rk4`` with work arrays on the
-stack (their sizes are known when the code is generated), so it is re-entrant:
-threads may simulate concurrently.
+repeats non-accumulated inputs per step; these loops take any number of steps and
+pass p and h once. ``werofi_simulate`` calls the generated ``rk4`` with work arrays
+on the stack (their sizes are known when the code is generated), so it is
+re-entrant: threads may simulate concurrently.
+
+``werofi_simulate_sens`` integrates the state and its sensitivities to K parameter
+directions in one pass (sensitivity.py): each RK4 stage calls the stage tangent once
+for all K directions. Its state trajectory is the same arithmetic as ``rk4`` and
+equals ``werofi_simulate``'s to the last bit. ``werofi_marker_sens`` evaluates the
+marker and its sensitivities at given states (the sampled ones). On x86-64 with GCC or
+Clang the stage tangent is also compiled for AVX2 and AVX-512 and the CPU picks at run
+time (``WEROFI_SENS_ISA=base`` or ``avx2`` caps it); elsewhere the plain-C version runs.
+All variants do the same operations in the same order: their results are equal to the
+last bit.
 """
 
 from __future__ import annotations
 
 import casadi as ca
+
+from codegen.sensitivity import Sensitivity
 
 HEADER = """\
 #ifndef WEROFI_SIM_H
@@ -20,12 +32,34 @@ extern "C" {{
 
 #define WEROFI_NX {nx}
 #define WEROFI_NP {np}
+/* Sensitivities: directions per pass, the states that carry them (x[0 .. WEROFI_SENS_NX-1]:
+ * q and dq; the CPG's do not depend on the parameters below) and the parameters a
+ * direction may move: p[{sens_idx}] ({sens_names}). */
+#define WEROFI_SENS_K {lanes}
+#define WEROFI_SENS_NX {n_mech}
+#define WEROFI_SENS_NP {n_sens}
 
 /* Integrate n_steps RK4 steps of size h from x0 with parameters p.
  * traj receives WEROFI_NX * n_steps doubles: column k (traj + k * WEROFI_NX) is the
  * state after k + 1 steps. Returns 0, or the 1-based index of the first step whose
  * state is not finite (integration stops there). */
 int werofi_simulate(const double *x0, const double *p, double h, long n_steps, double *traj);
+
+/* werofi_simulate and the sensitivities S = dx[0 .. WEROFI_SENS_NX-1]/dtheta to
+ * WEROFI_SENS_K directions theta, given dp/dtheta. Arrays are row-major with the
+ * direction last: S0 and each step's block of straj are WEROFI_SENS_NX x WEROFI_SENS_K
+ * (entry i, direction j at i * WEROFI_SENS_K + j), P is WEROFI_SENS_NP x WEROFI_SENS_K
+ * (row r: the sensitivity parameter listed r-th above). straj + k * WEROFI_SENS_NX *
+ * WEROFI_SENS_K holds S after k + 1 steps. Same return value as werofi_simulate (a step
+ * whose state or sensitivity is not finite). */
+int werofi_simulate_sens(const double *x0, const double *S0, const double *p, const double *P, double h,
+                         long n_steps, double *traj, double *straj);
+
+/* The marker (marker(x, p): pos, vel, speed) and its sensitivities at n states xs (n x
+ * WEROFI_NX) with sensitivities Ss (n blocks of WEROFI_SENS_NX x WEROFI_SENS_K), as above:
+ * pos, vel (n x 2), speed (n), dpos, dvel (n x 2 x WEROFI_SENS_K), dspeed (n x WEROFI_SENS_K). */
+void werofi_marker_sens(long n, const double *xs, const double *Ss, const double *p, const double *P, double *pos,
+                        double *dpos, double *vel, double *dvel, double *speed, double *dspeed);
 
 #ifdef __cplusplus
 }}
@@ -35,6 +69,8 @@ int werofi_simulate(const double *x0, const double *p, double h, long n_steps, d
 
 SOURCE = """\
 #include <math.h>
+#include <stdlib.h>
+#include <string.h>
 #include "werofi.h"
 #include "werofi_sim.h"
 
@@ -58,9 +94,100 @@ int werofi_simulate(const double *x0, const double *p, double h, long n_steps, d
 }}
 """
 
+#: One RK4 loop per stage variant; the arithmetic of x is rk4's (emit.py) operation for operation.
+LOOP = """\
+{attribute}static int werofi_sim_sens_{variant}(const double *x0, const double *S0, const double *p, const double *P,
+                                double h, long n_steps, double *traj, double *straj) {{
+    enum {{ NS = WEROFI_SENS_NX * WEROFI_SENS_K }};
+    double k[4][WEROFI_NX], dk[4][NS], xs[WEROFI_NX], ss[NS];
+    const double *x = x0, *S = S0;
+    const double h2 = h / 2, h6 = h / 6;
+    for (long n = 0; n < n_steps; ++n) {{
+        double *xn = traj + n * WEROFI_NX, *sn = straj + n * NS;
+        werofi_sens_ode_{variant}(x, p, S, P, k[0], dk[0]);
+        for (int st = 1; st < 4; ++st) {{
+            const double a = st < 3 ? h2 : h;
+            for (int i = 0; i < WEROFI_NX; ++i) {{
+                const double step = a * k[st - 1][i];
+                xs[i] = x[i] + step;
+            }}
+            for (int i = 0; i < NS; ++i) ss[i] = S[i] + a * dk[st - 1][i];
+            werofi_sens_ode_{variant}(xs, p, ss, P, k[st], dk[st]);
+        }}
+        for (int i = 0; i < WEROFI_NX; ++i) {{
+            /* rk4's operations one at a time, so that no compiler fuses them. */
+            double acc = 2 * k[1][i];
+            acc = k[0][i] + acc;
+            acc = acc + 2 * k[2][i];
+            acc = acc + k[3][i];
+            acc = h6 * acc;
+            xn[i] = x[i] + acc;
+        }}
+        for (int i = 0; i < NS; ++i) sn[i] = S[i] + h6 * (dk[0][i] + 2 * dk[1][i] + 2 * dk[2][i] + dk[3][i]);
+        for (int i = 0; i < WEROFI_NX; ++i) {{
+            if (!isfinite(xn[i])) return (int)(n + 1);
+        }}
+        for (int i = 0; i < NS; ++i) {{
+            if (!isfinite(sn[i])) return (int)(n + 1);
+        }}
+        x = xn;
+        S = sn;
+    }}
+    return 0;
+}}
+"""
 
-def sources(rk4: ca.Function, layout_comment: str) -> tuple[str, str]:
-    """(werofi_sim.h, werofi_sim.c) for the generated ``rk4``."""
+DISPATCH = """\
+#if defined(__GNUC__) && defined(__x86_64__)
+#define WEROFI_SENS_X86 1
+typedef double werofi_v4 __attribute__((vector_size(4 * sizeof(double))));
+typedef double werofi_v8 __attribute__((vector_size(8 * sizeof(double))));
+#if defined(__clang__)
+#define WEROFI_NO_CONTRACT /* Clang contracts within one expression only: one operation per statement */
+#else
+#define WEROFI_NO_CONTRACT , optimize("fp-contract=off")
+#endif
+#else
+#define WEROFI_SENS_X86 0
+#endif
+
+{base}
+#if WEROFI_SENS_X86
+{avx2}
+{avx512}
+#endif
+
+int werofi_simulate_sens(const double *x0, const double *S0, const double *p, const double *P, double h,
+                         long n_steps, double *traj, double *straj) {{
+    /* WEROFI_SENS_ISA=base|avx2 caps the instruction set (tests compare the variants). */
+    const char *isa = getenv("WEROFI_SENS_ISA");
+    const int cap = !isa ? 2 : !strcmp(isa, "base") ? 0 : !strcmp(isa, "avx2") ? 1 : 2;
+#if WEROFI_SENS_X86
+    if (cap >= 2 && __builtin_cpu_supports("avx512f"))
+        return werofi_sim_sens_avx512(x0, S0, p, P, h, n_steps, traj, straj);
+    if (cap >= 1 && __builtin_cpu_supports("avx2")) return werofi_sim_sens_avx2(x0, S0, p, P, h, n_steps, traj, straj);
+#endif
+    (void)cap;
+    return werofi_sim_sens_base(x0, S0, p, P, h, n_steps, traj, straj);
+}}
+
+{marker}
+void werofi_marker_sens(long n, const double *xs, const double *Ss, const double *p, const double *P, double *pos,
+                        double *dpos, double *vel, double *dvel, double *speed, double *dspeed) {{
+    enum {{ K = WEROFI_SENS_K, NS = WEROFI_SENS_NX * WEROFI_SENS_K }};
+    for (long i = 0; i < n; ++i) {{
+        werofi_sens_marker(xs + i * WEROFI_NX, p, Ss + i * NS, P, pos + 2 * i, dpos + 2 * K * i, vel + 2 * i,
+                           dvel + 2 * K * i, speed + i, dspeed + K * i);
+    }}
+}}
+"""
+
+
+def sources(rk4: ca.Function, sens: Sensitivity, layout_comment: str, names: list[str]) -> tuple[str, str]:
+    """(werofi_sim.h, werofi_sim.c) for the generated ``rk4`` and the sensitivity code ``sens``.
+
+    ``names`` are the parameter names in the order of p (for the header's comment).
+    """
     nx, np_ = rk4.nnz_in(0), rk4.nnz_in(1)
     sizes = {
         "sz_arg": max(rk4.sz_arg(), 1),
@@ -68,5 +195,25 @@ def sources(rk4: ca.Function, layout_comment: str) -> tuple[str, str]:
         "sz_iw": max(rk4.sz_iw(), 1),
         "sz_w": max(rk4.sz_w(), 1),
     }
-    header = layout_comment + HEADER.format(nx=nx, np=np_)
-    return header, layout_comment + SOURCE.format(**sizes)
+    idx = sens.parameters
+    header = layout_comment + HEADER.format(
+        nx=nx,
+        np=np_,
+        lanes=sens.lanes,
+        n_mech=sens.n_mech,
+        n_sens=len(idx),
+        sens_idx=f"{idx[0]} .. {idx[-1]}" if idx == tuple(range(idx[0], idx[-1] + 1)) else ", ".join(map(str, idx)),
+        sens_names=", ".join(names[i] for i in idx),
+    )
+    loops = {
+        v: sens.stage_c[v] + "\n" + LOOP.format(variant=v, attribute=_attribute(sens.stage_c[v]))
+        for v in ("base", "avx2", "avx512")
+    }
+    sim = SOURCE.format(**sizes) + "\n" + DISPATCH.format(**loops, marker=sens.marker_c)
+    return header, layout_comment + sim
+
+
+def _attribute(stage_c: str) -> str:
+    """The stage function's attribute (its target), repeated on its loop so that it inlines."""
+    head = stage_c.split("static void", 1)[0].strip()
+    return head + " " if head else ""

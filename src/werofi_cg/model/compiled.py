@@ -76,18 +76,85 @@ class CompiledModel:
         dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
         self._simulate.argtypes = [dptr, dptr, ctypes.c_double, ctypes.c_long, dptr]
         self._simulate.restype = ctypes.c_int
+        self._bind_sensitivities(lib, man.get("sensitivities"))
 
-    def simulate_steps(self, x0: np.ndarray, p: np.ndarray, step: float, n_steps: int) -> tuple[np.ndarray, int]:
+    def _bind_sensitivities(self, lib: ctypes.CDLL, sens: dict | None) -> None:
+        """werofi_simulate_sens and werofi_marker_sens, when the generated code has them (manifest)."""
+        self.sens_parameters: tuple[int, ...] = ()  # indices into p a sensitivity direction may move
+        self.sens_states: int = 0  # x[:sens_states] carry sensitivities
+        self.sens_directions: int = 0  # K, directions per pass
+        if not sens or not hasattr(lib, "werofi_simulate_sens"):
+            return
+        self.sens_parameters = tuple(self.index(n) for n in sens["parameters"])
+        self.sens_states, self.sens_directions = len(sens["states"]), int(sens["directions"])
+        dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+        self._simulate_sens = lib.werofi_simulate_sens
+        self._simulate_sens.argtypes = [dptr, dptr, dptr, dptr, ctypes.c_double, ctypes.c_long, dptr, dptr]
+        self._simulate_sens.restype = ctypes.c_int
+        self._marker_sens = lib.werofi_marker_sens
+        self._marker_sens.argtypes = [ctypes.c_long, dptr, dptr, dptr, dptr, dptr, dptr, dptr, dptr, dptr, dptr]
+        self._marker_sens.restype = None
+
+    @property
+    def has_sensitivities(self) -> bool:
+        """Whether the compiled code integrates sensitivities (``simulate_sens``)."""
+        return self.sens_directions > 0
+
+    def simulate_sens(
+        self, x0: np.ndarray, p: np.ndarray, dp: np.ndarray, step: float, n_steps: int, with_start: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """States and sensitivities after steps 1..n_steps, from one C call (GIL released).
+
+        ``dp`` (len(sens_parameters), K): d p[sens_parameters] / d theta for K directions
+        theta (the state starts with zero sensitivity). Returns the states (n_steps, nx),
+        S = d x[:sens_states] / d theta (n_steps, sens_states, K) and 0 or the 1-based
+        index of the first step that was not finite. The states equal ``simulate_steps``'s
+        to the last bit. ``with_start``: steps 0..n_steps (x0 and S = 0 first), no copy.
+        """
+        k, ns = self.sens_directions, self.sens_states
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        traj = np.zeros((n_steps + 1, len(self.state_names)))
+        traj[0] = x0
+        straj = np.zeros((n_steps + 1, ns, k))
+        p, dp = np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(dp, dtype=float)
+        failed = self._simulate_sens(x0, straj[0].ravel(), p, dp, float(step), int(n_steps), traj[1:], straj[1:])
+        if with_start:
+            return traj, straj, int(failed)
+        return traj[1:], straj[1:], int(failed)
+
+    def marker_sens(self, xs: np.ndarray, ss: np.ndarray, p: np.ndarray, dp: np.ndarray) -> dict[str, np.ndarray]:
+        """The marker at states ``xs`` (n, nx) with sensitivities ``ss`` (n, sens_states, K), one C call.
+
+        Returns pos, vel (n, 2), speed (n,) and their sensitivities dpos, dvel (n, 2, K),
+        dspeed (n, K); ``dp`` as in ``simulate_sens``.
+        """
+        n, k = xs.shape[0], self.sens_directions
+        out = {"pos": np.zeros((n, 2)), "dpos": np.zeros((n, 2, k)), "vel": np.zeros((n, 2))}
+        out |= {"dvel": np.zeros((n, 2, k)), "speed": np.zeros(n), "dspeed": np.zeros((n, k))}
+        self._marker_sens(
+            n,
+            np.ascontiguousarray(xs, dtype=float),
+            np.ascontiguousarray(ss, dtype=float),
+            np.ascontiguousarray(p, dtype=float),
+            np.ascontiguousarray(dp, dtype=float),
+            *(out[key] for key in ("pos", "dpos", "vel", "dvel", "speed", "dspeed")),
+        )
+        return out
+
+    def simulate_steps(
+        self, x0: np.ndarray, p: np.ndarray, step: float, n_steps: int, with_start: bool = False
+    ) -> tuple[np.ndarray, int]:
         """States after steps 1..n_steps, shape (n_steps, nx), from one C call.
 
         Also returns 0, or the 1-based index of the first step that was not finite.
         ctypes releases the GIL during the call, so threads simulate in parallel.
+        ``with_start``: the states of steps 0..n_steps instead (row 0 is x0), without a copy.
         """
-        traj = np.zeros((n_steps, len(self.state_names)))
-        failed = self._simulate(
-            np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(p, dtype=float), float(step), int(n_steps), traj
-        )
-        return traj, int(failed)
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        full = np.zeros((n_steps + 1, len(self.state_names)))
+        full[0] = x0
+        failed = self._simulate(x0, np.ascontiguousarray(p, dtype=float), float(step), int(n_steps), full[1:])
+        return (full if with_start else full[1:]), int(failed)
 
     def function(self, name: str) -> ca.Function:
         """A compiled CasADi function by name (see generated/manifest.json)."""
