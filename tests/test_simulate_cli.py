@@ -20,9 +20,14 @@ def test_writes_track_and_prints_measures(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "steady speed U = 0.148" in done.stdout
     assert "turning radius" in done.stdout and "swimming number" in done.stdout
-    assert out.read_text().splitlines()[0] == "t,x,y,speed,X,Y,Theta,Phi"
+    assert out.read_text().splitlines()[0] == "t,x,y,speed,X,Y,Theta,Phi,tau1,tau2,P1,P2,A1,A2"
     data = np.loadtxt(out, delimiter=",", skiprows=1)
-    assert data.shape == (30 * 50 + 1, 8)
+    assert data.shape == (30 * 50 + 1, 14)
+    # The columns agree with themselves: P_i = tau_i dA_i/dt (central differences of the logged A).
+    dadt = np.gradient(data[:, 12:14], data[:, 0], axis=0)
+    np.testing.assert_allclose(
+        data[5:-5, 10:12], (data[:, 8:10] * dadt)[5:-5], atol=0.02 * np.abs(data[:, 10:12]).max()
+    )
     np.testing.assert_allclose(np.diff(data[:, 0]), 0.02, atol=1e-9)
     assert data[0, 1] == pytest.approx(0.1315)  # marker at the head CM, fish at the origin
 
@@ -74,3 +79,17 @@ def test_python_api():
     assert swim.q.shape == (501, 4)
     with pytest.raises(werofi_cg.UsageError, match="unknown parameter"):
         werofi_cg.simulate(duration=1.0, not_a_parameter=1.0)
+
+
+def test_prints_servo_power_and_cost_of_transport(tmp_path):
+    fig = tmp_path / "servo.png"
+    done = run("--frequency", "1", "--duration", "30", "--servo-figure", str(fig))
+    assert done.returncode == 0, done.stderr
+    lines = {ln.split(":")[0]: ln for ln in done.stdout.splitlines()}
+    for servo in ("servo 1", "servo 2"):
+        assert "mean power" in lines[servo] and "PTP" in lines[servo] and "mean |tau|" in lines[servo]
+    cot = next(ln for ln in done.stdout.splitlines() if ln.startswith("COT = "))
+    u = float(next(ln for ln in done.stdout.splitlines() if ln.startswith("steady speed U")).split()[4])
+    total = float(cot.split("(P1 + P2) = ")[1].split()[0])
+    assert float(cot.split()[2]) == pytest.approx(total / u, rel=0.01)  # COT = (P1 + P2) / U
+    assert fig.stat().st_size > 10_000

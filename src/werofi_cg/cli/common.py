@@ -100,4 +100,46 @@ def parse_sets(items: list[str], option: str = "--set") -> dict[str, float]:
     return out
 
 
-__all__ = ["EXIT_USAGE", "Parser", "Terminated", "check_writable", "parse_sets", "run", "write_atomic"]
+def add_effects_option(ap: argparse.ArgumentParser) -> None:
+    """``--effects DIR`` (repeatable): the model with the effect files of DIR after the library's."""
+    ap.add_argument(
+        "--effects",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="load the effect files (*.py) of DIR, repeatable; the extended model is derived and compiled on "
+        "first use and cached (python -m werofi_cg.effect new NAME --out DIR writes a template)",
+    )
+
+
+def select_model(effects: list[str], quiet: bool = False) -> dict[str, object]:
+    """Make the model of ``--effects`` the one in use (the library's when none); what a result file records.
+
+    Call it after the cheap option checks and before anything loads the model.
+    """
+    from werofi_cg.model import compiled as compiled_model
+    from werofi_cg.model.extended import effect_files, extended_model
+
+    if any(not folder for folder in effects):
+        raise UsageError("--effects: expected a folder, got an empty string")
+    generated = extended_model([Path(f) for f in effects], quiet=quiet) if effects else None
+    compiled_model.use(generated)
+    model = compiled_model.compiled()
+    return {
+        "effects": [str(f) for f in effects],
+        "effect_files": [p.name for p in effect_files([Path(f) for f in effects])] if effects else [],
+        "model_c_sha256": model.manifest.get("c_sha256"),
+    }
+
+
+__all__ = [
+    "EXIT_USAGE",
+    "Parser",
+    "Terminated",
+    "add_effects_option",
+    "check_writable",
+    "parse_sets",
+    "run",
+    "select_model",
+    "write_atomic",
+]

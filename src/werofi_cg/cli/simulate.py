@@ -1,8 +1,11 @@
 """``python -m werofi_cg.simulate``: simulate one swim and write its track as CSV.
 
 Columns: t, x, y, speed (the marker: position [m] and resultant speed [m/s]),
-then q = X, Y, Theta, Phi. Prints the steady speed U (MODEL.md Sec. 5), the
-swimming number Sw = U/(f L) and, for a turn, the turning radius.
+then q = X, Y, Theta, Phi, then the servos: reel torques tau1, tau2 [N m], mechanical
+powers P1, P2 [W] and reel angles A1, A2 [rad]. Prints the steady speed U (MODEL.md
+Sec. 5), the swimming number Sw = U/(f L), for a turn the turning radius, and per servo
+the mean and peak-to-peak power and mean |tau| over the last whole tail beat, with the
+cost of transport COT = (P1 + P2) / U (MODEL.md Sec. 6; mechanical power at the reels).
 """
 
 from __future__ import annotations
@@ -12,19 +15,20 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from werofi_cg.cli.common import Parser, parse_sets
+from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.outputs import check_file, note_published, write_atomic
 
 if TYPE_CHECKING:
     from werofi_cg.model.simulation import Swim
 
-HEADER = "t,x,y,speed,X,Y,Theta,Phi"
+HEADER = "t,x,y,speed,X,Y,Theta,Phi,tau1,tau2,P1,P2,A1,A2"
 
 
 def swim_csv(swim: Swim) -> str:
     buf = io.StringIO()
-    cols = np.column_stack([swim.t, swim.x, swim.y, swim.speed, swim.q])
+    servo = swim.servo_track()
+    cols = np.column_stack([swim.t, swim.x, swim.y, swim.speed, swim.q, servo["tau"], servo["P"], servo["A"]])
     np.savetxt(buf, cols, delimiter=",", header=HEADER, comments="", fmt="%.9g")
     return buf.getvalue()
 
@@ -42,6 +46,17 @@ def summary(swim: Swim) -> str:
     ]
     if swim.turning_radius is not None:
         lines.append(f"turning radius = {swim.turning_radius:.3f} m")
+    m = swim.servo
+    for i in range(2):
+        lines.append(
+            f"servo {i + 1}: mean power {m.mean_power[i]:.4g} W, PTP {m.ptp_power[i]:.4g} W, "
+            f"mean |tau| {m.mean_abs_tau[i]:.4g} N m"
+        )
+    lines.append(
+        f"COT = {m.cot:.4g} J/m ((P1 + P2) = {m.total_power:.4g} W over U = {m.U:.5f} m/s; "
+        "mechanical power at the reels)"
+    )
+    lines += [f"warning: {w}" for w in swim.warnings]
     return "\n".join(lines)
 
 
@@ -68,7 +83,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME=VALUE",
         help="set any model parameter, repeatable (e.g. --set c_d0=2.0 --set c_s=0.01)",
     )
-    ap.add_argument("--out", metavar="FILE.csv", help="write the track here (t,x,y,speed,X,Y,Theta,Phi)")
+    ap.add_argument("--out", metavar="FILE.csv", help=f"write the track here ({HEADER})")
+    ap.add_argument(
+        "--servo-figure",
+        metavar="FILE.png",
+        help="plot the reel angles and both servos' power over two steady cycles (the paper's Fig. 10)",
+    )
+    add_effects_option(ap)
     ap.add_argument(
         "--force",
         action="store_true",
@@ -81,6 +102,9 @@ def main(argv: list[str] | None = None) -> int:
             raise UsageError(f"--set {name}: use --{name}")
     if args.out is not None:  # "" too: it must be refused, not mean "no output"
         check_file(args.out, args.force, "--out", header=HEADER)
+    if args.servo_figure is not None:
+        check_file(args.servo_figure, args.force, "--servo-figure")
+    select_model(args.effects)  # derives and compiles a model with --effects on first use
     from werofi_cg.model.simulation import simulate  # loads the compiled model: after the cheap checks
 
     swim = simulate(
@@ -96,5 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None:
         write_atomic(args.out, swim_csv(swim))
         note_published(args.out)
+    if args.servo_figure is not None:
+        from werofi_cg.report.servo_figure import servo_figure
+
+        servo_figure(swim.servo, args.servo_figure, f"{args.frequency:g} Hz, {100 * args.amplitude:g} cm")
+        note_published(args.servo_figure)
     print(summary(swim))
     return 0

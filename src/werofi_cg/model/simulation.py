@@ -13,14 +13,16 @@ mean yaw rate of the last cycle.
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from werofi_cg.errors import SimulationError, UsageError
 from werofi_cg.model import ranges
 from werofi_cg.model.compiled import CompiledModel, compiled
+from werofi_cg.model.servo import ServoMeasures, evaluate, servo_measures
 
 SETTLE_TOL = 1e-3
 #: Beyond these the state has blown up (a swimming fish stays far inside).
@@ -65,10 +67,26 @@ class Swim:
     turning_radius: float | None  # m; None when it does not turn
     p: np.ndarray
     warnings: tuple[str, ...] = ()  # settings outside the operating range (MODEL.md Sec. 9)
+    tail_t: np.ndarray | None = None  # the fine RK4 grid over the last two tail beats, for the servo measures
+    tail_states: np.ndarray | None = None
+    model: CompiledModel | None = field(default=None, repr=False, compare=False)  # the model that swam
 
     @property
     def U(self) -> float:  # noqa: N802 - the paper's symbol
         return self.steady.U
+
+    @functools.cached_property
+    def servo(self) -> ServoMeasures:
+        """Servo torque and power over the last whole CPG cycle (MODEL.md Sec. 6), on the RK4 grid.
+
+        Computed on first access: most callers of ``simulate`` never need it.
+        """
+        return servo_measures(self.model or compiled(), self.tail_states, self.p, self.tail_t, self.frequency)
+
+    def servo_track(self) -> dict[str, np.ndarray]:
+        """tau, P, A (each (n, 2)) at the output times."""
+        out = evaluate(self.model or compiled(), self.states, self.p)
+        return {k: out[k] for k in ("tau", "P", "A")}
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -271,7 +289,24 @@ def simulate(
     sw = steady.U / (freq * model.body_length)
     radius = _turning_radius(model, p, t_fine, states, steady.U, freq)
     q = out_states[:, state_index(model, *Q)]
-    return Swim(t_out, pos[:, 0], pos[:, 1], speed, q, out_states, freq, steady, sw, radius, p, (*warnings, *said))
+    tail = max(len(t_fine) - int(math.ceil(2.2 / (freq * step))) - 2, 0)  # two beats and a margin: the CPG runs fast
+    return Swim(
+        t_out,
+        pos[:, 0],
+        pos[:, 1],
+        speed,
+        q,
+        out_states,
+        freq,
+        steady,
+        sw,
+        radius,
+        p,
+        (*warnings, *said),
+        t_fine[tail:],
+        states[tail:],
+        model,
+    )
 
 
 def _turning_radius(
