@@ -5,11 +5,15 @@ step 1/300 s, 50 Hz, 1 mm position noise, seed 0) at the parameters TRUTH, writt
 temporary folder and read back with ``load_dataset``.
 
 werofi_cg: ``Identification(verbose=False).fit(dataset)`` (Eq. 22 by the trust-region
-Gauss-Newton of trust_region.py, simulations through the compiled ``rk4`` differentiated by
-CasADi), ``objective="lsq"`` for the apples-to-apples comparison, and Eq. 22 by Ipopt on the
-whole NLP (``solver="ipopt"``); all start from the Table III values (the defaults of
+Gauss-Newton of trust_region.py; residuals from ``werofi_simulate``, Jacobians from the
+compiled forward sensitivities ``werofi_simulate_sens``), ``objective="lsq"`` for the
+apples-to-apples comparison, Eq. 22 by Ipopt on the whole NLP (``solver="ipopt"``, the same
+compiled Jacobians through a CasADi Callback), and the same l1 fit by the route before the
+compiled sensitivities (problem.py's "casadi" route: the ``rk4`` mapaccum differentiated by
+CasADi), measured in the same run. All start from the Table III values (the defaults of
 Identification). The wall time is the whole ``fit()`` call (set-up, solver, the uncertainty
-assessment); ``solve_seconds_`` is the solver alone.
+assessment); ``solve_seconds_`` is the solver alone. Residual and Jacobian costs, and the
+profile that bounds them: bench/identify_costs.py.
 
 Baseline: the route without CasADi's derivatives. ``least_squares(method="trf",
 jac="2-point", bounds=MODEL.md Sec. 4, x_scale=start)`` on the same compiled simulator:
@@ -43,10 +47,12 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
+from bench import identify_costs
 from bench.table import Row, row, table, yes
 from bench.timing import fmt_ratio, fmt_time
+from werofi_cg.identify import problem as problem_module
 from werofi_cg.identify.fit import SPEED_EPS, Bounds, Identification, free_bounds
-from werofi_cg.identify.problem import Problem
+from werofi_cg.identify.problem import Problem, build_problem
 from werofi_cg.identify.runs import Setup, setup
 from werofi_cg.measurements.dataset import Dataset, load_dataset
 from werofi_cg.measurements.synth import make_dataset, paper_preset
@@ -61,7 +67,9 @@ AGREE_TOL = 1e-9
 BASELINE_BUDGET_S = 300.0
 LSQ = {"method": "trf", "jac": "2-point", "x_scale": "start values"}
 #: Targets from the issue, printed for context (never asserted).
-TARGETS = {"identify_s": 10.0, "identify_speedup_vs_baseline": 10.0}
+TARGETS = {"identify_s": 5.0, "identify_speedup_vs_baseline": 4.0, "ipopt_speedup_vs_recorded": 5.0}
+#: Ipopt on the nine runs before the compiled sensitivities (README, issue 12): too slow to re-run each time.
+IPOPT_RECORDED_S = 395.0
 
 
 def make_data(folder: Path) -> Dataset:
@@ -218,9 +226,10 @@ def baseline_fit(
     return out
 
 
-def werofi_fit(dataset: Dataset, objective: str, solver: str = "trust-region") -> dict[str, object]:
-    """Identification(objective=..., solver=...).fit(dataset), timed; a failure is recorded, not raised."""
+def werofi_fit(dataset: Dataset, objective: str, solver: str = "trust-region", route: str = "compiled") -> dict:
+    """Identification(objective=..., solver=...).fit(dataset) by ``route``, timed; a failure is recorded, not raised."""
     fit = Identification(verbose=False, objective=objective, solver=solver)
+    saved, problem_module.ROUTE = problem_module.ROUTE, route
     start = time.perf_counter()
     try:
         fit.fit(dataset)
@@ -230,8 +239,13 @@ def werofi_fit(dataset: Dataset, objective: str, solver: str = "trust-region") -
             "wall_s": time.perf_counter() - start,
             "error": " ".join(f"{type(exc).__name__}: {exc}".split()),
         }
+    finally:
+        problem_module.ROUTE = saved
     wall = time.perf_counter() - start
+    ev = fit.problem_.evaluator
     return {
+        "route": fit.problem_.route,
+        "evaluations": None if ev is None else {"counts": dict(ev.counts), "seconds": dict(ev.seconds)},
         "objective": objective,
         "wall_s": wall,
         "solve_s": fit.solve_seconds_,
@@ -261,28 +275,35 @@ def run(model: CompiledModel) -> dict[str, object]:
     resid = NumpyResiduals(model, setups, names)
     agreement = check_agreement(prob, resid, {"start (Table III)": start_vals, "truth": truth})
 
-    print("bench: identify: residual and Jacobian evaluations (CasADi, NumPy) ...", flush=True)
+    bounds = [np.array([getattr(info[k], a) for k in names]) for a in ("lower", "upper", "start")]
+    prob_ca = build_problem(model, setups, names, prob.scale, *bounds, "l1", route="casadi")
+    agreement["casadi_route"] = check_agreement(prob_ca, resid, {"start (Table III)": start_vals})
+
+    print("bench: identify: residual and Jacobian evaluations (compiled, CasADi, NumPy) ...", flush=True)
     theta0 = start_vals / prob.scale
-    ca_res = _median_time(lambda: prob.residuals(theta0))
     np_res = _median_time(lambda: resid(start_vals))
     with ThreadPoolExecutor(2) as pool:
         np_res2 = _median_time(lambda: resid.threaded(start_vals, pool))
+    costs = identify_costs.measure(prob, prob_ca, theta0)
     theta = ca.MX.sym("theta", len(names))
     jac_fn = ca.Function("jac_residuals", [theta], [ca.jacobian(prob.residuals(theta), theta)])
-    ca_jac = _median_time(lambda: jac_fn(theta0), repeats=2)
+    # What Ipopt's graph gets: the same compiled Jacobian through the residuals' Callback.
+    prob.evaluator.forget()
+    cb_jac = _median_time(lambda: (prob.evaluator.forget(), jac_fn(theta0)), repeats=2)
     fd_jac_s = (len(names) + 1) * np_res[0]  # 2-point: f(x) and one step per parameter
 
     print(f"bench: identify: least_squares baseline (trf, 2-point; budget {BASELINE_BUDGET_S:.0f} s) ...", flush=True)
     base = baseline_fit(model, dataset, names, info, np_res[0], ident.step)
     load["after least_squares"] = _load()
     fits = {}
-    for key, objective, solver in (
-        ("l1", "l1", "trust-region"),
-        ("lsq", "lsq", "trust-region"),
-        ("l1-ipopt", "l1", "ipopt"),
+    for key, objective, solver, route in (
+        ("l1", "l1", "trust-region", "compiled"),
+        ("lsq", "lsq", "trust-region", "compiled"),
+        ("l1-ipopt", "l1", "ipopt", "compiled"),
+        ("l1-casadi", "l1", "trust-region", "casadi"),
     ):
-        print(f"bench: identify: Identification(objective={objective!r}, solver={solver!r}).fit ...", flush=True)
-        fits[key] = werofi_fit(dataset, objective, solver)
+        print(f"bench: identify: Identification(objective={objective!r}, solver={solver!r}).fit, {route} ...")
+        fits[key] = werofi_fit(dataset, objective, solver, route)
         load[f"after {key}"] = _load()
 
     objectives = {
@@ -311,18 +332,13 @@ def run(model: CompiledModel) -> dict[str, object]:
         "bounds": {k: [info[k].lower, info[k].upper] for k in names},
         "targets": TARGETS,
         "agreement": agreement,
-        "evaluation": {
-            "casadi_residuals_s": ca_res[0],
+        "evaluation": costs
+        | {
             "numpy_residuals_s": np_res[0],
             "numpy_residuals_2threads_s": np_res2[0],
-            "casadi_jacobian_s": ca_jac[0],
+            "callback_jacobian_s": cb_jac[0],
             "fd_jacobian_2point_s": fd_jac_s,
-            "samples_s": {
-                "casadi_residuals": ca_res[2],
-                "numpy_residuals": np_res[2],
-                "numpy_residuals_2threads": np_res2[2],
-                "casadi_jacobian": ca_jac[2],
-            },
+            "numpy_samples_s": {"numpy_residuals": np_res[2], "numpy_residuals_2threads": np_res2[2]},
         },
         "least_squares": base,
         "fits": fits,
@@ -339,74 +355,67 @@ def _fit_row(label: str, f: dict, ref: str, base_s: float, target: str) -> Row:
     return row(label, f["wall_s"], None, ref, base_s / f["wall_s"], target)
 
 
+def _speedup_target(base_s: float, f: dict) -> str:
+    want = TARGETS["identify_speedup_vs_baseline"]
+    return "" if "error" in f else f">= {want:g}x: {yes(base_s / f['wall_s'] >= want)}"
+
+
 def rows(res: dict) -> list[Row]:
     base, fits, ev = res["least_squares"], res["fits"], res["evaluation"]
     base_s = float(base.get("extrapolated_s", base["wall_s"]))
     tag = " (extrapolated)" if base["capped"] else ""
     ref = f"least_squares trf 2-point {fmt_time(base_s)}{tag}"
-    l1, lsq = fits["l1"], fits["lsq"]
-    out = [
-        _fit_row(
-            "9-experiment fit, l1 (Eq. 22): fit()",
-            l1,
-            ref,
-            base_s,
-            "" if "error" in l1 else f">= 10x: {yes(base_s / l1['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}",
-        ),
-    ]
+    l1, lsq, ip, old = fits["l1"], fits["lsq"], fits["l1-ipopt"], fits["l1-casadi"]
+    out = [_fit_row("9-experiment fit, l1 (Eq. 22): fit()", l1, ref, base_s, _speedup_target(base_s, l1))]
     if "error" not in l1:
+        goal = TARGETS["identify_s"]
         out += [
             row("  of which the solver (solve_seconds_)", l1["solve_s"], None, ref, base_s / l1["solve_s"]),
             row(
                 "  9-experiment fit vs target",
                 l1["wall_s"],
                 None,
-                "target 10 s",
-                TARGETS["identify_s"] / l1["wall_s"],
-                f"< 10 s: {yes(l1['wall_s'] < TARGETS['identify_s'])}",
+                f"target {goal:g} s",
+                goal / l1["wall_s"],
+                f"<= {goal:g} s: {yes(l1['wall_s'] <= goal)}",
             ),
         ]
-    out.append(
-        _fit_row(
-            "9-experiment fit, lsq (same objective)",
-            lsq,
-            ref,
-            base_s,
-            ""
-            if "error" in lsq
-            else f">= 10x: {yes(base_s / lsq['wall_s'] >= TARGETS['identify_speedup_vs_baseline'])}",
-        )
-    )
+        if "error" not in old:
+            label = "  l1 fit() against the CasADi-AD route"
+            out.append(
+                row(
+                    label, l1["wall_s"], None, f"route='casadi' {fmt_time(old['wall_s'])}", old["wall_s"] / l1["wall_s"]
+                )
+            )
+    out.append(_fit_row("9-experiment fit, lsq (same objective)", lsq, ref, base_s, _speedup_target(base_s, lsq)))
     if "error" not in lsq:
         out.append(row("  of which the solver (solve_seconds_)", lsq["solve_s"], None, ref, base_s / lsq["solve_s"]))
-    ip = fits["l1-ipopt"]
-    if "error" not in ip and "error" not in l1:
-        out.append(
-            row(
-                "  l1 fit() against Ipopt on the whole NLP",
-                l1["wall_s"],
-                None,
-                f"solver='ipopt' {fmt_time(ip['wall_s'])}",
-                ip["wall_s"] / l1["wall_s"],
-            )
+    want = TARGETS["ipopt_speedup_vs_recorded"]
+    ip_target = "" if "error" in ip else f">= {want:g}x: {yes(IPOPT_RECORDED_S / ip['wall_s'] >= want)}"
+    out.append(
+        _fit_row(
+            "9-experiment fit, l1 by Ipopt (whole NLP)",
+            ip,
+            f"recorded {IPOPT_RECORDED_S:g} s",
+            IPOPT_RECORDED_S,
+            ip_target,
         )
-    out += [
+    )
+    if "error" not in ip and "error" not in l1:
+        ref_ip = f"solver='ipopt' {fmt_time(ip['wall_s'])}"
+        out.append(
+            row("  l1 fit() against Ipopt on the whole NLP", l1["wall_s"], None, ref_ip, ip["wall_s"] / l1["wall_s"])
+        )
+    out.append(
         row(
-            "  residual r(theta): CasADi (map, 2 threads)",
-            ev["casadi_residuals_s"],
+            "  residual r(theta): NumPy + simulate_steps, serial",
+            ev["numpy_residuals_s"],
             None,
-            f"NumPy + simulate_steps {fmt_time(ev['numpy_residuals_s'])}",
-            ev["numpy_residuals_s"] / ev["casadi_residuals_s"],
-        ),
-        row(
-            "  dr/dtheta: CasADi AD through rk4",
-            ev["casadi_jacobian_s"],
-            None,
-            f"2-point FD, {len(res['start']) + 1} residuals {fmt_time(ev['fd_jacobian_2point_s'])}",
-            ev["fd_jacobian_2point_s"] / ev["casadi_jacobian_s"],
-        ),
-    ]
-    return out
+            f"compiled route, 2 threads {fmt_time(ev['compiled_residuals_s'])}",
+            ev["compiled_residuals_s"] / ev["numpy_residuals_s"],
+        )
+    )
+    return out + identify_costs.rows(ev, ev["fd_jacobian_2point_s"], len(res["start"]))
 
 
 def param_table(res: dict) -> str:
@@ -452,11 +461,19 @@ def notes(res: dict) -> list[str]:
             out.append(f"fit {name}: FAILED after {fmt_time(f['wall_s'])}: {f['error']}")
         else:
             out.append(
-                f"fit {name}: {f['status']}, {f['iterations']} iterations "
+                f"fit {name} ({f['route']} route): {f['status']}, {f['iterations']} iterations "
                 f"({fmt_time(f['solve_s'] / max(f['iterations'], 1))} each), objective "
                 f"{f['objective_value']:.6g}, error_percent_ {f['error_percent']:.3g}%; fit() "
                 f"{fmt_time(f['wall_s'])}, solver {fmt_time(f['solve_s'])}."
             )
+            if f.get("evaluations"):
+                n, t = f["evaluations"]["counts"], f["evaluations"]["seconds"]
+                rest = f["wall_s"] - t["residuals"] - t["jacobians"]
+                out.append(
+                    f"  evaluations: {n['jacobians']} Jacobians ({fmt_time(t['jacobians'])}), {n['residuals']} "
+                    f"residuals ({fmt_time(t['residuals'])}); everything else (solver, set-up, intervals) "
+                    f"{fmt_time(rest)}."
+                )
     out.append(
         "Objectives at each point (l1 = sum w|r|/T, lsq = sum w r^2/T): "
         + "; ".join(f"{k} {v['l1']:.6g} / {v['lsq']:.6g}" for k, v in obj.items())
@@ -477,8 +494,10 @@ def notes(res: dict) -> list[str]:
     )
     out.append(
         f"Per evaluation: NumPy residual on 2 threads {fmt_time(ev['numpy_residuals_2threads_s'])} "
-        f"(the baseline above runs serially); the CasADi Jacobian is AD through the generated rk4 derivatives."
+        f"(the baseline above runs serially); the compiled Jacobian through the residuals' CasADi Callback "
+        f"(what Ipopt's graph calls) {fmt_time(ev['callback_jacobian_s'])}."
     )
+    out += identify_costs.notes(ev)
     loads = ", ".join(f"{k} {v:.2f}" for k, v in res["load_average_1min"].items() if v is not None)
     out.append(
         f"Each fit is timed once (no minimum column). 1-min load average on {res['cpus']} CPUs: {loads}; "
@@ -487,7 +506,9 @@ def notes(res: dict) -> list[str]:
     out.append("  so a higher load means other processes shared the machine and the single-run times are inflated.")
     ratios = [f"{k} {fmt_ratio(f['speedup_vs_baseline'])}" for k, f in fits.items() if "error" not in f]
     out.append(
-        "Targets (issue): the nine-experiment fit under 10 s on this 2-core machine and >= 10x faster than "
-        f"the least_squares baseline; measured baseline / fit(): {', '.join(ratios) or 'n/a'}."
+        f"Targets (issue 12): the nine-experiment fit in <= {TARGETS['identify_s']:g} s on this 2-core machine and "
+        f">= {TARGETS['identify_speedup_vs_baseline']:g}x faster than the least_squares baseline; measured "
+        f"baseline / fit(): {', '.join(ratios) or 'n/a'}. Ipopt >= {TARGETS['ipopt_speedup_vs_recorded']:g}x "
+        f"faster than the {IPOPT_RECORDED_S:g} s recorded before the compiled sensitivities (not re-measured)."
     )
     return out
