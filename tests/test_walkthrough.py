@@ -1,12 +1,15 @@
-"""The README's walkthrough: an effect outside the library, found missing, added, and the error falls.
+"""The README's walkthrough: an effect outside the library, found missing, added with one flag.
 
-examples/effects/tether_drag.py is one more effect file; WEROFI_EXTRA_EFFECTS puts it in the
-library of a model generated into a scratch folder (the same as dropping the file into
-codegen/effects/ and running `make codegen`).
+The user writes one file, ``my_effects/tether_drag.py`` (here: the repo's example), and runs
+``python -m werofi_cg.diagnose DATA --effects my_effects``. No environment variable, no
+``make codegen``: the extended model is derived in a child process and cached. Every command
+runs with a fresh library cache (WEROFI_CACHE) in a scratch folder, so the derivation and the
+compilation really happen here.
 """
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,10 +18,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 TRUTH = ["--set", "c_m=0.2", "--set", "c_f0=0.1", "--set", "c_d0=2.0", "--set", "c_d12=6.0"]
+RUNS = ["--experiment", "f=1,duration=12", "--experiment", "f=2,heading=2,duration=12"]
+RUNS += ["--experiment", "f=3,heading=4,duration=12"]
 
 
-def run(env, *args: str) -> subprocess.CompletedProcess:
-    done = subprocess.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True)
+def run(env, cwd, *args: str) -> subprocess.CompletedProcess:
+    done = subprocess.run([sys.executable, "-m", *args], cwd=cwd, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     return done
 
@@ -26,41 +31,20 @@ def run(env, *args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def tether(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("walk")
-    env = os.environ | {
-        "WEROFI_EXTRA_EFFECTS": str(ROOT / "examples" / "effects"),
-        "WEROFI_GENERATED": str(tmp / "gen"),
-        "WEROFI_BUILD": str(tmp / "build"),
-    }
-    run(env, "codegen", "--out", str(tmp / "gen"))
-    run(env, "werofi_cg.build")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("WEROFI_")} | {"WEROFI_CACHE": str(tmp / "cache")}
+    (tmp / "my_effects").mkdir()
+    shutil.copy(ROOT / "examples" / "effects" / "tether_drag.py", tmp / "my_effects" / "tether_drag.py")
     data = tmp / "data"
-    run(
-        env,
-        "werofi_cg.synth",
-        "--out",
-        str(data),
-        "--experiment",
-        "f=1,duration=12",
-        "--experiment",
-        "f=2,heading=2,duration=12",
-        "--experiment",
-        "f=3,heading=4,duration=12",
-        "--set",
-        "c_t=0.4",
-        *TRUTH,
-        "--seed",
-        "2",
-        "--rate",
-        "100",
-        "--noise",
-        "0.0005",
-    )
+    noise = ["--seed", "2", "--rate", "100", "--noise", "0.0005"]
+    done = run(env, tmp, "werofi_cg.synth", "--out", str(data), *RUNS, "--set", "c_t=0.4", *TRUTH, *noise,
+               "--effects", "my_effects")  # fmt: skip
+    assert "deriving the model with tether_drag" in done.stderr  # derived once, on first use
     return env, tmp, data
 
 
 def test_the_library_does_not_explain_an_effect_outside_it(tether, tmp_path):
-    _, _, data = tether
-    run(dict(os.environ), "werofi_cg.diagnose", str(data), "--out", str(tmp_path / "d"), "--quiet", "--top", "2")
+    env, tmp, data = tether
+    run(env, tmp, "werofi_cg.diagnose", str(data), "--out", str(tmp_path / "d"), "--quiet", "--top", "2")
     diagnosis = json.loads((tmp_path / "d" / "diagnosis.json").read_text())
     assert diagnosis["error_percent"] > 1.2 * diagnosis["noise_floor_percent"]
     assert diagnosis["best"] is None
@@ -69,18 +53,32 @@ def test_the_library_does_not_explain_an_effect_outside_it(tether, tmp_path):
     assert "not in the library" in html
 
 
-def test_adding_the_effect_makes_the_error_fall(tether):
+def test_one_flag_adds_the_effect_and_the_error_falls(tether):
     env, tmp, data = tether
-    assert "tether_drag" in [e["name"] for e in json.loads((tmp / "gen" / "manifest.json").read_text())["effects"]]
-    run(env, "werofi_cg.identify", str(data), "--out", str(tmp / "without"), "--quiet")
-    run(env, "werofi_cg.identify", str(data), "--out", str(tmp / "with"), "--quiet", "--free", "c_t")
-    without = json.loads((tmp / "without" / "fit.json").read_text())
-    with_ = json.loads((tmp / "with" / "fit.json").read_text())
-    assert without["error_percent"] > 1.2 * without["noise_floor_percent"]
-    assert with_["error_percent"] < 1.1 * with_["noise_floor_percent"]
-    lo, hi = with_["ci95"]["c_t"]
-    assert lo <= 0.4 <= hi
-    run(env, "werofi_cg.diagnose", str(data), "--out", str(tmp / "diag"), "--quiet", "--top", "1")
+    # The README's second step, exactly: the cached model is reused (no second derivation).
+    done = run(env, tmp, "werofi_cg.diagnose", str(data), "--effects", "my_effects", "--out", "diag", "--top", "1")
+    assert "deriving" not in done.stderr
     diagnosis = json.loads((tmp / "diag" / "diagnosis.json").read_text())
     assert diagnosis["ranking"][0]["effect"] == "tether_drag"
     assert diagnosis["best"] == "tether_drag"
+    row = diagnosis["ranking"][0]
+    assert row["error_after_percent"] < 1.1 * diagnosis["noise_floor_percent"] < row["error_before_percent"]
+    lo, hi = row["ci95"]["c_t"]
+    assert lo <= 0.4 <= hi
+
+
+def test_fit_files_record_the_model_and_refuse_a_model_that_lacks_their_parameters(tether):
+    env, tmp, data = tether
+    run(env, tmp, "werofi_cg.identify", str(data), "--out", "with", "--quiet", "--free", "c_t",
+        "--effects", "my_effects")  # fmt: skip
+    fit = json.loads((tmp / "with" / "fit.json").read_text())
+    assert fit["model"]["effects"] == ["my_effects"] and fit["model"]["effect_files"] == ["tether_drag.py"]
+    assert "tether_drag" in fit["model"]["effects_in_model"]
+    assert fit["error_percent"] < 1.1 * fit["noise_floor_percent"]
+    # The library's model has no c_t: a diagnosis from this fit without --effects is refused, saying why.
+    done = subprocess.run(
+        [sys.executable, "-m", "werofi_cg.diagnose", str(data), "--fit", "with/fit.json", "--out", "x"],
+        cwd=tmp, env=env, capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2 and "--effects" in done.stderr and "c_t" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and not (tmp / "x").exists()

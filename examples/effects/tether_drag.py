@@ -1,6 +1,6 @@
 """Drag of a trailing tether: the README's add-an-effect walkthrough.
 
-Not part of the library: load it with WEROFI_EXTRA_EFFECTS=examples/effects (see README).
+Not part of the library: load it with --effects examples/effects (see README).
 """
 
 from dataclasses import dataclass

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import sys
 
-from werofi_cg.cli.common import Parser
+from werofi_cg.cli.common import Parser, add_effects_option, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.outputs import check_folder, claim
 
@@ -44,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         "--force", action="store_true", help="replace the outputs of an earlier diagnose run in DIR (only those)"
     )
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_effects_option(ap)
     args = ap.parse_args(argv)
     if args.top < 0:
         raise UsageError("--top must be >= 0")
@@ -60,7 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     from werofi_cg.report.diagnosis_report import sentences, write_outputs
     from werofi_cg.report.fit_report import load_fit
 
+    select_model(args.effects, quiet=args.quiet)  # the library's effects, then those of --effects DIR
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
+    for warning in dataset.warnings:
+        print(f"diagnose: warning: {warning}", file=sys.stderr)
     params = load_fit(args.fit) if args.fit else None
     with claim(out, "diagnose", args.force, DIAGNOSIS_FILES) as claimed:
         try:
@@ -68,8 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         except FitError as exc:
             sys.stderr.write(f"diagnose: error: {exc}\n")
             return 1
-        # write_outputs moves its files into the folder it is given: the claim's staging folder.
-        write_outputs(claimed.staging, record, records, base, True)
+        write_outputs(claimed.staging, record, records, base)
         claimed.publish()
     for line in sentences(record):
         print(line)

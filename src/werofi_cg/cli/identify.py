@@ -14,7 +14,7 @@ import math
 import sys
 from typing import TYPE_CHECKING
 
-from werofi_cg.cli.common import Parser, parse_sets
+from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.identify.options import OBJECTIVES, SOLVERS
 from werofi_cg.outputs import check_folder, claim
@@ -147,6 +147,7 @@ def build_parser() -> Parser:
     )
     ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts (default 0)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random starts")
+    add_effects_option(ap)
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
     ap.add_argument(
         "--force", action="store_true", help="replace the outputs of an earlier identify run in DIR (only those)"
@@ -172,7 +173,10 @@ def main(argv: list[str] | None = None) -> int:
     from werofi_cg.model.compiled import compiled
     from werofi_cg.report.fit_report import fit_files, summary, write_fit_files
 
+    provenance = select_model(args.effects, quiet=args.quiet)
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
+    for warning in dataset.warnings:
+        print(f"identify: warning: {warning}", file=sys.stderr)
     model = compiled()
     check_options(model, dataset, free, fix, bounds, start)
     fit = Identification(
@@ -200,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         except FitError as exc:
             sys.stderr.write(f"identify: error: {exc}\n")
             return 1
-        write_fit_files(claimed.staging, fit)
+        write_fit_files(claimed.staging, fit, provenance, dataset.warnings)
         claimed.publish()
     print(summary(fit))
     print(f"\nwrote {out}/fit.json, correlation.csv, errors.png and {len(fit.experiments_)} experiment plots")

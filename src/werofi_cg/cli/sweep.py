@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from werofi_cg.cli.common import Parser, parse_sets
+from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.model import ranges
 from werofi_cg.outputs import check_file, check_folder, note_published
@@ -42,6 +42,7 @@ def _parser() -> Parser:
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder")
     ap.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
     ap.add_argument("--force", action="store_true", help="start over, replacing an earlier sweep's files in DIR")
+    add_effects_option(ap)
     return ap
 
 
@@ -102,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     grid, warnings = grid_mod.make_grid(args.frequency, args.amplitude, args.bias)
     _check_times(args)
     out = _check_out(args)
+    select_model(args.effects)  # derives and compiles a model with --effects on first use
     from werofi_cg.model.compiled import compiled  # loads the library: after the cheap checks
     from werofi_cg.sweep.gait import GaitSettings
 
@@ -113,7 +115,12 @@ def main(argv: list[str] | None = None) -> int:
 
         measured = measured_points(args.data, model.body_length)
     settings = GaitSettings(
-        tuple(sorted(params.items())), args.step, args.max_duration, args.duration, model.manifest.get("c_sha256")
+        tuple(sorted(params.items())),
+        args.step,
+        args.max_duration,
+        args.duration,
+        model.manifest.get("c_sha256"),
+        str(model.generated) if args.effects else None,
     )
     for w in warnings:
         sys.stderr.write(f"sweep: warning: {w}\n")

@@ -7,7 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from werofi_cg.cli.common import Parser, parse_sets
+from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.measurements.synth import (
     DEFAULT_DURATION,
@@ -97,6 +97,7 @@ def build_parser() -> Parser:
     ap.add_argument("--reels", action="store_true", help="also write the model's reel angles A1, A2")
     ap.add_argument("--name", help="data set name (default: the folder's name)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing data set in DIR")
+    add_effects_option(ap)
     return ap
 
 
@@ -112,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     preset = args.preset or (None if args.experiment else "paper")
     runs = PRESETS[preset]() if preset else []
     runs += [parse_spec(text) for text in args.experiment]
+    select_model(args.effects)  # derives and compiles a model with --effects on first use
     out = make_dataset(
         Path(args.out),
         runs,

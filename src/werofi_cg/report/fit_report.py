@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from werofi_cg.diagnose.floor import above_floor
 from werofi_cg.errors import UsageError
 from werofi_cg.outputs import check_folder, claim
 
@@ -42,10 +43,15 @@ def check_out(out: Path, force: bool, name: str = "fit.json") -> Path:
     return out
 
 
-def fit_record(fit) -> dict:
-    """The fit.json content (see README: Identification)."""
+def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple[str, ...] = ()) -> dict:
+    """The fit.json content (see README: Identification).
+
+    ``model`` records what the fit was made with (``--effects`` folders, effect files and
+    the generated C's hash: ``cli.common.select_model``); ``warnings`` are the data set's
+    (legal but suspicious input), listed before the fit's own.
+    """
     unc = fit.uncertainty_
-    return {
+    record = {
         "parameters": dict(fit.params_),
         "ci95": {n: list(unc.ci95[n]) for n in fit.names_},
         "sigma": {n: float(s) for n, s in zip(fit.names_, unc.sigma)},
@@ -76,6 +82,10 @@ def fit_record(fit) -> dict:
             "multistart": fit.multistart,
         },
     }
+    record["warnings"] = [*warnings, *record["warnings"]]
+    if model is not None:
+        record["model"] = dict(model) | {"effects_in_model": list(fit.model_.effects)}
+    return record
 
 
 def _plot_experiment(path: Path, e: dict) -> None:
@@ -128,7 +138,9 @@ def _plot_table(path: Path, fit) -> None:
     plt.close(fig)
 
 
-def write_fit_files(folder: Path, fit: Any) -> list[Path]:
+def write_fit_files(
+    folder: Path, fit: Any, model: dict[str, object] | None = None, warnings: tuple[str, ...] = ()
+) -> list[Path]:
     """Write fit.json, correlation.csv and the PNGs into ``folder`` (a claim's staging folder)."""
     folder = Path(folder)
     paths = []
@@ -141,7 +153,7 @@ def write_fit_files(folder: Path, fit: Any) -> list[Path]:
         f"{n}," + ",".join(f"{v:.6f}" for v in row) for n, row in zip(fit.names_, corr)
     ]
     (folder / "correlation.csv").write_text("\n".join(lines) + "\n")
-    (folder / "fit.json").write_text(json.dumps(fit_record(fit), indent=1) + "\n")
+    (folder / "fit.json").write_text(json.dumps(fit_record(fit, model, warnings), indent=1) + "\n")
     return [*paths, folder / "errors.png", folder / "correlation.csv", folder / "fit.json"]
 
 
@@ -175,7 +187,11 @@ def summary(fit) -> str:
     lines += [
         "",
         f"error above the noise floor: {excess:+.2f} points"
-        + (" -- the model may miss an effect (python -m werofi_cg.diagnose)" if excess > 0.25 else ""),
+        + (
+            " -- the model may miss an effect (python -m werofi_cg.diagnose)"
+            if above_floor(fit.error_percent_, fit.noise_floor_percent_)
+            else ""
+        ),
     ]
     return "\n".join(lines)
 
@@ -241,7 +257,10 @@ def load_fit(path: Path, model: Any = None) -> dict[str, float]:
             info = model.param_info.get(key)
             where = f"--fit {path}: {section}.{key}"
             if info is None:
-                raise UsageError(f"{where}: the model has no such parameter (known: {', '.join(model.param_names)})")
+                raise UsageError(
+                    f"{where}: the model in use has no such parameter; if an effect of yours defines it, "
+                    "load it with --effects DIR"
+                )
             if key in out and out[key] != value:
                 raise UsageError(f"{where} = {value:g} contradicts {out[key]:g} given before in the file")
             if key in BASELINE:

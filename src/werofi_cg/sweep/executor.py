@@ -22,6 +22,7 @@ import signal
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from werofi_cg.errors import SimulationError, UsageError
@@ -74,7 +75,7 @@ def plan_tasks(gaits: Sequence[Gait], settings: GaitSettings, task_seconds: floa
 
 def run_task(task: Task, settings: GaitSettings) -> list[Row]:
     """The rows of a task's gaits; a gait whose integration blows up is a row of NaN, not settled."""
-    model = compiled()
+    model = compiled(Path(settings.generated)) if settings.generated else compiled()
     check_model(settings, model)
     rows = []
     for gait in task.gaits:

@@ -48,6 +48,7 @@ class GaitSettings:
     max_duration: float = 300.0
     duration: float | None = None  # a fixed duration instead of settling (benchmarks)
     model_hash: str | None = None  # the C the rows were computed with (generated/manifest.json)
+    generated: str | None = None  # the model's generated folder when not the library's (--effects)
 
 
 @dataclass(frozen=True)
