@@ -54,9 +54,16 @@ class Sensitivity:
     marker_c: str  # static C werofi_sens_marker(x, p, S, P, pos, dpos, vel, dvel, speed, dspeed)
 
 
-def parameter_indices(groups: Sequence[str]) -> tuple[int, ...]:
-    """Indices (into p) of the parameters whose group may be identified."""
-    return tuple(i for i, g in enumerate(groups) if g in SENSITIVITY_GROUPS)
+def parameter_indices(groups: Sequence[str], ode: ca.Function | None = None) -> tuple[int, ...]:
+    """Indices (into p) of the parameters whose group may be identified, and (given ``ode``)
+    on which the CPG does not depend: a user's effect that moved the CPG would need the whole
+    state's sensitivity, so its parameters get none and the fit differentiates them by CasADi."""
+    idx = tuple(i for i, g in enumerate(groups) if g in SENSITIVITY_GROUPS)
+    if ode is None:
+        return idx
+    x, p = ca.SX.sym("x", ode.nnz_in(0)), ca.SX.sym("p", ode.nnz_in(1))
+    cpg = ode(x, p)[N_MECH:]
+    return tuple(i for i in idx if not ca.depends_on(cpg, p[i]))
 
 
 def _seeded(f: ca.Function, idx: Sequence[int]) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
@@ -69,8 +76,8 @@ def _seeded(f: ca.Function, idx: Sequence[int]) -> tuple[ca.SX, ca.SX, ca.SX, ca
 def ode_tangent(ode: ca.Function, idx: Sequence[int]) -> ca.Function:
     """(x, p, S, P) -> (xdot, Sdot): ``ode`` and its derivative along (dx[:8], dp[idx]) = (S, P).
 
-    Refuses a model whose CPG would depend on (q, dq) or on a parameter of ``idx``: its
-    sensitivity would then need the whole state.
+    Refuses a model whose CPG would depend on (q, dq) or on a parameter of ``idx``
+    (``parameter_indices`` leaves those out): its sensitivity would need the whole state.
     """
     x, p, s, q, at, seed = _seeded(ode, idx)
     xdot = ode(x, p)
@@ -91,7 +98,7 @@ def marker_tangent(marker: ca.Function, idx: Sequence[int]) -> ca.Function:
 
 def generate(ode: ca.Function, marker: ca.Function, groups: Sequence[str]) -> Sensitivity:
     """The C of the stage and marker sensitivities for the parameters of ``groups`` (one entry per p)."""
-    idx = parameter_indices(groups)
+    idx = parameter_indices(groups, ode)
     stage = ode_tangent(ode, idx)
     stage_c = {}
     for variant, (lanes, attribute) in VARIANTS.items():
