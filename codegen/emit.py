@@ -15,6 +15,7 @@ generated/manifest.json next to the code.
                                               generalized forces on beta, reel torques, servo powers,
                                               reel angles and rates, the power the water takes
     servo_map256(x (14x256), p) -> the same, one column per state (a swim in chunks)
+    marker_map256(x (14x256), p) -> pos, vel, speed of the marker, one column per state
     rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
     fwd1_, fwd8_, adj1_ + rk4, marker        their forward (1 and 8 directions) and adjoint derivatives
 
@@ -152,4 +153,6 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
     # an external function finds fwd<n>_<name> and adj1_<name> in the library and batches
     # n directions by the largest available n (8 covers the baseline parameters in one pass).
     derivs = [g for f in (rk4, marker) for g in (f.forward(1), f.forward(8), f.reverse(1))]
-    return [ode, eom, marker, energy, momentum, shape, servo, servo_map, rk4, *derivs], counts
+    # The marker over a chunk of states in one C loop: a swim's track costs no call per sample.
+    marker_map = marker.map(f"marker_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
+    return [ode, eom, marker, energy, momentum, shape, servo, servo_map, marker_map, rk4, *derivs], counts

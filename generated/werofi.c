@@ -46,7 +46,9 @@ extern "C" {
 #define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f17 CASADI_PREFIX(f17)
 #define casadi_f18 CASADI_PREFIX(f18)
+#define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f20 CASADI_PREFIX(f20)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -5036,8 +5038,134 @@ CASADI_SYMBOL_EXPORT int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* rk4:(x[14],p[32],h)->(xf[14]) */
+/* map256_marker:(x[14x256],p[32x256])->(pos[2x256],vel[2x256],speed[1x256]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_int i;
+  casadi_real* *res1;
+  const casadi_real* *arg1;
+  arg1 = arg+2;
+  for (i=0; i<2; ++i) arg1[i]=arg[i];
+  res1 = res+3;
+  for (i=0; i<3; ++i) res1[i]=res[i];
+  for (i=0; i<256; ++i) {
+    if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+    if (arg1[0]) arg1[0]+=14;
+    if (arg1[1]) arg1[1]+=32;
+    if (res1[0]) res1[0]+=2;
+    if (res1[1]) res1[1]+=2;
+    if (res1[2]) res1[2]+=1;
+  }
+  return 0;
+}
+
+/* marker_map256:(x[14x256],p[32])->(pos[2x256],vel[2x256],speed[1x256]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_int i;
+  casadi_real **res1=res+3, *w2=w+7, *w3=w+8199, *w4=w+8711, *w5=w+9223;
+  const casadi_real **arg1=arg+2, *wr0, *wr1;
+  /* #0: @0 = input[0][0] */
+  wr0 = arg[0] ? arg[0] : casadi_zeros;
+  /* #1: @1 = input[1][0] */
+  wr1 = arg[1] ? arg[1] : casadi_zeros;
+  /* #2: @2 = repmat(@1, 256) */
+  for (i=0;i<256;++i) {
+    casadi_copy(wr1, 32, w2+ i*32);
+  }
+  /* #3: {@3, @4, @5} = map256_marker(@0, @2) */
+  arg1[0]=wr0;
+  arg1[1]=w2;
+  res1[0]=w3;
+  res1[1]=w4;
+  res1[2]=w5;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #4: output[0][0] = @3 */
+  casadi_copy(w3, 512, res[0]);
+  /* #5: output[1][0] = @4 */
+  casadi_copy(w4, 512, res[1]);
+  /* #6: output[2][0] = @5 */
+  casadi_copy(w5, 256, res[2]);
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int marker_map256_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void marker_map256_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void marker_map256_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void marker_map256_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int marker_map256_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int marker_map256_n_out(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_real marker_map256_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* marker_map256_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* marker_map256_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "pos";
+    case 1: return "vel";
+    case 2: return "speed";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s7;
+    case 1: return casadi_s7;
+    case 2: return casadi_s8;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 9;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 9479;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 9*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 9479*sizeof(casadi_real);
+  return 0;
+}
+
+/* rk4:(x[14],p[32],h)->(xf[14]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w0=w+95, w1, w2, *w4=w+109, w5, *w6=w+123, *w7=w+137;
   const casadi_real **arg1=arg+3, *cr, *cs, *wr0, *wr3;
@@ -5111,7 +5239,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rk4_checkout(void) {
@@ -5186,7 +5314,7 @@ CASADI_SYMBOL_EXPORT int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
 }
 
 /* fwd1_ode:(x[14],p[32],out_xdot[14x1,0nz],fwd_x[14],fwd_p[32])->(fwd_xdot[14]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -7884,7 +8012,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* fwd1_rk4:(x[14],p[32],h,out_xf[14x1,0nz],fwd_x[14],fwd_p[32],fwd_h)->(fwd_xf[14]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w00=w+187, *w01=w+201, *w03=w+215, w04, w05, *w06=w+229, *w07=w+243, *w08=w+257, w09, *w10=w+271;
   casadi_real *w11=w+285, *w12=w+299, *w13=w+313, w14, w15, w18;
@@ -7969,7 +8097,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=wr00;
   arg1[4]=wr17;
   res1[0]=w13;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #32: @16 = zeros(14x1,0nz) */
   /* #33: @18 = 0.5 */
   w18 = 5.0000000000000000e-01;
@@ -7990,7 +8118,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w03;
   arg1[4]=wr17;
   res1[0]=w01;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #40: @6 = (2.*@1) */
   for (i=0, rr=w06, cs=w01; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #41: @13 = (@13+@6) */
@@ -8015,7 +8143,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w07;
   arg1[4]=wr17;
   res1[0]=w01;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #50: @10 = (2.*@1) */
   for (i=0, rr=w10, cs=w01; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #51: @13 = (@13+@10) */
@@ -8036,7 +8164,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w11;
   arg1[4]=wr17;
   res1[0]=w01;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #58: @13 = (@13+@1) */
   for (i=0, rr=w13, cs=w01; i<14; ++i) (*rr++) += (*cs++);
   /* #59: @13 = (@14*@13) */
@@ -8051,7 +8179,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fwd1_rk4_checkout(void) {
@@ -8134,7 +8262,7 @@ CASADI_SYMBOL_EXPORT int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
 }
 
 /* fwd8_ode:(x[14],p[32],out_xdot[14x1,0nz],fwd_x[14x8],fwd_p[32x8])->(fwd_xdot[14x8]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -22376,7 +22504,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* fwd8_rk4:(x[14],p[32],h,out_xf[14x1,0nz],fwd_x[14x8],fwd_p[32x8],fwd_h[1x8])->(fwd_xf[14x8]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w00=w+539, *w01=w+553, *w03=w+567, w04, w05, *w06=w+581, *w07=w+595, *w08=w+609, w09, *w10=w+623;
   casadi_real *w11=w+637, *w12=w+651, *w13=w+665, w14, w15, w16, *w18=w+679, *w19=w+693, *w20=w+707, *w21=w+721, *w22=w+735, *w23=w+749;
@@ -22514,7 +22642,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w25;
   arg1[4]=w34;
   res1[0]=w35;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #48: {@1, @36, @37, @38, @39, @40, @41, @42} = horzsplit(@35) */
   casadi_copy(w35, 14, w01);
   casadi_copy(w35+14, 14, w36);
@@ -22648,7 +22776,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w35;
   arg1[4]=w34;
   res1[0]=w25;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #101: {@6, @45, @46, @48, @50, @52, @54, @56} = horzsplit(@25) */
   casadi_copy(w25, 14, w06);
   casadi_copy(w25+14, 14, w45);
@@ -22772,7 +22900,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w25;
   arg1[4]=w34;
   res1[0]=w35;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #149: {@10, @3, @6, @58, @59, @60, @61, @62} = horzsplit(@35) */
   casadi_copy(w35, 14, w10);
   casadi_copy(w35+14, 14, w03);
@@ -22878,7 +23006,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w35;
   arg1[4]=w34;
   res1[0]=w25;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #188: {@12, @7, @10, @63, @64, @65, @66, @67} = horzsplit(@25) */
   casadi_copy(w25, 14, w12);
   casadi_copy(w25+14, 14, w07);
@@ -23056,7 +23184,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fwd8_rk4_checkout(void) {
@@ -23139,7 +23267,7 @@ CASADI_SYMBOL_EXPORT int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
 }
 
 /* adj1_ode:(x[14],p[32],out_xdot[14x1,0nz],adj_xdot[14])->(adj_x[14],adj_p[32]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -25833,7 +25961,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* adj1_rk4:(x[14],p[32],h,out_xf[14x1,0nz],adj_xf[14])->(adj_x[14],adj_p[32],adj_h) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *rr, w02, w03, w04, *w06=w+431, *w07=w+445, *w08=w+459, *w09=w+473, *w10=w+487, *w11=w+501, w13;
   casadi_real *w14=w+515, *w15=w+529, *w16=w+543, *w17=w+575, *w18=w+589, *w19=w+603, *w20=w+617, *w21=w+649, *w22=w+681;
@@ -25895,7 +26023,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w14;
   res1[0]=w15;
   res1[1]=w16;
-  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f17(arg1, res1, iw, w, 0)) return 1;
   /* #22: @17 = (@0+@15) */
   for (i=0, rr=w17, cr=wr00, cs=w15; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
   /* #23: @12 = zeros(14x1,0nz) */
@@ -25912,7 +26040,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w18;
   res1[0]=w19;
   res1[1]=w20;
-  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f17(arg1, res1, iw, w, 0)) return 1;
   /* #28: @17 = (@17+@19) */
   for (i=0, rr=w17, cs=w19; i<14; ++i) (*rr++) += (*cs++);
   /* #29: @12 = zeros(14x1,0nz) */
@@ -25929,7 +26057,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w09;
   res1[0]=w18;
   res1[1]=w21;
-  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f17(arg1, res1, iw, w, 0)) return 1;
   /* #34: @17 = (@17+@18) */
   for (i=0, rr=w17, cs=w18; i<14; ++i) (*rr++) += (*cs++);
   /* #35: @12 = zeros(14x1,0nz) */
@@ -25944,7 +26072,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w14;
   res1[0]=w07;
   res1[1]=w22;
-  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f17(arg1, res1, iw, w, 0)) return 1;
   /* #39: @17 = (@17+@7) */
   for (i=0, rr=w17, cs=w07; i<14; ++i) (*rr++) += (*cs++);
   /* #40: output[0][0] = @17 */
@@ -26004,7 +26132,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int adj1_rk4_checkout(void) {
@@ -26087,7 +26215,7 @@ CASADI_SYMBOL_EXPORT int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
 }
 
 /* fwd1_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14],fwd_p[32])->(fwd_pos[2],fwd_vel[2],fwd_speed) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
   a00=arg[5]? arg[5][0] : 0;
@@ -26178,7 +26306,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fwd1_marker_checkout(void) {
@@ -26265,7 +26393,7 @@ CASADI_SYMBOL_EXPORT int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* 
 }
 
 /* fwd8_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14x8],fwd_p[32x8])->(fwd_pos[2x8],fwd_vel[2x8],fwd_speed[1x8]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -26757,7 +26885,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int fwd8_marker_checkout(void) {
@@ -26844,7 +26972,7 @@ CASADI_SYMBOL_EXPORT int fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* 
 }
 
 /* adj1_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],adj_pos[2],adj_vel[2],adj_speed)->(adj_x[14],adj_p[32]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
   a00=arg[5]? arg[5][0] : 0;
@@ -26971,7 +27099,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int adj1_marker_checkout(void) {

@@ -165,6 +165,24 @@ int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *
 #define servo_map256_SZ_RES 18
 #define servo_map256_SZ_IW 0
 #define servo_map256_SZ_W 11133
+int marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int marker_map256_checkout(void);
+void marker_map256_release(int mem);
+void marker_map256_incref(void);
+void marker_map256_decref(void);
+casadi_int marker_map256_n_in(void);
+casadi_int marker_map256_n_out(void);
+casadi_real marker_map256_default_in(casadi_int i);
+const char* marker_map256_name_in(casadi_int i);
+const char* marker_map256_name_out(casadi_int i);
+const casadi_int* marker_map256_sparsity_in(casadi_int i);
+const casadi_int* marker_map256_sparsity_out(casadi_int i);
+int marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define marker_map256_SZ_ARG 6
+#define marker_map256_SZ_RES 9
+#define marker_map256_SZ_IW 0
+#define marker_map256_SZ_W 9479
 int rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rk4_checkout(void);
 void rk4_release(int mem);

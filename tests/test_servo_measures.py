@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from werofi_cg.model import servo
+from werofi_cg.model.chunks import chunk_function
 from werofi_cg.model.servo import servo_measures, window_mean
 from werofi_cg.model.simulation import simulate
 from werofi_cg.report.servo_figure import servo_figure
@@ -55,9 +55,9 @@ def test_cost_of_transport_is_total_power_over_speed(measures, swim):
 
 
 def test_the_compiled_chunk_function_is_built_once_per_model(model, swim, measures):
-    first = servo._maps(model)
+    first = chunk_function(model, "servo")
     again = servo_measures(model, swim.states[-200:], swim.p, swim.t[-200:], swim.frequency)
-    assert servo._maps(model) is first
+    assert chunk_function(model, "servo") is first
     assert again.mean_power == pytest.approx(measures.mean_power, rel=1e-9)
 
 

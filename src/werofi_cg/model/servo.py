@@ -17,17 +17,12 @@ exactly 2 pi per tail beat.
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
+from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel
-
-#: The compiled servo function over a chunk of states (its column count is the chunk size).
-SERVO_MAP_PREFIX = "servo_map"
-_MAPS: weakref.WeakKeyDictionary[CompiledModel, tuple[ca.Function, ca.Function]] = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True)
@@ -57,40 +52,13 @@ class ServoMeasures:
         return self.mean_power[0] + self.mean_power[1]
 
 
-def _maps(model: CompiledModel) -> tuple[ca.Function, ca.Function]:
-    """The compiled servo chunk function and the marker mapped over the same chunk, built once per model."""
-    if model not in _MAPS:
-        names = [f["name"] for f in model.manifest["functions"] if f["name"].startswith(SERVO_MAP_PREFIX)]
-        if not names:
-            raise ValueError(f"{model.generated}: no {SERVO_MAP_PREFIX}<n> function; regenerate it (make codegen)")
-        servo = model.function(names[0])
-        _MAPS[model] = (servo, model.function("marker").map(servo.size2_in(0)))
-    return _MAPS[model]
-
-
-def _chunked(func: ca.Function, states: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
-    """``func`` (x of 14 x chunk, p) over every state (n, 14), chunk by chunk; outputs of n rows.
-
-    The last chunk is padded by repeating the final state.
-    """
-    chunk = func.size2_in(0)
-    n = states.shape[0]
-    padded = np.vstack([states, np.repeat(states[-1:], (-n) % chunk, axis=0)])
-    out: dict[str, list[np.ndarray]] = {name: [] for name in func.name_out()}
-    for k in range(0, padded.shape[0], chunk):
-        for name, value in func.call({"x": padded[k : k + chunk].T, "p": p}).items():
-            out[name].append(np.asarray(value).T)
-    stacked = {name: np.vstack(parts)[:n] for name, parts in out.items()}
-    return {name: v[:, 0] if v.shape[1] == 1 else v for name, v in stacked.items()}
-
-
 def evaluate(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
     """The servo function's outputs (Q_beta, tau, P, A, dA, P_water) at every state (n, 14), n rows each.
 
     One C loop per chunk of states (the generated ``servo_map<n>``): nothing is
     evaluated in Python per sample.
     """
-    return _chunked(_maps(model)[0], np.atleast_2d(np.asarray(states, dtype=float)), p)
+    return over_states(model, "servo", states, p)
 
 
 def last_cycle(t: np.ndarray, xi1: np.ndarray) -> tuple[float, float]:
@@ -133,7 +101,7 @@ def servo_measures(
     t_a, t_b = last_cycle(t, states[:, model.state_index("xi1")])
     # The marker only over the cycle and the sample before it (that is all U needs).
     near = slice(max(int(np.searchsorted(t, t_a)) - 1, 0), len(t))
-    speed = _chunked(_maps(model)[1], states[near], p)["speed"]
+    speed = over_states(model, "marker", states[near], p)["speed"]
     if abs((t_b - t_a) * frequency - 1) > 0.1:
         raise ValueError(f"the CPG cycle {t_b - t_a:.4g} s is far from 1/frequency = {1 / frequency:.4g} s")
     inside = (t >= t_a) & (t <= t_b)

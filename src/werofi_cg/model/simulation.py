@@ -21,6 +21,7 @@ import numpy as np
 
 from werofi_cg.errors import SimulationError, UsageError
 from werofi_cg.model import ranges
+from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.servo import ServoMeasures, evaluate, servo_measures
 
@@ -168,10 +169,12 @@ def integrate(model: CompiledModel, x0: np.ndarray, p: np.ndarray, step: float, 
 
 
 def marker_track(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World position (n, 2) and speed (n,) of the marker from the model's own velocities."""
-    f = model.function("marker").map(states.shape[0])
-    pos, _, speed = f(states.T, p)
-    return np.asarray(pos).T, np.asarray(speed).ravel()
+    """World position (n, 2) and speed (n,) of the marker from the model's own velocities.
+
+    Through the generated ``marker_map<n>`` (one C loop per chunk of states, chunks.py).
+    """
+    out = over_states(model, "marker", states, p)
+    return out["pos"], out["speed"]
 
 
 def cycle_means(t: np.ndarray, v: np.ndarray, frequency: float) -> np.ndarray:
