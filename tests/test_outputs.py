@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import stat
 
 import pytest
@@ -188,3 +189,55 @@ def test_single_file_outputs(tmp_path):
     with pytest.raises(OutputError, match="empty path"):
         check_file("", True)
     assert not os.path.exists(tmp_path / "new.csv") and check_file(tmp_path / "new.csv", False)
+
+
+def _old_synth_set(folder, csvs=("a.csv",), listed=None, generator="werofi_cg.synth"):
+    """A data set as synth wrote it before manifests: dataset.toml, synth.json, CSVs, no .werofi-synth.json."""
+    folder.mkdir()
+    listed = list(csvs) if listed is None else listed
+    rows = "".join(f'[[experiment]]\nname = "{n[:-4]}"\nfile = "{n}"\n' for n in listed)
+    (folder / "dataset.toml").write_text('name = "s"\n' + rows)
+    truth = {"generator": generator, "experiments": [{"name": n[:-4], "file": n} for n in csvs]}
+    (folder / "synth.json").write_text(json.dumps(truth))
+    for name in {*csvs, *listed}:
+        (folder / name).write_text("t,x,y\n")
+    return folder
+
+
+def test_synth_adopts_a_set_it_wrote_before_manifests(tmp_path):
+    out = _old_synth_set(tmp_path / "set", csvs=("a.csv", "b.csv"))
+    (out / "notes.csv").write_text("mine")  # not listed by synth.json: never synth's
+    with pytest.raises(OutputError, match="dataset.toml exists; pass --force"):
+        claim(out, "synth", expected=["dataset.toml"]).__enter__()
+    with pytest.raises(OutputError, match="notes.csv exists and is not written by an earlier synth run"):
+        claim(out, "synth", True, expected=["notes.csv"]).__enter__()
+    publish(out, "synth", {"dataset.toml": "new", "synth.json": "{}", "a.csv": "1"}, force=True)
+    assert listing(out) == [".werofi-synth.json", "a.csv", "dataset.toml", "notes.csv", "synth.json"]
+    assert (out / "a.csv").read_text() == "1" and (out / "notes.csv").read_text() == "mine"  # b.csv was stale
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"generator": "a pool in Beijing"},
+        {"csvs": ("../a.csv",)},  # a truth file naming a file outside the folder adopts nothing
+        {"csvs": ("a.csv",), "listed": ["a.csv", "pool.csv"]},  # a measured run added to the manifest
+    ],
+)
+def test_synth_never_adopts_a_set_it_did_not_write(tmp_path, kw):
+    (tmp_path / "x").mkdir()
+    out = _old_synth_set(tmp_path / "x" / "set", **kw)
+    with pytest.raises(OutputError, match="dataset.toml exists and is not written by an earlier synth run"):
+        publish(out, "synth", {"dataset.toml": "new"}, force=True, expected=["dataset.toml"])
+    assert (out / "dataset.toml").read_text().startswith('name = "s"')
+
+
+def test_the_bundled_demo_counts_as_synths_own(tmp_path):
+    from werofi_cg.measurements.synth import DEMO
+
+    out = tmp_path / "demo"
+    shutil.copytree(DEMO, out)
+    names = sorted(p.name for p in out.iterdir())
+    with claim(out, "synth", True, expected=names):  # every file of it may be regenerated
+        pass
+    assert sorted(p.name for p in out.iterdir()) == names

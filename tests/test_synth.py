@@ -64,7 +64,14 @@ def test_set_loads_with_the_manifest_keys(tmp_path):
     # The hidden parameters stay out of the manifest: only the truth file knows them.
     manifest = (out / "dataset.toml").read_text()
     assert "u_cx" not in manifest and "c_d0" not in manifest
-    assert sorted(p.name for p in out.iterdir()) == ["a.csv", "b.csv", "dataset.toml", "synth.json"]
+    # ... and the hidden manifest of what synth wrote (werofi_cg.outputs), no lock, no staging folder.
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".werofi-synth.json",
+        "a.csv",
+        "b.csv",
+        "dataset.toml",
+        "synth.json",
+    ]
 
 
 def test_noise_free_track_is_the_simulation(tmp_path, model):
@@ -139,7 +146,9 @@ def test_truth_round_trips(tmp_path, model):
     assert main(argv[3:]) == 0
     same = files(again)
     assert json.loads(same.pop("synth.json"))["experiments"] == truth["experiments"]
-    assert same == {k: v for k, v in files(out).items() if k != "synth.json"}
+    # The hidden manifest holds synth.json's hash, which differs with the recorded command.
+    other = (".werofi-synth.json", "synth.json")
+    assert same.pop(".werofi-synth.json") and same == {k: v for k, v in files(out).items() if k not in other}
 
 
 def test_cpg_and_marker_overrides_go_into_the_manifest(tmp_path):
@@ -225,6 +234,43 @@ def test_existing_set_needs_force(tmp_path):
     make(out, seed=2, force=True)
     assert files(out)["a.csv"] != before["a.csv"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["set"]
+
+
+def test_a_set_made_before_manifests_is_regenerated_with_force_only(tmp_path):
+    # What synth wrote before werofi_cg.outputs (the bundled demo too): no .werofi-synth.json.
+    out = make(tmp_path / "set", seed=1, experiments=[*RUNS, Spec("c", 2.5)])
+    (out / ".werofi-synth.json").unlink()
+    (out / "notes.txt").write_text("mine")
+    before = files(out)
+    with pytest.raises(UsageError, match="dataset.toml exists; pass --force"):
+        make(out, seed=2)
+    assert files(out) == before
+    make(out, seed=2, force=True)  # c.csv, listed by the old synth.json only, goes with it
+    assert sorted(files(out)) == [".werofi-synth.json", "a.csv", "b.csv", "dataset.toml", "notes.txt", "synth.json"]
+    assert files(out)["a.csv"] != before["a.csv"] and json.loads((out / "synth.json").read_text())["seed"] == 2
+
+
+@pytest.mark.parametrize(
+    "measured",
+    [
+        lambda out: (out / "synth.json").unlink(),  # a measured set: no truth file
+        lambda out: (out / "synth.json").write_text('{"generator": "the pool"}'),
+        lambda out: (out / "synth.json").write_text("not json"),
+        # A synthetic set a person added a measured run to: dataset.toml lists more than synth.json.
+        lambda out: (out / "dataset.toml").write_text(
+            (out / "dataset.toml").read_text() + '\n[[experiment]]\nname = "pool"\nfile = "pool.csv"\n'
+        ),
+    ],
+)
+def test_a_set_synth_did_not_write_is_never_replaced(tmp_path, measured):
+    out = make(tmp_path / "set", seed=1)
+    (out / ".werofi-synth.json").unlink()
+    measured(out)
+    before = files(out)
+    for force in (False, True):
+        with pytest.raises(UsageError, match="dataset.toml exists and is not written by an earlier synth run"):
+            make(out, seed=2, force=force)
+    assert files(out) == before
 
 
 def test_a_set_the_reader_refuses_is_not_written(tmp_path):

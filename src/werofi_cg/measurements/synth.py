@@ -28,8 +28,6 @@ from __future__ import annotations
 import json
 import os
 import shlex
-import shutil
-import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
@@ -60,6 +58,7 @@ from werofi_cg.measurements.specs import (
 )
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.simulation import simulate
+from werofi_cg.outputs import claim
 
 __all__ = [
     "DEFAULT_AMPLITUDE",
@@ -125,23 +124,6 @@ def _check_experiments(experiments: list[Spec], duration: float, rate: float) ->
     return [s if s.duration is not None else Spec(**{**asdict(s), "duration": duration}) for s in experiments]
 
 
-def _check_out(out: Path, files: list[str], force: bool) -> None:
-    """Refuse before any work when ``out`` cannot take the set."""
-    parent = out.parent if str(out.parent) else Path(".")
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"output {out} exists and is not a folder")
-    if not parent.is_dir():
-        raise UsageError(f"output {out}: folder {parent} does not exist")
-    target = out if out.is_dir() else parent
-    if not os.access(target, os.W_OK) or not os.access(parent, os.W_OK):
-        raise UsageError(f"output {out} is not writable")
-    if out.is_dir() and not force:
-        # The manifest first: it is what --force is about; then any file we would clobber.
-        for name in (MANIFEST, TRUTH, *files):
-            if (out / name).exists():
-                raise UsageError(f"output {out / name} exists; pass --force to overwrite it")
-
-
 # --------------------------------------------------------------------------- writing
 
 
@@ -192,19 +174,6 @@ def _equivalent_command(
     return shlex.join(args)
 
 
-def _move_in(tmp: Path, out: Path, files: list[str]) -> None:
-    """Move the finished files from ``tmp`` into ``out``; the manifest last, so it never names a missing CSV."""
-    if not out.exists():
-        try:
-            os.rename(tmp, out)  # one atomic step when the folder is new
-            return
-        except OSError:
-            pass  # created meanwhile: move file by file below
-    out.mkdir(exist_ok=True)
-    for name in [*files, TRUTH, MANIFEST]:
-        os.replace(tmp / name, out / name)
-
-
 def make_dataset(
     out: Path,
     experiments: list[Spec] | None = None,
@@ -248,7 +217,8 @@ def make_dataset(
     reels : bool
         Also write the reel angles A1, A2 from the model (noise-free).
     force : bool
-        Overwrite an existing data set in ``out``; without it, refuse.
+        Replace a set synth wrote earlier in ``out`` (its files only, unchanged since:
+        :func:`werofi_cg.outputs.claim`); without it, refuse. A measured set is never replaced.
     name : str or None
         The data set's name; default the folder's name.
     command : str or None
@@ -263,7 +233,8 @@ def make_dataset(
     Raises
     ------
     UsageError
-        Bad settings, or ``out`` not writable or already holding a set; nothing is written.
+        Bad settings, or ``out`` not writable or already holding a set (without ``force``,
+        or one synth did not write); nothing is written.
     SimulationError
         A run blew up (step too coarse); nothing is written.
     """
@@ -287,76 +258,68 @@ def make_dataset(
     model = compiled()
     p_shared = _check_params(model, params)
     files = [f"{s.name}.csv" for s in runs]
-    _check_out(out, files, force)
+    # The manifest first (it is what --force is about), then any file of the set; checked before any work.
+    with claim(out, "synth", force, expected=[MANIFEST, TRUTH, *files]) as claimed:
+        shared = model.as_dict(p_shared)
+        marker = (shared["marker_x"], shared["marker_y"])
+        cpg = {k: shared[k] for k in CPG_KEYS if k in params}
+        rng = np.random.default_rng(int(seed))
+        texts: dict[str, str] = {}
+        records = []
+        for s, file in zip(runs, files, strict=True):
+            try:
+                swim = simulate(
+                    frequency=s.f,
+                    amplitude=s.a,
+                    bias=s.b,
+                    duration=s.duration,
+                    rate=rate,
+                    step=step,
+                    heading0=s.heading,
+                    **params,
+                )
+            except SimulationError as exc:
+                raise SimulationError(f"experiment {s.name}: {exc}") from None
+            # Drawn even when noise is 0, so the noise of a run does not depend on the others' settings.
+            noise_xy = rng.normal(0.0, noise, size=(len(swim.t), 2))
+            reel = reel_angles(model, swim.states, swim.p) if reels else None
+            texts[file] = track_csv(swim, noise_xy, rate, speed=speed_column, reels=reel)
+            records.append({**asdict(s), "file": file, "samples": len(swim.t), "parameters": model.as_dict(swim.p)})
 
-    shared = model.as_dict(p_shared)
-    marker = (shared["marker_x"], shared["marker_y"])
-    cpg = {k: shared[k] for k in CPG_KEYS if k in params}
-    rng = np.random.default_rng(int(seed))
-    texts: dict[str, str] = {}
-    records = []
-    for s, file in zip(runs, files, strict=True):
-        try:
-            swim = simulate(
-                frequency=s.f,
-                amplitude=s.a,
-                bias=s.b,
-                duration=s.duration,
-                rate=rate,
-                step=step,
-                heading0=s.heading,
-                **params,
-            )
-        except SimulationError as exc:
-            raise SimulationError(f"experiment {s.name}: {exc}") from None
-        # Drawn even when noise is 0, so the noise of a run does not depend on the others' settings.
-        noise_xy = rng.normal(0.0, noise, size=(len(swim.t), 2))
-        reel = reel_angles(model, swim.states, swim.p) if reels else None
-        texts[file] = track_csv(swim, noise_xy, rate, speed=speed_column, reels=reel)
-        records.append({**asdict(s), "file": file, "samples": len(swim.t), "parameters": model.as_dict(swim.p)})
-
-    if command is None:
-        command = _equivalent_command(out, runs, params, noise, int(seed), rate, step, speed_column, reels, name)
-    truth = {
-        "generator": "werofi_cg.synth",
-        "command": command,
-        "model_c_sha256": model.manifest.get("c_sha256"),
-        "name": name,
-        "noise_m": noise,
-        "seed": int(seed),
-        "rate_hz": rate,
-        "step_s": step,
-        "duration_s": duration,
-        "speed_column": bool(speed_column),
-        "reels": bool(reels),
-        "noise_draw": "numpy.random.default_rng(seed).normal(0, noise_m, size=(samples, 2)) per experiment "
-        "in order; column 0 added to x, column 1 to y",
-        "marker": list(marker),
-        "set": {k: float(v) for k, v in params.items()},
-        "parameters": shared,
-        "parameters_note": "shared by all runs; nu1, nu2, gamma1, gamma2, b1, b2 come from each run's f, a, b: "
-        "experiments[i].parameters is the exact vector of run i",
-        "experiments": records,
-    }
-    texts[TRUTH] = json.dumps(truth, indent=2) + "\n"
-    texts[MANIFEST] = manifest_text(name, runs, rate, marker, cpg)
-
-    parent = out.parent if str(out.parent) else Path(".")
-    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.synth-"))
-    try:
+        if command is None:
+            command = _equivalent_command(out, runs, params, noise, int(seed), rate, step, speed_column, reels, name)
+        truth = {
+            "generator": "werofi_cg.synth",
+            "command": command,
+            "model_c_sha256": model.manifest.get("c_sha256"),
+            "name": name,
+            "noise_m": noise,
+            "seed": int(seed),
+            "rate_hz": rate,
+            "step_s": step,
+            "duration_s": duration,
+            "speed_column": bool(speed_column),
+            "reels": bool(reels),
+            "noise_draw": "numpy.random.default_rng(seed).normal(0, noise_m, size=(samples, 2)) per experiment "
+            "in order; column 0 added to x, column 1 to y",
+            "marker": list(marker),
+            "set": {k: float(v) for k, v in params.items()},
+            "parameters": shared,
+            "parameters_note": "shared by all runs; nu1, nu2, gamma1, gamma2, b1, b2 come from each run's f, a, b: "
+            "experiments[i].parameters is the exact vector of run i",
+            "experiments": records,
+        }
+        texts[TRUTH] = json.dumps(truth, indent=2) + "\n"
+        texts[MANIFEST] = manifest_text(name, runs, rate, marker, cpg)
         for file, text in texts.items():
-            (tmp / file).write_text(text, encoding="utf-8")
-            os.chmod(tmp / file, 0o644)
-        os.chmod(tmp, 0o755)  # mkdtemp makes it private; the data set is not
+            (claimed.staging / file).write_text(text, encoding="utf-8")
+            os.chmod(claimed.staging / file, 0o644)
         try:
             # The set must pass the reader it is made for; check before it becomes visible.
-            load_dataset(tmp, require_identify=False)
+            load_dataset(claimed.staging, require_identify=False)
         except DataError as exc:
             raise UsageError(
-                f"the generated set does not pass load_dataset: {str(exc).replace(str(tmp), str(out))}"
+                f"the generated set does not pass load_dataset: {str(exc).replace(str(claimed.staging), str(out))}"
             ) from None
-        _move_in(tmp, out, files)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+        claimed.publish()  # dataset.toml last, so it never names a missing CSV
     return out

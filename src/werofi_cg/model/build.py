@@ -24,9 +24,10 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from importlib import resources
 from pathlib import Path
+
+from werofi_cg.outputs import atomic_path
 
 ROOT = Path(__file__).resolve().parents[3]
 NAME = "werofi"
@@ -80,18 +81,12 @@ def build(generated: Path | None = None, force: bool = False, quiet: bool = Fals
     target.parent.mkdir(parents=True, exist_ok=True)
     if not quiet:
         sys.stderr.write(f"werofi_cg: compiling the model in {gen} (once; cached in {target.parent})\n")
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=".so")
-    os.close(fd)
-    cmd = [cc, *CFLAGS, f"-I{gen}", *(str(gen / name) for name in SOURCES), "-o", tmp, "-lm"]
-    try:
+    # Each builder compiles into its own temporary file, renamed onto target when gcc succeeded.
+    with atomic_path(target, mode=0o755) as tmp:
+        cmd = [cc, *CFLAGS, f"-I{gen}", *(str(gen / name) for name in SOURCES), "-o", str(tmp), "-lm"]
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             raise RuntimeError(f"compiling {gen} failed: {done.stderr.strip()[:500]}")
-        os.chmod(tmp, 0o755)
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return target
 
 

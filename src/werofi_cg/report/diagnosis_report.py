@@ -8,9 +8,6 @@ The analysis (diagnose/analysis.py), its sentences (report/sentences.py), its fi
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 from werofi_cg.diagnose.analysis import FailureAnalysis, analyse
 from werofi_cg.diagnose.record import Diagnosis
 from werofi_cg.diagnose.residuals import ExperimentResidual
-from werofi_cg.report.fit_report import check_out
+from werofi_cg.outputs import write_atomic
 from werofi_cg.report.jsonify import jsonify
 from werofi_cg.report.sentences import FailureSentences, diagnosis_sentences, failure_sentences, verdict
 
@@ -36,30 +33,19 @@ def document(record: Diagnosis, analysis: FailureAnalysis, said: FailureSentence
     return jsonify(record) | {"failure": failure}
 
 
-def write_outputs(
-    out: Path, record: Diagnosis, records: Sequence[ExperimentResidual], base: Identification, force: bool
-) -> None:
-    """Write diagnosis.json, diagnosis.html and the failure figures into ``out``, each moved into place."""
+def write_outputs(out: Path, record: Diagnosis, records: Sequence[ExperimentResidual], base: Identification) -> None:
+    """Write diagnosis.json, diagnosis.html and the failure figures into ``out`` (a claim's staging folder)."""
     from werofi_cg.report.figures import plots
     from werofi_cg.report.html import ranking_table, report_sections, report_tables, write_html
 
-    out = check_out(out, force, "diagnosis.json")
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out, prefix=".diagnose-"))
-    try:
-        analysis = analyse(records, record.at_bound, record.error_percent, record.noise_floor_percent)
-        said = failure_sentences(analysis)
-        figures = plots(analysis, records, tmp)
-        missing = "Which effect is missing"
-        sections = [*report_sections(analysis, figures, said), (missing, diagnosis_sentences(record), [])]
-        tables = report_tables(analysis) | {missing: ranking_table(record)}
-        write_html(tmp / "diagnosis.html", "werofi_cg diagnosis", sections, tables)
-        (tmp / "diagnosis.json").write_text(json.dumps(document(record, analysis, said), indent=1) + "\n")
-        names = [f.name for f in figures] + ["diagnosis.html", "diagnosis.json"]
-        for name in names:
-            os.replace(tmp / name, out / name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    analysis = analyse(records, record.at_bound, record.error_percent, record.noise_floor_percent)
+    said = failure_sentences(analysis)
+    figures = plots(analysis, records, out)
+    missing = "Which effect is missing"
+    sections = [*report_sections(analysis, figures, said), (missing, diagnosis_sentences(record), [])]
+    tables = report_tables(analysis) | {missing: ranking_table(record)}
+    write_html(out / "diagnosis.html", "werofi_cg diagnosis", sections, tables)
+    write_atomic(out / "diagnosis.json", json.dumps(document(record, analysis, said), indent=1) + "\n")
 
 
 __all__ = ["document", "sentences", "write_outputs"]

@@ -1,26 +1,6 @@
-"""Where the commands write: one atomic file writer and one claim on an output folder.
+"""The claim of an output folder by one run of a command: lock, staging folder, ownership, publish.
 
-Every command that writes a set of files into a folder (identify, diagnose, demo) does::
-
-    with claim(args.out, "identify", force=args.force, expected=["fit.json", ...]) as out:
-        ...                                  # the work; files go into out.staging
-        out.publish()                        # all of them into the folder, the index file last
-
-The rules, enforced here once instead of in each command:
-
-- A folder that holds a data set (a ``dataset.toml``) never receives outputs.
-- Each command owns its own files (``OWNED``), recorded after each run in a hidden
-  manifest ``.werofi-<command>.json`` with their SHA-256. Without ``force`` an earlier
-  output of the command is refused; with ``force`` the command replaces (and removes
-  stale ones of) exactly the files its manifest lists, unchanged since. A file it did not
-  write (a user's, another command's, or one edited since) is never replaced.
-- One run per command and folder at a time: ``fcntl.flock`` on ``.werofi-<command>.lock``,
-  held for the whole run. flock rather than an O_EXCL lock file because the kernel drops
-  it when the process dies, even by SIGKILL, so a crash never leaves the folder "in use".
-- Until ``publish()`` nothing is visible: the files are written into a private staging
-  folder inside the output folder (same file system, so each move is one rename). A run
-  that fails or is interrupted removes its staging folder, its lock file and the output
-  folder when it created it and it is still empty.
+See the package docstring (werofi_cg.outputs) for the rules.
 """
 
 from __future__ import annotations
@@ -35,13 +15,19 @@ import shutil
 import signal
 import tempfile
 import threading
-import tomllib
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from werofi_cg.errors import UsageError
+from werofi_cg.outputs.files import (
+    DATASET_MANIFEST,
+    OutputError,
+    as_path,
+    check_folder,
+    dataset_files,
+    note_published,
+    write_atomic,
+)
 
-DATASET_MANIFEST = "dataset.toml"
 # The files each command writes into its output folder (fnmatch patterns).
 OWNED: dict[str, tuple[str, ...]] = {
     "identify": ("fit.json", "correlation.csv", "errors.png", "experiment_*.png"),
@@ -54,152 +40,13 @@ INDEX: dict[str, str] = {"identify": "fit.json", "diagnose": "diagnosis.json", "
 # Temporary folders of versions before this module; removed under the command's lock.
 LEGACY_STAGING: dict[str, str] = {"identify": ".fit-*", "diagnose": ".diagnose-*"}
 FORMAT = 1
-
-_published: list[Path] = []  # what this process made visible, for the message of an interrupt
-
-
-class OutputError(UsageError):
-    """An output that must not be written (exit code 2); the message names the file or folder."""
+# A data set synth wrote before manifests existed is known by its truth file (measurements/formats.py's
+# TRUTH; outputs imports no other runtime module, so the names are repeated here).
+SYNTH_TRUTH, SYNTH_GENERATOR = "synth.json", "werofi_cg.synth"
 
 
 class FolderBusyError(OutputError):
     """Another run of the same command holds the folder."""
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike[str], mode: int = 0o644) -> Iterator[Path]:
-    """A temporary path beside ``path`` to write by any means; renamed onto ``path`` when the block ends.
-
-    For writers that want a file name, not data (``fig.savefig``, ``gcc -o``). The name
-    keeps ``path``'s suffix, so a format inferred from it is right. On any error, an
-    interrupt included, the temporary file is removed and ``path`` is left as it was.
-    The file gets ``mode``: mkstemp makes it private, outputs are meant to be read by others.
-    """
-    path = Path(path)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}")
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def write_atomic(path: str | os.PathLike[str], data: str | bytes, mode: int = 0o644) -> Path:
-    """Write ``data`` (str as UTF-8) to ``path`` through a temporary file and a rename: never a partial file."""
-    with atomic_path(path, mode) as tmp, open(tmp, "wb") as fh:
-        fh.write(data.encode("utf-8") if isinstance(data, str) else data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    return Path(path)
-
-
-def published() -> list[Path]:
-    """The folders and files this process has published so far (for an interrupt's message)."""
-    return list(_published)
-
-
-def note_published(path: Path) -> None:
-    """Record an output written without a claim (a single file), for :func:`published`."""
-    _published.append(Path(path))
-
-
-def _as_path(value: str | os.PathLike[str], option: str) -> Path:
-    # Path("") is "." : an empty option would silently mean the current folder.
-    if not str(value).strip():
-        raise OutputError(f"{option} '': empty path; name a folder or file")
-    return Path(value)
-
-
-def _probe(folder: Path) -> str | None:
-    """Why a file cannot be created in ``folder``, or None. os.access is no answer: it says yes
-    to root everywhere, and knows nothing of /proc, read-only mounts or full quotas."""
-    try:
-        fd, name = tempfile.mkstemp(dir=folder, prefix=".werofi-probe-")
-    except OSError as exc:
-        return exc.strerror or str(exc)
-    os.close(fd)
-    os.unlink(name)
-    return None
-
-
-def _dataset_in(folder: Path) -> Path | None:
-    manifest = folder / DATASET_MANIFEST
-    return manifest if manifest.exists() else None
-
-
-def check_folder(folder: str | os.PathLike[str], option: str = "--out", allow_dataset: bool = False) -> Path:
-    """Refuse, without touching anything, an output folder that can never be used.
-
-    Empty path, an existing non-folder, a missing parent, a data set folder, a folder
-    that cannot be written. Cheap: call it before any work, then :func:`claim` it.
-    """
-    out = _as_path(folder, option)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"{option} {out}: exists and is not a folder")
-    parent = out if out.is_dir() else (out.parent if str(out.parent) else Path("."))
-    if not parent.is_dir():
-        raise OutputError(f"{option} {out}: folder {parent} does not exist")
-    if out.is_dir() and not allow_dataset and (manifest := _dataset_in(out)):
-        raise OutputError(f"{option} {out}: holds a data set ({manifest}); write the outputs into another folder")
-    if why := _probe(parent):
-        raise OutputError(f"{option} {out}: folder {parent} is not writable ({why})")
-    return out
-
-
-def _dataset_files(folder: Path) -> tuple[Path, set[Path]] | None:
-    """The data set manifest of ``folder`` and the files it lists; None when there is none."""
-    manifest = _dataset_in(folder)
-    if manifest is None:
-        return None
-    try:
-        table = tomllib.loads(manifest.read_text(encoding="utf-8"))
-        rows = table.get("experiment", [])
-        files = {(folder / row["file"]).resolve() for row in rows if isinstance(row.get("file"), str)}
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, AttributeError, TypeError):
-        files = None  # unreadable: every file of the folder may belong to it
-    return manifest, files
-
-
-def check_file(path: str | os.PathLike[str], force: bool, option: str = "--out", header: str | None = None) -> Path:
-    """Refuse, before any work, a single output file that must not be (over)written.
-
-    Without ``force`` an existing file is refused. With it, a file that is part of a data
-    set (listed by the ``dataset.toml`` beside it) is still refused, and so is a file
-    whose first line is not ``header`` (when given): it was not written by this command.
-    """
-    path = _as_path(path, option)
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise OutputError(f"{option} {path} is a folder; expected a file name")
-    if not parent.is_dir():
-        raise OutputError(f"{option} {path}: folder {parent} does not exist")
-    if why := _probe(parent):
-        raise OutputError(f"{option} {path}: folder {parent} is not writable ({why})")
-    if not path.exists():
-        return path
-    if not force:
-        raise OutputError(f"{option} {path} exists; pass --force to overwrite it")
-    found = _dataset_files(parent)
-    if found is not None:
-        manifest, files = found
-        if files is None or path.resolve() in files:
-            raise OutputError(
-                f"{option} {path}: part of the data set {manifest}; a measurement is never overwritten, "
-                "not even with --force"
-            )
-    if header is not None:
-        with open(path, "rb") as fh:
-            first = fh.readline(len(header) + 2).rstrip(b"\r\n")
-        if first != header.encode():
-            raise OutputError(
-                f"{option} {path}: not written by this command (its first line is not {header!r}); "
-                "it is not replaced, not even with --force"
-            )
-    return path
 
 
 def _sha256(path: Path) -> str:
@@ -208,6 +55,39 @@ def _sha256(path: Path) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             digest.update(chunk)
     return digest.hexdigest()
+
+
+def _earlier_synth_set(folder: Path) -> dict[str, list[str]]:
+    """A data set synth wrote before manifests existed, as synth's own files; {} for any other folder.
+
+    Its synth.json says ``"generator": "werofi_cg.synth"`` and lists the CSVs under
+    ``experiments``: those, dataset.toml and synth.json are adopted as they are now (there
+    is no earlier hash that would tell an edit), so ``--force`` can regenerate the set. A
+    dataset.toml that lists other files than synth.json does (runs added by hand), or
+    that cannot be read, makes it a measured set: nothing is adopted, nothing replaced.
+    """
+    try:
+        truth = json.loads((folder / SYNTH_TRUTH).read_text(encoding="utf-8"))
+        if truth["generator"] != SYNTH_GENERATOR:
+            return {}
+        names = [row["file"] for row in truth["experiments"]]
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+        return {}
+    plain = all(
+        isinstance(n, str) and Path(n).name == n and "\0" not in n and not n.startswith(".") and n.endswith(".csv")
+        for n in names
+    )
+    if not names or not plain:
+        return {}
+    found = dataset_files(folder)
+    if found is not None and found[1] != {(folder / n).resolve() for n in names}:
+        return {}
+    own = {}
+    for name in [DATASET_MANIFEST, SYNTH_TRUTH, *names]:
+        path = folder / name
+        if path.is_file() and not path.is_symlink():
+            own[name] = [_sha256(path)]
+    return own
 
 
 @contextlib.contextmanager
@@ -247,6 +127,8 @@ class OutputClaim:
         try:
             self._acquire()
             self._own = self._read_manifest(self.manifest_path)
+            if self.command == "synth" and not self.manifest_path.exists():
+                self._own = _earlier_synth_set(self.folder)
             for name in self.expected:
                 self._check_replace(name)
             if not self.force:
@@ -391,7 +273,7 @@ class OutputClaim:
             self._write_manifest(new)
             self._own = new
             self.done = True
-            _published.append(self.folder)
+            note_published(self.folder)
         return [self.folder / n for n in names]
 
     def _write_manifest(self, files: dict[str, list[str]]) -> None:
@@ -433,8 +315,7 @@ def claim(
     OutputError (exit code 2) for a folder or an earlier output that must not be used,
     FolderBusyError when another run of ``command`` holds the folder.
     """
-    return OutputClaim(_as_path(folder, option), command, force, expected, option)
+    return OutputClaim(as_path(folder, option), command, force, expected, option)
 
 
-__all__ = ["FolderBusyError", "OutputClaim", "OutputError", "atomic_path", "check_file", "check_folder", "claim"]
-__all__ += ["note_published", "published", "write_atomic"]
+__all__ = ["FORMAT", "INDEX", "LEGACY_STAGING", "OWNED", "FolderBusyError", "OutputClaim", "claim"]
