@@ -49,6 +49,7 @@ from werofi_cg.identify import ipopt, trust_region
 from werofi_cg.identify.ipopt import IpoptSettings
 from werofi_cg.identify.options import HESSIANS, OBJECTIVES, SOLVERS, Hessian, Objective, Solver, check_choice
 from werofi_cg.identify.problem import SPEED_EPS, Problem, build_problem, simulated_all
+from werofi_cg.identify.profile import INTERVAL_MODES, IntervalMode
 from werofi_cg.identify.runs import Setup, setup
 from werofi_cg.measurements.dataset import Dataset
 from werofi_cg.model.compiled import CompiledModel, compiled
@@ -132,10 +133,16 @@ class Identification:
     objective : "l1" (Eq. 22), "lsq" (speed) or "lsq-position".
     step : RK4 step [s]. multistart : extra random starts (seeded).
     solver, hessian : "trust-region" or "ipopt"; Ipopt's Hessian (ipopt.py).
+    intervals : "linear" (uncertainty.gaussian_covariance), "auto" (the calibrated sandwich,
+        uncertainty.sandwich, and profile intervals, profile.py, for the parameters whose linear
+        interval fails its checks) or "profile" (profiles for all). Profiles cost constrained
+        refits, and neither passes the coverage study yet (bench/coverage.py), so "linear" stays the default.
 
     Fitted attributes: ``names_``, ``params_``, ``objective_value_``, ``problem_`` (the
     :class:`Problem`), ``jacobian_`` (d r / d lambda at the optimum), ``uncertainty_``,
-    ``experiments_``, ``error_percent_``, ``noise_floor_percent_``, ``setups_``.
+    ``experiments_``, ``error_percent_``, ``noise_floor_percent_``, ``setups_``,
+    ``profile_cost_`` (profile.ProfileCost, or None for linear intervals).
+    ``uncertainty_.kind[name]`` says which kind each interval is.
     """
 
     extra_free: list[str] = field(default_factory=list)
@@ -154,9 +161,11 @@ class Identification:
     verbose: bool = True
     ipopt_print: int = 0  # Ipopt's print level (5: its own iteration table)
     ipopt_options: dict[str, object] = field(default_factory=dict)  # raw Ipopt options by name
+    intervals: IntervalMode = "linear"  # "auto": profiles where linear ones fail; "profile": all
 
     def __post_init__(self) -> None:
         check_choice("--objective", self.objective, OBJECTIVES)
+        check_choice("--intervals", self.intervals, INTERVAL_MODES)
         check_choice("--solver", self.solver, SOLVERS)
         check_choice("--hessian", self.hessian, HESSIANS)
         if not (self.step > 0 and math.isfinite(self.step)):
@@ -294,16 +303,9 @@ class Identification:
         return self
 
     def _assess(self, info: dict[str, Bounds], last_jacobian: np.ndarray | None) -> None:
-        from werofi_cg.identify.uncertainty import assess, blocks, covariance, error_percent, noise_floor
+        from werofi_cg.identify.uncertainty import error_percent, noise_floor
 
-        prob = self.problem_
-        th = prob.theta(self.params_)
-        jac = last_jacobian if last_jacobian is not None else np.asarray(prob.speed_jacobian(th)[0])
-        self.jacobian_ = jac / prob.scale
-        res = self.residuals()
-        groups, rates = blocks(self.setups_)
-        cov = covariance(self.jacobian_, res, prob.weights, groups, rates, self.objective == "l1")
-        self.uncertainty_ = assess(self.names_, self.params_, info, cov)
+        self._intervals(info, last_jacobian)
         self.noise_floor_percent_, floors = noise_floor(self.setups_)
         _, val_floors = noise_floor(self.validate_setups_) if self.validate_setups_ else (None, [])
         self.experiments_ = []
@@ -324,6 +326,39 @@ class Identification:
         num = sum(np.sum(e["setup"].weights * np.abs(e["setup"].v_meas - e["v_sim"])) for e in ident)
         den = sum(np.sum(e["setup"].weights * e["setup"].v_meas) for e in ident)
         self.error_percent_ = float(100 * num / den)
+
+    def _intervals(self, info: dict[str, Bounds], last_jacobian: np.ndarray | None) -> None:
+        """Linear intervals; with ``intervals`` "auto" or "profile" the calibrated sandwich and profiles.
+
+        "linear" keeps the first covariance (uncertainty.gaussian_covariance): the calibrated
+        sandwich is narrower and, while the fitted estimate is biased (python -m bench.coverage), covers
+        less; it and the profiles are what "auto" and "profile" use.
+        """
+        from werofi_cg.identify.profile import Profiler, apply_profiles
+        from werofi_cg.identify.runs import speed_noise
+        from werofi_cg.identify.uncertainty import assess, blocks, gaussian_covariance, sandwich
+
+        prob = self.problem_
+        th = prob.theta(self.params_)
+        jac = last_jacobian if last_jacobian is not None else np.asarray(prob.speed_jacobian(th)[0])
+        self.jacobian_ = jac / prob.scale
+        res = self.residuals()
+        groups, rates = blocks(self.setups_)
+        self.profile_cost_ = None
+        if self.intervals == "linear" or self.objective == "lsq-position":
+            l1 = self.objective == "l1"
+            cov = gaussian_covariance(self.jacobian_, res, prob.weights, groups, rates, l1)
+            self.uncertainty_ = assess(self.names_, self.params_, info, cov)
+            return
+        noise = np.concatenate([speed_noise(s) for s in self.setups_])
+        c = prob.weights / prob.weights.sum()  # the speed residuals' c (prob.c is the objective's)
+        parts = sandwich(jac, res, c, groups, rates, self.objective == "l1", noise, self.setups_)
+        cov = parts.covariance * np.outer(prob.scale, prob.scale)
+        self.uncertainty_ = assess(self.names_, self.params_, info, cov)
+        at_bound = np.array([n in self.uncertainty_.at_bound for n in self.names_])
+        profiler = Profiler(prob, th, jac, parts.hessian, parts.score, parts.curvature, at_bound)
+        self.uncertainty_ = apply_profiles(self.uncertainty_, profiler, prob.scale, self.intervals)
+        self.profile_cost_ = profiler.cost
 
     # ------------------------------------------------------------------ results
     def full_params(self) -> dict[str, float]:

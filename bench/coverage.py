@@ -1,0 +1,178 @@
+"""Coverage study of the 95% intervals: ``python -m bench.coverage [--sets 200] [--workers 2]``.
+
+Why: an interval is only as good as the share of data sets whose truth it contains. Each
+set draws a new truth (log-uniform inside TRUTH_BOX, within the identification bounds)
+and new camera noise, is synthesized with ``make_dataset`` and fitted with
+``Identification(intervals=...)``. Per parameter the table gives the share of 95%
+intervals containing the truth and their mean width, for three intervals of the same
+fit: "legacy" (the default linear form, uncertainty.gaussian_covariance: r in the score, pi/2,
+Bartlett over 0.25 s), "linear" (the calibrated sandwich, uncertainty.sandwich) and the
+chosen intervals ("auto": profiles where the linear ones fail their checks). Markdown on
+stdout, everything in a JSON file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
+# Where truths are drawn (log-uniform): inside the bounds of MODEL.md Sec. 4, away from them.
+TRUTH_BOX = {
+    "c_m": (0.05, 1.0),
+    "c_f0": (0.03, 0.3),
+    "c_f12": (0.1, 0.8),
+    "c_f3": (0.1, 0.8),
+    "c_d0": (0.5, 5.0),
+    "c_d12": (1.0, 8.0),
+    "c_d3": (0.3, 3.0),
+    "K_s": (0.5, 3.0),
+}
+FREQUENCIES = (1.5, 2.5, 3.5)
+
+
+def draw_set(index: int, seed: int, free: tuple[str, ...]) -> tuple[dict[str, float], list[tuple], int]:
+    """Truth, runs (f, a, b, heading) and noise seed of set ``index``: reproducible from ``seed``."""
+    rng = np.random.default_rng([seed, index])
+    truth = {n: float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) for n, (lo, hi) in TRUTH_BOX.items()}
+    runs = [(f, float(rng.uniform(0.06, 0.09)), 0.0, float(rng.uniform(-math.pi, math.pi))) for f in FREQUENCIES]
+    runs.append((2.0, 0.085, float(rng.choice([-0.47, 0.47])), float(rng.uniform(-math.pi, math.pi))))
+    return truth, runs, int(rng.integers(2**31))
+
+
+def legacy_interval(fit, name: str) -> tuple[float, float]:
+    """The default linear interval (uncertainty.gaussian_covariance) of a fit made with other intervals."""
+    from werofi_cg.identify.fit import free_bounds
+    from werofi_cg.identify.uncertainty import assess, blocks, gaussian_covariance
+
+    groups, rates = blocks(fit.setups_)
+    cov = gaussian_covariance(fit.jacobian_, fit.residuals(), fit.problem_.weights, groups, rates, True)
+    info = free_bounds(fit.model_, fit.names_, fit.fix, fit.bounds, fit.start)
+    return assess(fit.names_, fit.params_, info, cov).ci95[name]
+
+
+def one_set(args: tuple) -> dict:
+    """Synthesize and fit one set; the three intervals of every free parameter."""
+    index, seed, free, duration, rate, step, intervals = args
+    from werofi_cg.identify.fit import Identification
+    from werofi_cg.measurements.dataset import load_dataset
+    from werofi_cg.measurements.synth import Spec, make_dataset
+
+    truth, runs, noise_seed = draw_set(index, seed, free)
+    specs = [Spec(f"r{k}", f, a=a, b=b, heading=h) for k, (f, a, b, h) in enumerate(runs)]
+    tmp = Path(tempfile.mkdtemp(prefix="coverage-"))
+    try:
+        make_dataset(tmp / "set", specs, truth, noise=0.001, seed=noise_seed, duration=duration, rate=rate, step=step)
+        ds = load_dataset(tmp / "set")
+        t0 = time.perf_counter()
+        fix = {n: v for n, v in truth.items() if n not in free}
+        fit = Identification(fix=fix, step=step, intervals=intervals, verbose=False).fit(ds)
+        seconds = time.perf_counter() - t0
+    except Exception as exc:  # a failed fit is reported, never silently dropped
+        return {"index": index, "error": f"{type(exc).__name__}: {exc}"}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    unc = fit.uncertainty_
+    cost = fit.profile_cost_
+    return {
+        "index": index,
+        "truth": truth,
+        "estimate": dict(fit.params_),
+        "seconds": seconds,
+        "fit_seconds": fit.solve_seconds_,
+        "profile_seconds": cost.seconds if cost else 0.0,
+        "profile_refits": cost.refits if cost else 0,
+        "error_percent": fit.error_percent_,
+        "noise_floor_percent": fit.noise_floor_percent_,
+        "intervals": {
+            n: {
+                "legacy": list(legacy_interval(fit, n)),
+                "linear": list(unc.linear_ci95[n]),
+                "chosen": list(unc.ci95[n]),
+                "kind": unc.kind[n],
+            }
+            for n in fit.names_
+        },
+    }
+
+
+def summarise(results: list[dict], free: tuple[str, ...]) -> dict:
+    """Coverage and mean width per parameter and interval."""
+    ok = [r for r in results if "error" not in r]
+    table = {}
+    for n in free:
+        row = {}
+        for which in ("legacy", "linear", "chosen"):
+            inside = [r["intervals"][n][which][0] <= r["truth"][n] <= r["intervals"][n][which][1] for r in ok]
+            widths = [r["intervals"][n][which][1] - r["intervals"][n][which][0] for r in ok]
+            row[which] = {"coverage": float(np.mean(inside)), "mean_width": float(np.mean(widths))}
+        row["profiled_share"] = float(np.mean([r["intervals"][n]["kind"] == "profile" for r in ok]))
+        table[n] = row
+    return {"sets": len(ok), "failed": len(results) - len(ok), "table": table}
+
+
+def markdown(summary: dict, settings: dict) -> str:
+    lines = [
+        f"{summary['sets']} sets ({summary['failed']} failed fits), {settings['describe']}",
+        "",
+        "| parameter | legacy linear: coverage | width | linear (sandwich): coverage | width "
+        "| chosen: coverage | width | profiled |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for n, row in summary["table"].items():
+        cells = [f"{row[w]['coverage']:.3f} | {row[w]['mean_width']:.4g}" for w in ("legacy", "linear", "chosen")]
+        lines.append(f"| {n} | " + " | ".join(cells) + f" | {row['profiled_share']:.0%} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.coverage", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sets", type=int, default=200)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--free", default=",".join(BASELINE), help="parameters identified; the rest fixed at the truth")
+    ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--rate", type=float, default=50.0)
+    ap.add_argument("--step", type=float, default=1 / 300)
+    ap.add_argument("--intervals", default="auto", choices=("linear", "auto", "profile"))
+    ap.add_argument("--json", default="out/coverage.json")
+    a = ap.parse_args(argv)
+    free = tuple(n.strip() for n in a.free.split(",") if n.strip())
+    jobs = [(i, a.seed, free, a.duration, a.rate, a.step, a.intervals) for i in range(a.sets)]
+    t0 = time.perf_counter()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    with ProcessPoolExecutor(max_workers=a.workers) as pool:
+        results = []
+        for r in pool.map(one_set, jobs):
+            results.append(r)
+            sys.stderr.write(f"\r  {len(results)}/{a.sets} sets ({time.perf_counter() - t0:.0f} s)")
+    sys.stderr.write("\n")
+    wall = time.perf_counter() - t0
+    settings = {
+        "describe": f"{len(FREQUENCIES) + 1} runs of {a.duration:g} s at {a.rate:g} Hz (f = "
+        f"{', '.join(f'{f:g}' for f in FREQUENCIES)} Hz and a 2 Hz turn), 1 mm noise, free: {', '.join(free)}; "
+        f"intervals={a.intervals}; {wall:.0f} s on {a.workers} workers",
+        **vars(a),
+        "truth_box": TRUTH_BOX,
+        "wall_seconds": wall,
+    }
+    summary = summarise(results, free)
+    text = markdown(summary, settings)
+    sys.stdout.write(text)
+    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.json).write_text(json.dumps({"settings": settings, "summary": summary, "sets": results}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
