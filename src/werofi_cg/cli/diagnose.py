@@ -63,10 +63,10 @@ def main(argv: list[str] | None = None) -> int:
 
     select_model(args.effects, quiet=args.quiet)  # the library's effects, then those of --effects DIR
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
-    for warning in dataset.warnings:
-        print(f"diagnose: warning: {warning}", file=sys.stderr)
     params = load_fit(args.fit) if args.fit else None
     with claim(out, "diagnose", args.force, DIAGNOSIS_FILES) as claimed:
+        for warning in dataset.warnings:  # once every check has passed: a refusal stays one line
+            print(f"diagnose: warning: {warning}", file=sys.stderr)
         try:
             record, base, records = diagnose(dataset, params, top=args.top, verbose=not args.quiet, step=args.step)
         except FitError as exc:

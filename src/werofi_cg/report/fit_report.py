@@ -14,7 +14,7 @@ from typing import Any
 
 from werofi_cg.diagnose.floor import above_floor
 from werofi_cg.errors import UsageError
-from werofi_cg.outputs import check_folder, claim
+from werofi_cg.outputs import claim
 
 FIT_FILES = ("fit.json", "correlation.csv", "errors.png")
 
@@ -30,17 +30,6 @@ def plot_name(experiment: str) -> str:
 def fit_files(experiments: list[str]) -> list[str]:
     """Every file a fit of these experiments writes (for werofi_cg.outputs.claim's ``expected``)."""
     return [*FIT_FILES, *(plot_name(e) for e in experiments)]
-
-
-def check_out(out: Path, force: bool, name: str = "fit.json") -> Path:
-    """Refuse early an output folder that can never be used, or an existing DIR/name without --force.
-
-    Kept for callers that do not claim their folder yet; werofi_cg.outputs.claim checks more.
-    """
-    out = check_folder(out)
-    if (out / name).exists() and not force:
-        raise UsageError(f"--out {out}: {out / name} exists; pass --force to overwrite it")
-    return out
 
 
 def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple[str, ...] = ()) -> dict:
@@ -279,7 +268,6 @@ def load_fit(path: Path, model: Any = None) -> dict[str, float]:
 
 
 __all__ = [
-    "check_out",
     "fit_files",
     "fit_record",
     "load_fit",
