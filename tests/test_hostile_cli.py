@@ -143,7 +143,12 @@ CASES = [
     case(DG, ["--fit", "{w}/broken.json"], "broken.json line 2: not valid JSON", _fits),
     case(DG, ["--fit", "{w}/noparams.json"], "noparams.json: key 'parameters' missing", _fits),
     case(DG, ["--fit", "{w}/bounds.json"], "bounds.json: parameters.c_d0 = 50 is outside its bounds", _fits),
-    case(DG, ["--fit", "{w}/unknown.json"], "unknown.json: fixed.nope: the model has no such parameter", _fits),
+    case(
+        DG,
+        ["--fit", "{w}/unknown.json"],
+        "unknown.json: fixed.nope: the model in use has no such parameter; if an effect of yours defines it",
+        _fits,
+    ),
     case(DG, ["--fit", "{w}/ignored.json"], "ignored.json: parameters.u_cx = 0.02: diagnose evaluates", _fits),
     case(DG, ["--fit", "{w}/fixedtable.json"], "fixedtable.json: key 'fixed' must be an object", _fits),
     case(DG, ["--fit", "{w}/binary.json"], "binary.json: not a text file", _fits),
