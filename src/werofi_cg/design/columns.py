@@ -1,0 +1,51 @@
+"""The linear view of runs at the fit: baseline Jacobian columns and each candidate's signature.
+
+J0 is the speed residual's Jacobian with respect to the baseline parameters at the fit (as
+ranking.linearize takes it). A candidate's columns are not its derivative at 0 but the secant
+to its typical value, J_E[:, j] = (r(phi_j = typical_j) - r(phi = 0)) / typical_j, each by one
+more simulation: the signature at the typical value is what the criterion is about, and the
+derivative at 0 can overstate it many times (the fin spring's damping near the fin's resonance:
+measured on three straight runs plus three at 5 Hz, 1176 from the derivative against a refit's
+35). The evaluation goes through the identification's own Problem (compiled sensitivities,
+or CasADi's where a user effect has none), so measured and planned runs are seen alike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from werofi_cg.design.criterion import Candidate
+from werofi_cg.identify.fit import Identification
+from werofi_cg.identify.runs import Setup
+
+
+def columns(
+    base: Identification, setups: list[Setup], c: Candidate, at: dict[str, float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Over ``setups``, at baseline values ``at``: J0 (n, len(base.names_)) with the candidate off, the
+    candidate's secant columns (n, k) and the residual with the candidate at its typical value."""
+    probe = Identification(
+        extra_free=list(base.extra_free) + [p for p in c.parameters if p not in base.names_],
+        fix=base.fix,
+        base=base.base,
+        step=base.step,
+        bounds=base.bounds,
+        verbose=False,
+    )
+    prob = probe.build(base.model_, setups)
+    names = list(prob.names)
+    jac, r0 = prob.speed_jacobian(prob.theta(at))
+    j0 = (np.asarray(jac) / prob.scale)[:, [names.index(n) for n in base.names_]]
+    r0 = np.asarray(r0).ravel()
+    cols = []
+    for p, typical in zip(c.parameters, c.typical):
+        if typical == 0.0:
+            cols.append(np.zeros_like(r0))
+            continue
+        r_on = np.asarray(prob.residuals(prob.theta(at | {p: typical}))).ravel()
+        cols.append((r_on - r0) / typical)
+    if len(c.parameters) == 1:
+        r_alt = r0 + cols[0] * c.typical[0]
+    else:
+        r_alt = np.asarray(prob.residuals(prob.theta(at | dict(zip(c.parameters, c.typical))))).ravel()
+    return j0, np.column_stack(cols), r_alt

@@ -1,0 +1,170 @@
+"""The design criterion: how well a set of runs would tell a candidate effect from a re-tuning.
+
+A T-optimal criterion (Atkinson and Fedorov): the alternative, the baseline with the candidate
+at its typical value phi_t, is fitted to the measured runs (its baseline lambda_1, plan.py);
+the data it predicts are then compared with the best the baseline alone can do on all runs,
+measured and planned, since the baseline is re-tuned on all of them. Linearised at lambda_1,
+with J0 the residual's Jacobian for the baseline parameters, J_E phi_t the candidate's
+signature at its typical value (a secant, columns.py) and W the time weights, stacked over
+every run:
+
+    s = J_E phi_t - J0 delta*,  delta* = argmin sum w (J_E phi_t - J0 delta)^2, lower <= lambda_1 + delta <= upper,
+
+the part of the signature that no re-tuning can mimic. Unlike ranking.py every baseline
+parameter is re-tuned, those on a bound only away from it: on the enlarged set they may leave
+the bound, and leaving them out overstates what new runs show.
+
+Its detection is the refit's own test (as ranking._detection): the Laplace likelihood ratio
+LR = 2 n_eff ln(S_with / S_noise), S = sum w |e|, is the noncentrality of chi2(k, LR), and the
+refit confirms the effect (Delta AIC < -10) with probability P(chi2(k, LR) > 10 + 2k). On a
+measured run the noise is the alternative's residual r_1 there (S_with has r_1 - s); on a
+planned run it is Gaussian speed noise of std sigma_i = kappa sigma_pos |D_i| (the data set's
+position noise through the speed estimator's row D_i, kappa >= 1 the measured error over the
+noise floor), and E|eps - s| = sigma sqrt(2/pi) exp(-s^2 / 2 sigma^2) + s erf(s / sqrt(2) sigma)
+stands for |e - s|. n_eff grows by the measured runs' ratio n_eff / n per planned sample.
+
+The interval half-width is the D_s part: the candidate's block of the least-absolute-deviation
+sandwich A^-1 B A^-1 over [J0, J_E], A = sum w 2 f(0) J J^T with f(0) = 1 / (sqrt(2 pi) sigma),
+B = (n / n_eff) sum w^2 J J^T, times 1.96.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, lsq_linear
+from scipy.special import erf
+from scipy.stats import ncx2
+
+from werofi_cg.diagnose.ranking import DETECT, SIGNIFICANT_DAIC
+
+Z95 = 1.959963984540054
+__all__ = ["DETECT", "Block", "Box", "Candidate", "Prediction", "detection", "predict", "score", "target_noncentrality"]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A candidate effect: its parameters and their typical ("on") values."""
+
+    effect: str
+    parameters: tuple[str, ...]
+    typical: tuple[float, ...]
+
+    @property
+    def k(self) -> int:
+        return len(self.parameters)
+
+
+@dataclass(frozen=True, eq=False)
+class Block:
+    """The linear view of some runs at the fit: baseline and candidate columns, weights, noise."""
+
+    j0: np.ndarray  # (n, p0) d r / d lambda, baseline parameters the fit can move
+    je: dict[str, np.ndarray]  # effect -> (n, k) d r / d phi at phi = 0
+    w: np.ndarray  # (n,) trapezoid weights [s]
+    sigma: np.ndarray  # (n,) Gaussian-equivalent speed noise std [m/s]
+    r: np.ndarray | None = None  # measured residual at the fit; None for a planned run
+
+
+@dataclass(frozen=True, eq=False)
+class Box:
+    """How far the re-tuning may move each baseline parameter: its bounds less its fitted value."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """What the refit of one candidate would show on a set of runs."""
+
+    noncentrality: float  # LR of the refit's test at the typical value
+    detection_probability: float
+    half_width: dict[str, float]  # 95% interval half-width per parameter
+
+
+def threshold(k: int) -> float:
+    """The refit's LR threshold: Delta AIC = 2k - LR < SIGNIFICANT_DAIC."""
+    return -SIGNIFICANT_DAIC + 2 * k
+
+
+def detection(lr: float, k: int) -> float:
+    """P(chi2(k, lr) > threshold): the chance that the refit confirms the effect."""
+    return float(ncx2.sf(threshold(k), k, lr)) if lr > 0 else 0.0
+
+
+def target_noncentrality(k: int, probability: float = 0.9) -> float:
+    """The noncentrality at which the refit confirms the effect with ``probability``."""
+    return float(brentq(lambda lam: detection(lam, k) - probability, 1e-6, 1e4))
+
+
+def expected_abs(s: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """E|eps - s| for eps ~ N(0, sigma^2)."""
+    sigma = np.maximum(sigma, 1e-300)
+    return sigma * math.sqrt(2 / math.pi) * np.exp(-(s**2) / (2 * sigma**2)) + s * erf(s / (math.sqrt(2) * sigma))
+
+
+def retune(gram: np.ndarray, rhs: np.ndarray, box: Box | None) -> np.ndarray:
+    """The re-tuning delta minimising ||W^1/2 (J_E phi_t - J0 delta)||^2 given J0^T W J0 and J0^T W J_E phi_t,
+    inside ``box`` (the bounds less the fitted values; None: unbounded)."""
+    if box is None:
+        return np.linalg.pinv(gram) @ rhs
+    d = np.sqrt(np.maximum(np.diag(gram), 1e-300))  # columns to unit scale, then a Cholesky factor
+    g = gram / np.outer(d, d) + 1e-12 * np.eye(len(d))
+    chol = np.linalg.cholesky(g).T  # g = chol^T chol
+    target = np.linalg.solve(chol.T, rhs / d)
+    res = lsq_linear(chol, target, bounds=(box.lower * d, box.upper * d), method="bvls")
+    return res.x / d
+
+
+def _signatures(blocks: list[Block], c: Candidate, box: Box | None) -> list[np.ndarray]:
+    """P J_E phi_t on every block, the (bounded) re-tuning over all of them (module docstring)."""
+    t = np.asarray(c.typical)
+    a0 = sum(b.j0.T @ (b.w[:, None] * b.j0) for b in blocks)
+    rhs = sum(b.j0.T @ (b.w * (b.je[c.effect] @ t)) for b in blocks)
+    beta = retune(a0, rhs, box)
+    return [b.je[c.effect] @ t - b.j0 @ beta for b in blocks]
+
+
+def noncentrality(blocks: list[Block], c: Candidate, n_eff: float, box: Box | None = None) -> float:
+    """The refit's likelihood ratio on ``blocks`` with the effect at its typical value."""
+    sigs = _signatures(blocks, c, box)
+    s_noise = s_with = 0.0
+    for b, s in zip(blocks, sigs):
+        if b.r is not None:
+            s_noise += float(np.sum(b.w * np.abs(b.r)))
+            s_with += float(np.sum(b.w * np.abs(b.r - s)))
+        else:
+            s_noise += float(np.sum(b.w * b.sigma)) * math.sqrt(2 / math.pi)
+            s_with += float(np.sum(b.w * expected_abs(s, b.sigma)))
+    return max(2 * n_eff * math.log(max(s_with, 1e-300) / max(s_noise, 1e-300)), 0.0)
+
+
+def half_widths(blocks: list[Block], c: Candidate, inflation: float) -> dict[str, float]:
+    """95% half-widths of the candidate's parameters from the LAD sandwich (module docstring)."""
+    p0 = blocks[0].j0.shape[1]
+    a = b_mat = 0.0
+    for b in blocks:
+        jj = np.hstack([b.j0, b.je[c.effect]])
+        f0 = 1 / (math.sqrt(2 * math.pi) * np.maximum(b.sigma, 1e-300))
+        a = a + jj.T @ ((b.w * 2 * f0)[:, None] * jj)
+        b_mat = b_mat + jj.T @ ((b.w**2)[:, None] * jj)
+    a_inv = np.linalg.pinv(a)
+    cov = inflation * a_inv @ b_mat @ a_inv
+    sd = np.sqrt(np.maximum(np.diag(cov)[p0:], 0.0))
+    return {n: float(Z95 * v) for n, v in zip(c.parameters, sd)}
+
+
+def predict(blocks: list[Block], c: Candidate, n_eff: float, n_samples: int, box: Box | None = None) -> Prediction:
+    """Noncentrality, detection probability and half-widths of candidate ``c`` on ``blocks``."""
+    lr = noncentrality(blocks, c, n_eff, box)
+    return Prediction(lr, detection(lr, c.k), half_widths(blocks, c, n_samples / max(n_eff, 1.0)))
+
+
+def score(predictions: list[Prediction], targets: list[float]) -> tuple[float, float]:
+    """What the greedy selection maximises: the noncentralities capped at their 90% target, summed;
+    then (ties) the uncapped ratios summed."""
+    ratios = [p.noncentrality / t for p, t in zip(predictions, targets)]
+    return sum(min(r, 1.0) for r in ratios), sum(ratios)

@@ -1,0 +1,260 @@
+"""The next experiments: a greedy T-optimal design over the gaits the fish can swim.
+
+``design`` fits (or evaluates) the baseline, scores the library's effects at the fit
+(diagnose/ranking.py), probes every gait of the grid (gaits.py) and then adds runs one at a
+time: each time the gait that most raises the candidates' noncentralities at their typical
+values, capped at the value where the refit would confirm them with probability 0.9
+(criterion.py), with the baseline re-tuned on the measured and the chosen runs together.
+Nothing here writes files (record.py turns a Design into design.json).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from werofi_cg.design.columns import columns
+from werofi_cg.design.criterion import Block, Box, Candidate, Prediction, predict, score, target_noncentrality
+from werofi_cg.design.gaits import (
+    HEADINGS,
+    Gait,
+    Probe,
+    ServoLimits,
+    grid,
+    position_noise_of,
+    probe,
+    row_norm,
+    spread_heading,
+)
+from werofi_cg.diagnose.ranking import ScoreTest, effective_samples, linearize, score_tests
+from werofi_cg.errors import UsageError
+from werofi_cg.identify.fit import FitError, Identification
+from werofi_cg.identify.runs import speed_noise
+from werofi_cg.identify.uncertainty import blocks
+from werofi_cg.measurements.dataset import Dataset
+from werofi_cg.model.compiled import CompiledModel
+
+CURRENT = "water_current"  # the one library effect that makes the heading matter
+
+
+@dataclass(frozen=True)
+class Suggestion:
+    """One suggested run and what the candidates would reach once it (and those before it) is added."""
+
+    gait: Gait
+    duration_s: float
+    peak_torque_nm: float
+    peak_power_w: float
+    predictions: dict[str, Prediction]
+
+
+@dataclass(frozen=True)
+class Design:
+    """The suggested runs in order, and the predictions on the data as it is."""
+
+    candidates: list[Candidate]
+    now: dict[str, Prediction]  # on the measured runs alone
+    diagnosis_detection: dict[str, float]  # ranking's detection_probability, for comparison
+    runs: list[Suggestion]
+    gaits_probed: int
+    gaits_refused: int  # beyond the servo limits
+    limits: ServoLimits
+    noise: dict[str, float]  # position noise, kappa, rate
+    baseline: dict[str, float]
+    alternatives: dict[str, dict[str, float]]  # per candidate: the baseline fitted with it at its typical value
+    warnings: list[str] = field(default_factory=list)
+
+
+def resolve_candidates(model: CompiledModel, names: list[str] | None, tests: list[ScoreTest]) -> list[Candidate]:
+    """Effects by effect or parameter name; default those this data cannot tell from a re-tuning."""
+    by_param = {p: e for e, ps in model.effects.items() for p in ps}
+    if names is None:
+        chosen = [t.effect for t in tests if not t.distinguishable] or [t.effect for t in tests]
+    else:
+        chosen = []
+        for n in names:
+            effect = n if n in model.effects else by_param.get(n)
+            if effect is None:
+                known = ", ".join(sorted(model.effects) + sorted(by_param))
+                raise UsageError(f"--candidates {n}: no effect has that name or parameter; known: {known}")
+            if effect not in chosen:
+                chosen.append(effect)
+    out = []
+    for e in chosen:
+        params = tuple(model.effects[e])
+        typical = tuple(float(model.param_info[p].typical or 0.0) for p in params)
+        if not any(typical):
+            raise UsageError(f"--candidates {e}: the effect has no typical value to design for")
+        out.append(Candidate(e, params, typical))
+    return out
+
+
+def _rate_and_marker(dataset: Dataset) -> tuple[float, tuple[float, float]]:
+    runs = dataset.identify
+    rate = float(np.median([1.0 / np.median(np.diff(e.t)) for e in runs]))
+    return rate, tuple(float(v) for v in runs[0].marker)  # type: ignore[return-value]
+
+
+def alternative(dataset: Dataset, base: Identification, c: Candidate) -> tuple[dict[str, float], str | None]:
+    """The baseline fitted with the candidate held at its typical value: where the criterion is linearised.
+
+    Returns its baseline values, or the baseline fit's and a warning when that fit fails.
+    """
+    alt = Identification(
+        extra_free=list(base.extra_free),
+        fix=dict(base.fix) | dict(zip(c.parameters, c.typical)),
+        base=base.base,
+        step=base.step,
+        bounds=base.bounds,
+        start=dict(base.params_),
+        verbose=False,
+    )
+    try:
+        alt.fit(dataset, base.model_)
+    except FitError as exc:
+        return dict(
+            base.params_
+        ), f"{c.effect}: the fit with it at its typical value failed ({exc}); linearised at the baseline"
+    return dict(alt.params_), None
+
+
+def _measured_block(base: Identification, c: Candidate, at: dict[str, float], kappa: float) -> tuple[Block, float]:
+    """The measured runs' block under the alternative, and n_eff of its residual."""
+    j0, je, r = columns(base, base.setups_, c, at)
+    sigma = kappa * np.concatenate([speed_noise(s) for s in base.setups_])
+    groups, rates = blocks(base.setups_)
+    w = np.concatenate([s.weights for s in base.setups_])
+    return Block(j0, {c.effect: je}, w, sigma, r), effective_samples(r, groups, rates)
+
+
+def _planned_blocks(
+    base: Identification, ok: list[Probe], c: Candidate, at: dict[str, float], sigma_pos: float
+) -> list[Block]:
+    """One block per feasible gait; a planned run has no residual, its noise is sigma_pos |D_i|."""
+    setups = [p.setup for p in ok]
+    j0, je, _ = columns(base, setups, c, at)
+    out, start = [], 0
+    for s in setups:
+        part = slice(start, start + s.v_meas.size)
+        start = part.stop
+        out.append(Block(j0[part], {c.effect: je[part]}, s.weights, sigma_pos * row_norm(s)))
+    return out
+
+
+def _kappa(base: Identification) -> float:
+    """Measured error over the noise floor, at least 1: the residual is noise and what the model misses."""
+    return max(base.error_percent_ / max(base.noise_floor_percent_, 1e-12), 1.0)
+
+
+def _baseline(dataset: Dataset, fit_params: dict[str, float] | None, verbose: bool, step: float) -> Identification:
+    base = Identification(verbose=verbose, step=step)
+    return base.fit(dataset) if fit_params is None else base.evaluate(dataset, fit_params)
+
+
+def _box(base: Identification, at: dict[str, float]) -> Box:
+    """The re-tuning's room: each baseline parameter's fit bounds less its value ``at``."""
+    info = base.check(base.model_)
+    lo = np.array([info[n].lower - at[n] for n in base.names_])
+    hi = np.array([info[n].upper - at[n] for n in base.names_])
+    return Box(np.minimum(lo, 0.0), np.maximum(hi, 0.0))
+
+
+@dataclass(frozen=True, eq=False)
+class _View:
+    """One candidate's linear view: measured block, a block per feasible gait, n_eff, the box."""
+
+    candidate: Candidate
+    measured: Block
+    planned: list[Block]
+    n_eff: float
+    box: Box
+
+    def predict(self, chosen: list[int], extra: int | None = None) -> Prediction:
+        picks = chosen + ([extra] if extra is not None else [])
+        blocks = [self.measured] + [self.planned[k] for k in picks]
+        n0 = self.measured.w.size
+        n_new = sum(b.w.size for b in blocks[1:])
+        rho = self.n_eff / n0
+        return predict(blocks, self.candidate, self.n_eff + rho * n_new, n0 + n_new, self.box)
+
+
+def _greedy(views: list[_View], n_gaits: int, budget: int) -> list[tuple[int, dict[str, Prediction]]]:
+    """Add ``budget`` runs one at a time, each the gait with the best capped T-criterion."""
+    targets = [target_noncentrality(v.candidate.k) for v in views]
+    chosen: list[int] = []
+    out = []
+    for _ in range(budget):
+        best, best_key, best_pred = -1, None, {}
+        for g in range(n_gaits):
+            preds = {v.candidate.effect: v.predict(chosen, g) for v in views}
+            key = score(list(preds.values()), targets)
+            if best_key is None or key > best_key:
+                best, best_key, best_pred = g, key, preds
+        chosen.append(best)
+        out.append((best, best_pred))
+    return out
+
+
+def design(
+    dataset: Dataset,
+    fit_params: dict[str, float] | None = None,
+    candidates: list[str] | None = None,
+    budget: int = 3,
+    duration: float = 30.0,
+    limits: ServoLimits | None = None,
+    gaits: list[Gait] | None = None,
+    step: float = 1 / 300,
+    verbose: bool = False,
+) -> Design:
+    """Suggest ``budget`` runs of ``duration`` s that best separate each candidate from a re-tuning."""
+    limits = limits or ServoLimits()
+    base = _baseline(dataset, fit_params, verbose, step)
+    model = base.model_
+    tests = score_tests(base, linearize(base))
+    cands = resolve_candidates(model, candidates, tests)
+    kappa = _kappa(base)
+    params = base.full_params()
+    current = model.effects.get(CURRENT, ())
+    heading_matters = any(c.effect == CURRENT for c in cands) or any(params.get(p, 0.0) for p in current)
+    if gaits is None:
+        gaits = grid(headings=HEADINGS if heading_matters else (0.0,))
+    rate, marker = _rate_and_marker(dataset)
+    if verbose:
+        sys.stderr.write(f"design: probing {len(gaits)} gaits of {duration:g} s at {rate:g} Hz\n")
+    probes = probe(model, gaits, params, duration, rate, marker, limits, step)
+    ok = [p for p in probes if p.feasible and p.setup is not None]
+    if not ok:
+        raise UsageError("design: no gait of the grid is within the servo limits; raise --max-torque or --max-power")
+    sigma_pos = kappa * position_noise_of(base.setups_)
+    views, warnings, alts = [], [], {}
+    for c in cands:
+        at, warning = alternative(dataset, base, c)
+        warnings += [warning] if warning else []
+        alts[c.effect] = at
+        measured, n_eff = _measured_block(base, c, at, kappa)
+        views.append(_View(c, measured, _planned_blocks(base, ok, c, at, sigma_pos), n_eff, _box(base, at)))
+    now = {v.candidate.effect: v.predict([]) for v in views}
+    picked = [(ok[g], preds) for g, preds in _greedy(views, len(ok), budget)]
+    taken = [float(e.heading0_rad) for e in dataset.identify]
+    runs = []
+    for p, preds in picked:
+        g = p.gait
+        if not heading_matters:
+            g = Gait(g.frequency_hz, g.amplitude_m, g.bias_rad, spread_heading(taken))
+        taken.append(g.heading0_rad)
+        runs.append(Suggestion(g, duration, p.peak_torque_nm, p.peak_power_w, preds))
+    return Design(
+        candidates=cands,
+        now=now,
+        diagnosis_detection={t.effect: t.detection_probability for t in tests},
+        runs=runs,
+        gaits_probed=len(probes),
+        gaits_refused=sum(not p.feasible for p in probes),
+        limits=limits,
+        noise={"position_noise_m": sigma_pos / kappa, "kappa": kappa, "rate_hz": rate},
+        baseline=dict(base.params_),
+        alternatives=alts,
+        warnings=warnings,
+    )
