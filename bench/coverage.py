@@ -56,14 +56,16 @@ def legacy_interval(fit, name: str) -> tuple[float, float]:
     from werofi_cg.identify.uncertainty import assess, blocks, gaussian_covariance
 
     groups, rates = blocks(fit.setups_)
-    cov = gaussian_covariance(fit.jacobian_, fit.residuals(), fit.problem_.weights, groups, rates, True)
+    l1 = fit.objective == "l1"
+    cov = gaussian_covariance(fit.jacobian_, fit.residuals(), fit.problem_.weights, groups, rates, l1)
     info = free_bounds(fit.model_, fit.names_, fit.fix, fit.bounds, fit.start)
     return assess(fit.names_, fit.params_, info, cov).ci95[name]
 
 
 def one_set(args: tuple) -> dict:
     """Synthesize and fit one set; the three intervals of every free parameter."""
-    index, seed, free, duration, rate, step, intervals = args
+    index, seed, free, duration, rate, step, intervals, *rest = args
+    objective = rest[0] if rest else "l1"
     from werofi_cg.identify.fit import Identification
     from werofi_cg.measurements.dataset import load_dataset
     from werofi_cg.measurements.synth import Spec, make_dataset
@@ -76,7 +78,7 @@ def one_set(args: tuple) -> dict:
         ds = load_dataset(tmp / "set")
         t0 = time.perf_counter()
         fix = {n: v for n, v in truth.items() if n not in free}
-        fit = Identification(fix=fix, step=step, intervals=intervals, verbose=False).fit(ds)
+        fit = Identification(fix=fix, step=step, intervals=intervals, objective=objective, verbose=False).fit(ds)
         seconds = time.perf_counter() - t0
     except Exception as exc:  # a failed fit is reported, never silently dropped
         return {"index": index, "error": f"{type(exc).__name__}: {exc}"}
@@ -145,10 +147,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate", type=float, default=50.0)
     ap.add_argument("--step", type=float, default=1 / 300)
     ap.add_argument("--intervals", default="auto", choices=("linear", "auto", "profile"))
+    ap.add_argument("--objective", default="l1", choices=("l1", "lsq", "lsq-position"))
     ap.add_argument("--json", default="out/coverage.json")
     a = ap.parse_args(argv)
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
-    jobs = [(i, a.seed, free, a.duration, a.rate, a.step, a.intervals) for i in range(a.sets)]
+    jobs = [(i, a.seed, free, a.duration, a.rate, a.step, a.intervals, a.objective) for i in range(a.sets)]
     t0 = time.perf_counter()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     with ProcessPoolExecutor(max_workers=a.workers) as pool:
@@ -161,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = {
         "describe": f"{len(FREQUENCIES) + 1} runs of {a.duration:g} s at {a.rate:g} Hz (f = "
         f"{', '.join(f'{f:g}' for f in FREQUENCIES)} Hz and a 2 Hz turn), 1 mm noise, free: {', '.join(free)}; "
-        f"intervals={a.intervals}; {wall:.0f} s on {a.workers} workers",
+        f"objective={a.objective}, intervals={a.intervals}; {wall:.0f} s on {a.workers} workers",
         **vars(a),
         "truth_box": TRUTH_BOX,
         "wall_seconds": wall,
