@@ -4,10 +4,11 @@ J0 is the speed residual's Jacobian with respect to the baseline parameters at t
 ranking.linearize takes it). A candidate's columns are not its derivative at 0 but the secant
 to its typical value, J_E[:, j] = (r(phi_j = typical_j) - r(phi = 0)) / typical_j, each by one
 more simulation: the signature at the typical value is what the criterion is about, and the
-derivative at 0 can overstate it many times (the fin spring's damping near the fin's resonance:
-measured on three straight runs plus three at 5 Hz, 1176 from the derivative against a refit's
-35). The evaluation goes through the identification's own Problem (compiled sensitivities,
-or CasADi's where a user effect has none), so measured and planned runs are seen alike.
+derivative at 0 can overstate it (the fin spring's damping near the fin's resonance: on the
+pf_damping verification data of tests/test_design_verify.py, noncentrality 1176 from the
+derivative, 692 from the secant, at the same baseline). The evaluation goes through the
+identification's own Problem (compiled sensitivities, or CasADi's where a user effect has
+none), so measured and planned runs are seen alike.
 """
 
 from __future__ import annotations

@@ -21,7 +21,9 @@ measured run the noise is the alternative's residual r_1 there (S_with has r_1 -
 planned run it is Gaussian speed noise of std sigma_i = kappa sigma_pos |D_i| (the data set's
 position noise through the speed estimator's row D_i, kappa >= 1 the measured error over the
 noise floor), and E|eps - s| = sigma sqrt(2/pi) exp(-s^2 / 2 sigma^2) + s erf(s / sqrt(2) sigma)
-stands for |e - s|. n_eff grows by the measured runs' ratio n_eff / n per planned sample.
+stands for |e - s|. n_eff grows by the measured runs' ratio n_eff / n per planned sample. With no run added this
+is not ranking's ``detection_probability`` (linearised at the baseline fit, derivative at 0,
+bound parameters left out); design.json records both.
 
 The interval half-width is the D_s part: the candidate's block of the least-absolute-deviation
 sandwich A^-1 B A^-1 over [J0, J_E], A = sum w 2 f(0) J J^T with f(0) = 1 / (sqrt(2 pi) sigma),

@@ -197,6 +197,20 @@ def _greedy(views: list[_View], n_gaits: int, budget: int) -> list[tuple[int, di
     return out
 
 
+def _suggestions(
+    picked: list[tuple[Probe, dict[str, Prediction]]], taken: list[float], heading_matters: bool, duration: float
+) -> list[Suggestion]:
+    """The picked gaits as runs; where the heading does not matter, each is spread from those ``taken``."""
+    runs = []
+    for p, preds in picked:
+        g = p.gait
+        if not heading_matters:
+            g = Gait(g.frequency_hz, g.amplitude_m, g.bias_rad, spread_heading(taken))
+        taken = [*taken, g.heading0_rad]
+        runs.append(Suggestion(g, duration, p.peak_torque_nm, p.peak_power_w, preds))
+    return runs
+
+
 def design(
     dataset: Dataset,
     fit_params: dict[str, float] | None = None,
@@ -237,14 +251,7 @@ def design(
         views.append(_View(c, measured, _planned_blocks(base, ok, c, at, sigma_pos), n_eff, _box(base, at)))
     now = {v.candidate.effect: v.predict([]) for v in views}
     picked = [(ok[g], preds) for g, preds in _greedy(views, len(ok), budget)]
-    taken = [float(e.heading0_rad) for e in dataset.identify]
-    runs = []
-    for p, preds in picked:
-        g = p.gait
-        if not heading_matters:
-            g = Gait(g.frequency_hz, g.amplitude_m, g.bias_rad, spread_heading(taken))
-        taken.append(g.heading0_rad)
-        runs.append(Suggestion(g, duration, p.peak_torque_nm, p.peak_power_w, preds))
+    runs = _suggestions(picked, [float(e.heading0_rad) for e in dataset.identify], heading_matters, duration)
     return Design(
         candidates=cands,
         now=now,
