@@ -5,7 +5,10 @@ parameters given with --free) to the identify-role experiments of DATASET
 (DATA.md format; default: the bundled demo), then reports every experiment's
 error, identify and validate alike, with 95% intervals, correlations and the
 noise floor. Writes DIR/fit.json, DIR/correlation.csv, DIR/errors.png and one
-DIR/experiment_<name>.png per experiment.
+DIR/experiment_<name>.png per experiment; with --compare OTHER_FIT.json (a fit of
+the same data set, e.g. one without an effect you added), also DIR/compare_*.png: the
+error per run, the worst run's speed, the residual over the tail-beat phase and the
+parameters with their intervals, before (OTHER_FIT.json) and after (this fit).
 """
 
 from __future__ import annotations
@@ -147,6 +150,12 @@ def build_parser() -> Parser:
     )
     ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts (default 0)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random starts")
+    ap.add_argument(
+        "--compare",
+        metavar="OTHER_FIT.json",
+        help="also draw this fit against OTHER_FIT.json, a fit of the same data set (e.g. one without the effect "
+        "you added): compare_errors, compare_speed, compare_phase and compare_parameters (.png) in DIR",
+    )
     add_effects_option(ap)
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
     ap.add_argument(
@@ -163,6 +172,8 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError("--multistart must be >= 0")
     if args.seed < 0:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    if args.compare is not None and not args.compare.strip():
+        raise UsageError("--compare '': empty path; name a fit.json")
     out = check_folder(args.out)
     free, fix, start = parse_names(args.free), parse_sets(args.fix, "--fix"), parse_sets(args.start, "--start")
     bounds = parse_bounds(args.bounds)
@@ -171,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     from werofi_cg.measurements.dataset import load_dataset
     from werofi_cg.measurements.synth import DEMO
     from werofi_cg.model.compiled import compiled
+    from werofi_cg.report.compare_fits import COMPARE_FILES, evaluate_other, write_comparison
     from werofi_cg.report.fit_report import fit_files, summary, write_fit_files
 
     provenance = select_model(args.effects, quiet=args.quiet)
@@ -192,7 +204,9 @@ def main(argv: list[str] | None = None) -> int:
         verbose=not args.quiet,
     )
     fit.check(model)
-    expected = fit_files([e.name for e in dataset.experiments])
+    # The other fit is checked against this data set and model before the fit starts (compare_fits.py).
+    other = evaluate_other(args.compare, dataset, model) if args.compare is not None else None
+    expected = fit_files([e.name for e in dataset.experiments]) + (list(COMPARE_FILES) if other else [])
     with claim(out, "identify", args.force, expected) as claimed:
         print(
             f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "
@@ -205,7 +219,9 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write(f"identify: error: {exc}\n")
             return 1
         write_fit_files(claimed.staging, fit, provenance, dataset.warnings)
+        said = write_comparison(claimed.staging, other, fit, model) if other is not None else []
         claimed.publish()
-    print(summary(fit))
-    print(f"\nwrote {out}/fit.json, correlation.csv, errors.png and {len(fit.experiments_)} experiment plots")
+    print("\n\n".join([summary(fit), *(["\n".join(said)] if said else [])]))
+    compared = ", compare_*.png" if said else ""
+    print(f"\nwrote {out}/fit.json, correlation.csv, errors.png{compared} and {len(fit.experiments_)} experiment plots")
     return 0

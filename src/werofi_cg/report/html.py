@@ -256,7 +256,10 @@ def report_tables(analysis: FailureAnalysis) -> dict[str, Table]:
 
 
 def report_sections(
-    analysis: FailureAnalysis, figures: list[Path], said: FailureSentences | None = None
+    analysis: FailureAnalysis,
+    figures: list[Path],
+    said: FailureSentences | None = None,
+    comparison: Section | None = None,
 ) -> list[Section]:
     """Sections for ``write_html``: the verdict first, then one per test with its figures.
 
@@ -266,6 +269,9 @@ def report_sections(
         What ``figures.plots`` returned; each goes to its section by file name.
     said : FailureSentences, optional
         The analysis's sentences, if already made (``sentences.failure_sentences``).
+    comparison : Section, optional
+        The before/after figures of the refits (``comparison.refit_section``), shown right
+        after the verdict: a reader sees the error fall before the tests that found why.
     """
     by = {Path(p).stem: Path(p) for p in figures}
 
@@ -282,6 +288,7 @@ def report_sections(
     residual_note = "r = v_meas - v_sim. The grey band is ±2 std of the measurement noise on the speed."
     sections = [
         ("Verdict", verdict(analysis, s), []),
+        *([comparison] if comparison is not None else []),
         ("Error against the noise floor", [*s.error, error_note], fig("failure_errors")),
         ("Error against the experiments' settings", [*s.trends, trend_note], fig("failure_trends")),
         ("Residual speed over time", [residual_note], fig("failure_residuals")),
