@@ -22,15 +22,12 @@ import json
 import math
 import sys
 
-from werofi_cg import outputs
 from werofi_cg.cli.common import Parser, add_effects_option, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.model import ranges
 from werofi_cg.outputs import check_folder, claim
 
 DESIGN_FILES = ("design.json", "design.png")
-# Until outputs' OWNED lists the command itself (the claim refuses a command it does not know).
-outputs.OWNED.setdefault("design", DESIGN_FILES)
 MAX_BUDGET = 20
 MIN_DURATION = 4.0  # s: the estimator and the servo's last whole cycle need a few tail beats at 1 Hz
 

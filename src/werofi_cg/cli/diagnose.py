@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     from werofi_cg.report.diagnosis_report import sentences, write_outputs
     from werofi_cg.report.fit_report import load_fit
 
-    select_model(args.effects, quiet=args.quiet)  # the library's effects, then those of --effects DIR
+    provenance = select_model(args.effects, quiet=args.quiet)  # the library's effects, then those of --effects DIR
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
     params = load_fit(args.fit) if args.fit else None
     with claim(out, "diagnose", args.force, DIAGNOSIS_FILES) as claimed:
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         except FitError as exc:
             sys.stderr.write(f"diagnose: error: {exc}\n")
             return 1
-        write_outputs(claimed.staging, record, records, base)
+        write_outputs(claimed.staging, record, records, base, provenance)
         claimed.publish()
     for line in sentences(record):
         print(line)

@@ -187,8 +187,6 @@ def main(argv: list[str] | None = None) -> int:
 
     provenance = select_model(args.effects, quiet=args.quiet)
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
-    for warning in dataset.warnings:
-        print(f"identify: warning: {warning}", file=sys.stderr)
     model = compiled()
     check_options(model, dataset, free, fix, bounds, start)
     fit = Identification(
@@ -208,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     other = evaluate_other(args.compare, dataset, model) if args.compare is not None else None
     expected = fit_files([e.name for e in dataset.experiments]) + (list(COMPARE_FILES) if other else [])
     with claim(out, "identify", args.force, expected) as claimed:
+        for warning in dataset.warnings:  # once every check has passed: a refusal stays one line
+            print(f"identify: warning: {warning}", file=sys.stderr)
         print(
             f"identifying {', '.join(fit.free)} on {len(dataset.identify)} experiments of "
             f"'{dataset.name}' ({len(dataset.validate)} held out)",

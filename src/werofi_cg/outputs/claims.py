@@ -30,13 +30,19 @@ from werofi_cg.outputs.files import (
 
 # The files each command writes into its output folder (fnmatch patterns).
 OWNED: dict[str, tuple[str, ...]] = {
-    "identify": ("fit.json", "correlation.csv", "errors.png", "experiment_*.png"),
-    "diagnose": ("diagnosis.json", "diagnosis.html", "failure_*.png"),
+    "identify": ("fit.json", "correlation.csv", "errors.png", "experiment_*.png", "compare_*.png"),
+    "diagnose": ("diagnosis.json", "diagnosis.html", "failure_*.png", "refit_*.png"),
+    "design": ("design.json", "design.png"),
     "demo": ("turn.png",),
     "synth": (DATASET_MANIFEST, "synth.json", "*.csv"),  # the one command that writes a data set folder
 }
 # Moved in last: its presence means the rest of the run's files are complete.
-INDEX: dict[str, str] = {"identify": "fit.json", "diagnose": "diagnosis.json", "synth": DATASET_MANIFEST}
+INDEX: dict[str, str] = {
+    "identify": "fit.json",
+    "diagnose": "diagnosis.json",
+    "design": "design.json",
+    "synth": DATASET_MANIFEST,
+}
 # Temporary folders of versions before this module; removed under the command's lock.
 LEGACY_STAGING: dict[str, str] = {"identify": ".fit-*", "diagnose": ".diagnose-*"}
 FORMAT = 1

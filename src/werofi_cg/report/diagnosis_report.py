@@ -26,26 +26,43 @@ if TYPE_CHECKING:  # only for the signature: writing a diagnosis needs no model
 sentences = diagnosis_sentences
 
 
-def document(record: Diagnosis, analysis: FailureAnalysis, said: FailureSentences | None = None) -> dict[str, Any]:
-    """diagnosis.json: the record, then under ``failure`` the analysis with its sentences and verdict."""
+def document(
+    record: Diagnosis,
+    analysis: FailureAnalysis,
+    said: FailureSentences | None = None,
+    model: dict[str, object] | None = None,
+) -> dict[str, Any]:
+    """diagnosis.json: the record, then under ``failure`` the analysis with its sentences and verdict.
+
+    ``model`` (``cli.common.select_model``: effect folders, files, the C's hash) goes last.
+    """
     said = said or failure_sentences(analysis)
     failure = jsonify(analysis) | {"sentences": jsonify(said), "verdict": verdict(analysis, said)}
-    return jsonify(record) | {"failure": failure}
+    doc = jsonify(record) | {"failure": failure}
+    return doc | ({"model": dict(model)} if model is not None else {})
 
 
-def write_outputs(out: Path, record: Diagnosis, records: Sequence[ExperimentResidual], base: Identification) -> None:
-    """Write diagnosis.json, diagnosis.html and the failure figures into ``out`` (a claim's staging folder)."""
+def write_outputs(
+    out: Path,
+    record: Diagnosis,
+    records: Sequence[ExperimentResidual],
+    base: Identification,
+    model: dict[str, object] | None = None,
+) -> None:
+    """Write diagnosis.json, diagnosis.html, the failure and before/after figures into ``out`` (a claim's staging)."""
+    from werofi_cg.report.comparison import refit_section
     from werofi_cg.report.figures import plots
     from werofi_cg.report.html import ranking_table, report_sections, report_tables, write_html
 
     analysis = analyse(records, record.at_bound, record.error_percent, record.noise_floor_percent)
     said = failure_sentences(analysis)
     figures = plots(analysis, records, out)
+    refit = refit_section(record, base, out)  # refit_*.png and their section; None without a refit
     missing = "Which effect is missing"
-    sections = [*report_sections(analysis, figures, said), (missing, diagnosis_sentences(record), [])]
+    sections = [*report_sections(analysis, figures, said, refit), (missing, diagnosis_sentences(record), [])]
     tables = report_tables(analysis) | {missing: ranking_table(record)}
     write_html(out / "diagnosis.html", "werofi_cg diagnosis", sections, tables)
-    write_atomic(out / "diagnosis.json", json.dumps(document(record, analysis, said), indent=1) + "\n")
+    write_atomic(out / "diagnosis.json", json.dumps(document(record, analysis, said, model), indent=1) + "\n")
 
 
 __all__ = ["document", "sentences", "write_outputs"]

@@ -250,7 +250,11 @@ def _not_distinguishable(row: RankingRow) -> str:
             f"its speed signature is too weak for this data's noise ({chance}, although "
             f"{100 * row.unmimicable_share:.0f}% of the signature is its own)"
         )
-    return f"{row.effect}: at a typical value {why}; it would show in {row.would_show_it}."
+    design = f"python -m werofi_cg.design DATASET --candidates {','.join(row.typical) or row.effect} --out DIR"
+    return (
+        f"{row.effect}: at a typical value {why}; it would show in {row.would_show_it}. "
+        f"`{design}` suggests the runs that would tell it apart, with their predicted detection (design.json)."
+    )
 
 
 def diagnosis_sentences(record: Diagnosis) -> list[str]:
