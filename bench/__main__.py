@@ -39,14 +39,15 @@ import scipy
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from bench import diagnose_bench, harness, identify_bench
+import werofi_cg
+from bench import diagnose_bench, harness, identify_bench, sweep_bench
 from bench.baseline import lambdified_rhs
 from bench.table import BLANK, row, table, yes
 from bench.timing import fmt_ratio, fmt_time, from_seconds, measure
 from codegen.chain import WEROFI
 from codegen.derive import derive
-from werofi_cg import build, compiled
-from werofi_cg.model.compiled import CompiledModel
+from werofi_cg.model import build
+from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.simulation import experiment_params, initial_state
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -373,6 +374,8 @@ def main(argv: list[str] | None = None) -> int:
     # 2. One 10 s swim.
     print("bench: one 10 s swim (simulate_steps, solve_ivp baseline) ...", flush=True)
     swim = measure(lambda: model.simulate_steps(x0, p, STEP, N_STEPS), number=1, repeats=30, warmup=3)
+    # The public call: parameters, start state, the C loop, the marker track, the measures.
+    public = measure(lambda: werofi_cg.simulate(duration=DURATION), number=1, repeats=30, warmup=3)
     ivp = baseline_swim(model, rhs, x0, p, swim_states)
     ivp_med = float(ivp["timing"]["median_s"])
 
@@ -389,6 +392,8 @@ def main(argv: list[str] | None = None) -> int:
     ident = identify_bench.run(model)
     print("bench: diagnosis of a hidden current (bench/diagnose_bench.py) ...", flush=True)
     diag = diagnose_bench.run()
+    print("bench: sweep throughput and LocalCluster scaling (bench/sweep_bench.py) ...", flush=True)
+    swp = sweep_bench.run()
 
     # 6. Operation counts.
     counts = model.manifest["operation_counts"]
@@ -429,6 +434,22 @@ def main(argv: list[str] | None = None) -> int:
             f"< 1 ms: {yes(swim.median < TARGETS['swim_10s_s'])}",
         ),
         row("10 s swim in C only (harness)", c_swim.median, c_swim.min, ivp_ref, ivp_med / c_swim.median),
+        row(
+            "10 s swim: werofi_cg.simulate() (public call)",
+            public.median,
+            public.min,
+            f"bare simulate_steps {fmt_time(swim.median)}",
+            swim.median / public.median,
+            f"<= 1.2x the C call: {yes(public.median <= 1.2 * swim.median)}",
+        ),
+        row(
+            "  simulate() against the baseline",
+            public.median,
+            public.min,
+            ivp_ref,
+            ivp_med / public.median,
+            f">= 1000x: {yes(ivp_med / public.median >= TARGETS['swim_speedup_vs_baseline'])}",
+        ),
         BLANK,
         row(
             f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)",
@@ -464,7 +485,7 @@ def main(argv: list[str] | None = None) -> int:
             f"< 20 s: {yes(total < TARGETS['codegen_s'])}",
         ),
     ]
-    rows += [BLANK, *identify_bench.rows(ident), BLANK, *diagnose_bench.rows(diag)]
+    rows += [BLANK, *identify_bench.rows(ident), BLANK, *diagnose_bench.rows(diag), BLANK, *sweep_bench.rows(swp)]
     _header(bat["cpus_available"])
     print(table(rows))
     n_batch, n_cg = len(bat["serial"]["samples_s"]), len(cgt["codegen"]["samples_s"])
@@ -496,6 +517,7 @@ def main(argv: list[str] | None = None) -> int:
     print("\n" + "\n".join(notes))
     print(_identify_report(ident))
     print("\n" + "\n".join(diagnose_bench.notes(diag)))
+    print("\n" + "\n".join(sweep_bench.notes(swp)))
 
     result = {
         "environment": {
@@ -535,6 +557,7 @@ def main(argv: list[str] | None = None) -> int:
         "lambdify_setup_s": lambdify_s,
         "identify": ident,
         "diagnose": diag,
+        "sweep": swp,
         "bench_wall_s": time.perf_counter() - wall,
     }
     _write_json(args.json, result)
