@@ -84,3 +84,24 @@ def test_coverage_of_forty_sets_is_at_least_080():
     assert summary["failed"] == 0
     for name, row in summary["table"].items():
         assert row["chosen"]["coverage"] >= 0.80, (name, row)
+
+
+def test_cli_intervals_auto_records_the_kind_of_each_interval(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    data, fit = tmp_path / "data", tmp_path / "fit"
+    runs = ["--experiment", "f=1.5,duration=10", "--experiment", "f=3,duration=10,heading=1"]
+    subprocess.run([sys.executable, "-m", "werofi_cg.synth", "--out", str(data), *runs, "--seed", "4"], check=True)
+    cmd = [sys.executable, "-m", "werofi_cg.identify", str(data), "--out", str(fit), "--quiet"]
+    cmd += ["--intervals", "auto", "--fix", "c_f0=0.1", "--fix", "c_f12=0.1", "--fix", "c_f3=0.1"]
+    subprocess.run(cmd, check=True, capture_output=True)
+    record = json.loads((fit / "fit.json").read_text())
+    kinds = record["interval_kind"]
+    assert set(kinds) == set(record["parameters"]) and set(kinds.values()) <= {"linear", "profile"}
+    for name, kind in kinds.items():
+        if kind == "profile":  # a profile is there because a check failed, and the check is named
+            assert name in record["why_not_linear"] and name in record["linear_ci95"]
+        lo, hi = record["ci95"][name]
+        assert lo <= record["parameters"][name] <= hi

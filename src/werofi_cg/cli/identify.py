@@ -156,6 +156,14 @@ def build_parser() -> Parser:
         help="also draw this fit against OTHER_FIT.json, a fit of the same data set (e.g. one without the effect "
         "you added): compare_errors, compare_speed, compare_phase and compare_parameters (.png) in DIR",
     )
+    ap.add_argument(
+        "--intervals",
+        choices=("linear", "auto", "profile"),
+        default="linear",
+        help="95%% intervals: linear (default, the sandwich covariance); auto: the calibrated L1 sandwich and "
+        "profile-likelihood intervals where a linear one fails its checks; profile: profiles for all "
+        "(fit.json says which kind each is)",
+    )
     add_effects_option(ap)
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
     ap.add_argument(
@@ -200,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         bounds=bounds,
         start=start,
         verbose=not args.quiet,
+        intervals=args.intervals,
     )
     fit.check(model)
     # The other fit is checked against this data set and model before the fit starts (compare_fits.py).

@@ -72,6 +72,10 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
         },
     }
     record["warnings"] = [*warnings, *record["warnings"]]
+    if unc.kind:  # --intervals auto/profile: which method made each interval, and why
+        record["interval_kind"] = {n: unc.kind.get(n, "linear") for n in fit.names_}
+        record["linear_ci95"] = {n: list(unc.linear_ci95[n]) for n in fit.names_ if n in unc.linear_ci95}
+        record["why_not_linear"] = dict(unc.why)
     if model is not None:
         record["model"] = dict(model) | {"effects_in_model": list(fit.model_.effects)}
     return record
