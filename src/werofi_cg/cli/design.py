@@ -1,13 +1,11 @@
 """``python -m werofi_cg.design DATASET --out DIR``: the next runs that would tell each candidate effect apart.
 
-From the sensitivities at the fit, each candidate's signature at its typical value is split into what a
-re-tuning of the baseline can mimic and what it cannot, with the baseline re-tuned on the measured and
-the suggested runs together, linearised at the baseline fitted with the candidate held at its typical
-value. Runs are added one at a time (greedy T-optimal design): each is the gait of a grid over MODEL.md
-Sec. 9's operating range (frequency, amplitude, bias; heading when a current matters), within the
-servo limits, that most raises the candidates' noncentralities, capped where the refit's Delta AIC test
-would confirm them with probability 0.9. For each run it predicts that detection probability and the
-95% interval half-width each candidate would reach once it and the runs before it are added.
+Each candidate effect's speed signature at its typical value is split, by the sensitivities at the
+fit, into what a re-tuning of the baseline on the measured and suggested runs together can mimic and
+what it cannot. Runs are added one at a time (greedy T-optimal design), each the gait of a grid over
+MODEL.md Sec. 9's operating range and the servo limits that most raises the candidates' noncentrality
+of that unmimicable part. For each run it predicts the probability that the refit's Delta AIC test
+confirms each candidate, and the 95% interval half-width it would reach.
 
 Writes DIR/design.json (``runs`` in the order to do them, DATA.md keys, predictions per candidate, a
 ``python -m werofi_cg.synth --experiment`` value) and DIR/design.png (predicted detection against the
