@@ -79,3 +79,20 @@ def test_installed_commands_synthesize_and_identify(venv):
     assert (fit / "fit.json").is_file()
     sim = _run([str(python), "-m", "werofi_cg.simulate", "--duration", "3"], tmp, env)
     assert "steady speed U" in sim.stdout
+
+
+def test_installed_package_adds_an_effect_with_one_flag(venv):
+    tmp, python, env = venv
+    effects = tmp / "my_effects"
+    shutil.rmtree(effects, ignore_errors=True)
+    _run([str(python), "-m", "werofi_cg.effect", "new", "cable_drag", "--out", str(effects)], tmp, env)
+    base = _run([str(python), "-m", "werofi_cg.simulate", "--duration", "4"], tmp, env)
+    done = _run(
+        [str(python), "-m", "werofi_cg.simulate", "--duration", "4", "--effects", str(effects), "--set", "c_cd=1.0"],
+        tmp,
+        env,
+    )
+    assert "deriving the model with cable_drag" in done.stderr  # derived from the installed codegen
+    u_base = float(base.stdout.split("U = ")[1].split()[0])
+    u_drag = float(done.stdout.split("U = ")[1].split()[0])
+    assert u_drag < u_base  # the template's linear drag slows the fish
