@@ -207,3 +207,18 @@ def test_simulate_cli_refuses_out_of_range_in_one_line(tmp_path):
     )
     assert done.returncode == 2 and "accepted range 0.1-15 Hz" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("case", ["starts at 100 s", "same file twice"])
+def test_warnings_reach_the_output_and_fit_json(tmp_path, case):
+    import json
+
+    edit, csv, fragment = WARNED[case]
+    manifest = MANIFEST if edit is None else MANIFEST.replace(*edit, 1)
+    data = long_set(tmp_path / "set", manifest, f1=LONG if csv is None else csv)
+    fixed = [a for n in ("c_f0", "c_f12", "c_f3", "c_d0", "c_d12") for a in ("--fix", f"{n}=0.5")]
+    cmd = [sys.executable, "-m", "werofi_cg.identify", str(data), "--out", str(tmp_path / "fit"), "--quiet", *fixed]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert any(fragment in line and "warning" in line for line in done.stderr.splitlines()), done.stderr
+    assert any(fragment in w for w in json.loads((tmp_path / "fit" / "fit.json").read_text())["warnings"])
