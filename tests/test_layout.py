@@ -144,3 +144,13 @@ def test_wheel_lists_every_package():
     on_disk |= {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "codegen").rglob("__init__.py")}
     assert on_disk | {"werofi_cg._generated"} == listed
     assert conf["package-dir"]["werofi_cg._generated"] == "generated"
+
+
+def test_long_functions_say_why():
+    long = []
+    for name, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno >= 60:
+                if "Over 60 lines:" not in (ast.get_docstring(node) or ""):
+                    long.append(f"{name}.{node.name} ({node.end_lineno - node.lineno + 1} lines)")
+    assert not long, "functions over 60 lines without a reason in their docstring: " + ", ".join(long)

@@ -105,7 +105,10 @@ def check_options(
 
 
 def build_parser() -> Parser:
-    """The command line of ``python -m werofi_cg.identify``."""
+    """The command line of ``python -m werofi_cg.identify``.
+
+    Over 60 lines: one argparse call per option, each with its help.
+    """
     ap = Parser(
         prog="python -m werofi_cg.identify",
         description=__doc__.split("\n\n")[0].split(": ", 1)[1],
@@ -174,7 +177,10 @@ def build_parser() -> Parser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code (errors raise, see :func:`werofi_cg.cli.common.run`)."""
+    """Run the command line; returns the exit code (errors raise, see :func:`werofi_cg.cli.common.run`).
+
+    Over 60 lines: every option is checked here, before the claim and the fit, in order.
+    """
     args = build_parser().parse_args(argv)
     if args.multistart < 0:
         raise UsageError("--multistart must be >= 0")

@@ -61,6 +61,7 @@ def summary(swim: Swim) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Over 60 lines: one argparse call per option, then the checks before any work."""
     ap = Parser(
         prog="python -m werofi_cg.simulate",
         description=__doc__.split("\n\n")[0],

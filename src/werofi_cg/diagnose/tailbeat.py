@@ -61,6 +61,8 @@ def phase_average(t: np.ndarray, r: np.ndarray, f: float, bins: int = PHASE_BINS
     estimator's 0.3 s smoothing correlates neighbouring bins, and a chi-square over the
     bins would be far too eager. noise = rms of the flipped curves' rms; p = the share
     of flipped curves at least as large (plus one, over PHASE_FLIPS + 1).
+
+    Over 60 lines: most of it is this docstring; the test is one sequence of steps.
     """
     mask, first, cycles = segment(t, f)
     if cycles < 3:

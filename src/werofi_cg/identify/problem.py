@@ -251,6 +251,8 @@ def build_problem(
     """The problem of fitting ``names`` (bounds and start in parameter units) on ``setups``.
 
     ``route``: how residuals and Jacobians are computed (module docstring; default ROUTE).
+
+    Over 60 lines: the residual, Jacobian and NLP of one problem are built together so that they share one graph.
     """
     route = route or ROUTE
     if route == "compiled" and not sensitivities.supported(model, names):

@@ -158,6 +158,8 @@ def minimize(
 
     ``residuals(theta)`` -> r; ``jacobian(theta)`` -> (J, r). A trial point whose
     simulation is not finite counts as a rejected step.
+
+    Over 60 lines: the trust-region loop (trial, ratio test, radius update, stopping) reads best in one place.
     """
     step_fn = l1_step if kind == "l1" else lsq_step
 

@@ -237,6 +237,9 @@ def make_dataset(
         or one synth did not write); nothing is written.
     SimulationError
         A run blew up (step too coarse); nothing is written.
+
+    Over 60 lines: the checks, the simulations, the truth record and the claim of one data set,
+    in the order they happen.
     """
     out = Path(out)
     params = {} if params is None else {str(k): v for k, v in params.items()}

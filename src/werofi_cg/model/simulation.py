@@ -264,6 +264,8 @@ def simulate(
     UsageError
         A value outside the accepted range of MODEL.md Sec. 9, more than 1e8 RK4 steps, or
         state arrays (fine grid plus output samples, 14 x 8 bytes each) above 1 GiB.
+
+    Over 60 lines: most of it is this docstring and the checks of MODEL.md Sec. 9 before any work.
     """
     model = compiled()
     duration = _check_positive("duration", duration)
