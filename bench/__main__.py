@@ -440,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
             public.min,
             f"bare simulate_steps {fmt_time(swim.median)}",
             swim.median / public.median,
-            f"<= 1.2x the C call: {yes(public.median <= 1.2 * swim.median)}",
+            f"{public.median / swim.median:.2f}x the C call, <= 1.2x: {yes(public.median <= 1.2 * swim.median)}",
         ),
         row(
             "  simulate() against the baseline",

@@ -19,7 +19,6 @@ import numpy as np
 
 from werofi_cg.model.compiled import CompiledModel
 
-_REAL_P = ctypes.POINTER(ctypes.c_double)
 _INT = ctypes.c_longlong  # casadi_int in the generated code (werofi.h)
 
 
@@ -35,24 +34,37 @@ class ChunkFunction:
         self.n_p = int(info.numel_in(1))
         sz = [_INT() for _ in range(4)]
         getattr(lib, f"{symbol}_work")(*(ctypes.byref(s) for s in sz))
-        self._arg = (_REAL_P * max(int(sz[0].value), 2))()
-        self._res = (_REAL_P * max(int(sz[1].value), len(self.names)))()
+        # Pointer arrays as void*: assigning an address is then an integer store, not a ctypes cast.
+        self._arg = (ctypes.c_void_p * max(int(sz[0].value), 2))()
+        self._res = (ctypes.c_void_p * max(int(sz[1].value), len(self.names)))()
         self._iw = (_INT * max(int(sz[2].value), 1))()
         self._w = (ctypes.c_double * max(int(sz[3].value), 1))()
         self._call = getattr(lib, symbol)
         self._call.restype = ctypes.c_int
         self._lib = lib  # keeps the library loaded as long as the binding lives
 
-    def __call__(self, x: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
-        """Outputs at x (14 x chunk, Fortran order) and p, each of its generated shape."""
-        outs = [np.zeros(shape, order="F") for shape in self.shapes]
-        self._arg[0] = x.ctypes.data_as(_REAL_P)
-        self._arg[1] = p.ctypes.data_as(_REAL_P)
-        for k, out in enumerate(outs):
-            self._res[k] = out.ctypes.data_as(_REAL_P)
-        if self._call(self._arg, self._res, self._iw, self._w, 0):
-            raise RuntimeError("a generated chunk function failed")
-        return outs
+    def run(self, states: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
+        """Outputs at every row of ``states`` (n, 14), each (n, rows of the output), chunk by chunk.
+
+        A C-contiguous (n, 14) block of rows is, transposed, exactly the column-major 14 x chunk
+        input, and a column-major output over all n padded states takes each chunk's output at
+        an offset: no copy per chunk.
+        """
+        n, chunk = states.shape[0], self.chunk
+        padded = np.ascontiguousarray(np.vstack([states, np.repeat(states[-1:], (-n) % chunk, axis=0)]))
+        blocks = padded.shape[0] // chunk
+        outs = [np.zeros((rows, blocks * cols), order="F") for rows, cols in self.shapes]
+        row_bytes = padded.strides[0]
+        self._arg[1] = p.ctypes.data
+        base_x, bases = padded.ctypes.data, [o.ctypes.data for o in outs]
+        out_bytes = [rows * cols * 8 for rows, cols in self.shapes]  # one chunk's output, column-major
+        for k in range(blocks):
+            self._arg[0] = base_x + k * chunk * row_bytes
+            for j, (b, size) in enumerate(zip(bases, out_bytes)):
+                self._res[j] = b + k * size
+            if self._call(self._arg, self._res, self._iw, self._w, 0):
+                raise RuntimeError("a generated chunk function failed")
+        return [o[:, :n].T for o in outs]
 
 
 _CHUNK_FUNCS: weakref.WeakKeyDictionary[CompiledModel, dict[tuple[str, int], ChunkFunction]] = (
@@ -83,14 +95,8 @@ def over_states(model: CompiledModel, name: str, states: np.ndarray, p: np.ndarr
     p = np.ascontiguousarray(p, dtype=float)
     if p.size != func.n_p:
         raise ValueError(f"p has {p.size} entries; the model's {name} takes {func.n_p}")
-    n, chunk = states.shape[0], func.chunk
-    padded = np.vstack([states, np.repeat(states[-1:], (-n) % chunk, axis=0)])
-    parts: list[list[np.ndarray]] = [[] for _ in func.names]
-    for k in range(0, padded.shape[0], chunk):
-        for part, value in zip(parts, func(np.asfortranarray(padded[k : k + chunk].T), p)):
-            part.append(value.T)
-    stacked = {key: np.vstack(part)[:n] for key, part in zip(func.names, parts)}
-    return {key: v[:, 0] if v.shape[1] == 1 else v for key, v in stacked.items()}
+    outs = func.run(states, p)
+    return {key: v[:, 0] if v.shape[1] == 1 else v for key, v in zip(func.names, outs)}
 
 
 __all__ = ["ChunkFunction", "chunk_function", "over_states"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -204,11 +205,17 @@ def _load(generated: Path) -> CompiledModel:
     return CompiledModel(generated)
 
 
+@functools.cache
+def _resolved(generated: Path | None, environ_override: str | None) -> Path:
+    # Looking the default folder up stats the file system: once per setting, not once per swim.
+    return Path(generated if generated is not None else build.generated_dir()).resolve()
+
+
 def compiled(generated: Path | None = None) -> CompiledModel:
     """The compiled model of ``generated`` (default: the one in use), loaded once per process."""
-    if generated is None:
-        generated = _ACTIVE[-1] if _ACTIVE else build.generated_dir()
-    return _load(Path(generated).resolve())
+    if generated is None and _ACTIVE:
+        generated = _ACTIVE[-1]
+    return _load(_resolved(generated, os.environ.get("WEROFI_GENERATED")))
 
 
 def use(generated: Path | None) -> None:

@@ -154,18 +154,22 @@ def initial_state(
 
 def integrate(model: CompiledModel, x0: np.ndarray, p: np.ndarray, step: float, n_steps: int) -> np.ndarray:
     """States at steps 0..n_steps, shape (n_steps + 1, 14); raises on NaN or blow-up."""
-    traj, failed = model.simulate_steps(x0, p, step, n_steps)
-    pos, rates = state_index(model, *POSITION), state_index(model, *Q_RATES)
-    bad = (np.abs(traj[:, pos]).max(axis=1) > BLOWUP["position"]) | (
-        np.abs(traj[:, rates]).max(axis=1) > BLOWUP["rate"]
-    )
-    first = failed if failed else (int(np.argmax(bad)) + 1 if bad.any() else 0)
+    states, failed = model.simulate_steps(x0, p, step, n_steps, with_start=True)
+    traj = states[1:]
+    first = failed
+    if not first:
+        pos, rates = state_index(model, *POSITION), state_index(model, *Q_RATES)
+        big_pos, big_rate = np.abs(traj[:, pos]), np.abs(traj[:, rates])
+        # The common case costs two reductions; the first bad step is only looked for when there is one.
+        if big_pos.max() > BLOWUP["position"] or big_rate.max() > BLOWUP["rate"]:
+            bad = (big_pos.max(axis=1) > BLOWUP["position"]) | (big_rate.max(axis=1) > BLOWUP["rate"])
+            first = int(np.argmax(bad)) + 1
     if first:
         raise SimulationError(
             f"the integration blew up at t = {first * step:.4g} s (NaN or runaway state): "
             f"the step {step:g} s is too coarse for these dynamics; try a smaller --step"
         )
-    return np.vstack([x0, traj])
+    return states
 
 
 def marker_track(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -279,16 +283,17 @@ def simulate(
     x0 = initial_state(model, p, heading0, position0, cpg=cpg0)
     states = integrate(model, x0, p, step, n_steps)
     t_fine = step * np.arange(n_steps + 1)
-    _, speed_fine = marker_track(model, states, p)
+    pos_fine, speed_fine = marker_track(model, states, p)
 
     t_out = np.arange(0.0, duration + 1e-9, 1.0 / rate)
     t_out = t_out[t_out <= t_fine[-1] + 1e-12]
     ratio = 1.0 / (rate * step)
-    if abs(ratio - round(ratio)) < 1e-9:
-        out_states = states[np.round(t_out / step).astype(int)]
+    if abs(ratio - round(ratio)) < 1e-9:  # output times on the RK4 grid: the track is already there
+        on_grid = np.round(t_out / step).astype(int)
+        out_states, pos, speed = states[on_grid], pos_fine[on_grid], speed_fine[on_grid]
     else:
         out_states = np.column_stack([np.interp(t_out, t_fine, col) for col in states.T])
-    pos, speed = marker_track(model, out_states, p)
+        pos, speed = marker_track(model, out_states, p)
     freq = float(p[model.index("nu1")])
     steady = steady_speed(t_fine, speed_fine, freq)
     sw = steady.U / (freq * model.body_length)
