@@ -66,6 +66,7 @@ def one_set(args: tuple) -> dict:
     """Synthesize and fit one set; the three intervals of every free parameter."""
     index, seed, free, duration, rate, step, intervals, *rest = args
     objective = rest[0] if rest else "l1"
+    noise_bias = bool(rest[1]) if len(rest) > 1 else True
     from werofi_cg.identify.fit import Identification
     from werofi_cg.measurements.dataset import load_dataset
     from werofi_cg.measurements.synth import Spec, make_dataset
@@ -78,7 +79,9 @@ def one_set(args: tuple) -> dict:
         ds = load_dataset(tmp / "set")
         t0 = time.perf_counter()
         fix = {n: v for n, v in truth.items() if n not in free}
-        fit = Identification(fix=fix, step=step, intervals=intervals, objective=objective, verbose=False).fit(ds)
+        fit = Identification(
+            fix=fix, step=step, intervals=intervals, objective=objective, noise_bias=noise_bias, verbose=False
+        ).fit(ds)
         seconds = time.perf_counter() - t0
     except Exception as exc:  # a failed fit is reported, never silently dropped
         return {"index": index, "error": f"{type(exc).__name__}: {exc}"}
@@ -148,10 +151,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step", type=float, default=1 / 300)
     ap.add_argument("--intervals", default="auto", choices=("linear", "auto", "profile"))
     ap.add_argument("--objective", default="l1", choices=("l1", "lsq", "lsq-position"))
+    ap.add_argument(
+        "--no-noise-bias", dest="noise_bias", action="store_false", help="fit with Identification(noise_bias=False)"
+    )
     ap.add_argument("--json", default="out/coverage.json")
     a = ap.parse_args(argv)
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
-    jobs = [(i, a.seed, free, a.duration, a.rate, a.step, a.intervals, a.objective) for i in range(a.sets)]
+    jobs = [
+        (i, a.seed, free, a.duration, a.rate, a.step, a.intervals, a.objective, a.noise_bias) for i in range(a.sets)
+    ]
     t0 = time.perf_counter()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     with ProcessPoolExecutor(max_workers=a.workers) as pool:

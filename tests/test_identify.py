@@ -90,7 +90,8 @@ def test_trust_region_and_ipopt_find_the_same_optimum(tmp_path):
     fix = {n: TRUTH[n] for n in ("c_f0", "c_f12", "c_d0", "K_s")}
     tr = Identification(fix=fix, verbose=False).fit(ds)
     ip = Identification(fix=fix, solver="ipopt", verbose=False).fit(ds)
-    assert tr.objective_value_ <= ip.objective_value_ * (1 + 1e-6)
+    # The trust region may stop "acceptable": under 1e-6 relative progress over five steps (trust_region.py).
+    assert tr.objective_value_ <= ip.objective_value_ * (1 + 1e-5)
     assert ip.objective_value_ <= tr.objective_value_ * (1 + 1e-4)
     for name in tr.names_:
         assert tr.params_[name] == pytest.approx(ip.params_[name], rel=2e-3), name

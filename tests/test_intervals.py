@@ -1,12 +1,14 @@
 """95% intervals: the sandwich's parts against Monte Carlo, profile intervals and their kind.
 
-The coverage study itself is ``python -m bench.coverage`` (minutes to hours); its small
-version here (40 sets) runs only with WEROFI_COVERAGE=1, because it does not pass yet
-(python -m bench.coverage) and 40 fits would take several minutes of ``make test``.
+The coverage study itself is ``python -m bench.coverage`` (200 sets, minutes); its small
+version here is 40 sets with the default (linear) intervals. A calibrated 95% interval
+covers fewer than 32 of 40 truths with probability below 1% (binomial), so 0.80 is the
+threshold. It passes because the fit compares the measured speed with the simulated one
+as camera noise biases it (``Identification.noise_bias``, the default); without that the
+estimate is biased and c_m covers about 0.68.
 """
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -74,12 +76,11 @@ def test_profile_intervals_say_their_kind_and_contain_the_estimate(small):
     assert set(linear.uncertainty_.kind.values()) == {"linear"} and linear.profile_cost_ is None
 
 
-@pytest.mark.skipif(os.environ.get("WEROFI_COVERAGE") != "1", reason="slow; fails today (see module docstring)")
 def test_coverage_of_forty_sets_is_at_least_080():
     from bench.coverage import one_set, summarise
 
     free = ("c_m", "c_d3", "K_s")
-    results = [one_set((i, 7, free, 8.0, 50.0, 1 / 300, "auto")) for i in range(40)]
+    results = [one_set((i, 7, free, 8.0, 50.0, 1 / 300, "linear", "l1", True)) for i in range(40)]
     summary = summarise(results, free)
     assert summary["failed"] == 0
     for name, row in summary["table"].items():

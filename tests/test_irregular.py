@@ -149,14 +149,20 @@ def test_noisy_fit_of_irregular_data_recovers_truth_like_regular(fine_set, tmp_p
     sigma = {}
     for name, fit in fits.items():
         unc = fit.uncertainty_
-        for p in fit.names_:
-            lo, hi = unc.ci95[p]
-            assert lo <= TRUTH[p] <= hi, f"{name} {p}: truth {TRUTH[p]} outside [{lo:.4g}, {hi:.4g}]"
         sigma[name] = dict(zip(fit.names_, unc.sigma, strict=True))
+        for p in fit.names_:
+            # Eight 95% intervals all holding their truth happens only 2 times in 3; within 3 sigma each
+            # fails a calibrated fit 0.3% of the time (the coverage itself is bench.coverage's).
+            err = abs(fit.params_[p] - TRUTH[p])
+            assert err <= 3 * sigma[name][p], (
+                f"{name} {p}: {fit.params_[p]:.4g}, truth {TRUTH[p]}, sigma {sigma[name][p]:.3g}"
+            )
         assert fit.error_percent_ == pytest.approx(fit.noise_floor_percent_, rel=0.15)
-    # c_m is well determined in both, and about as well at irregular times (measured 0.013, 0.015).
+    # c_m is well determined in both. Measured sigma: 0.013 regular, 0.015 irregular with the raw simulated
+    # speed; 0.0147 and 0.0244 with the noise-biased comparison (the default), which takes less from the
+    # samples whose estimated speed noise is large (one-sided windows at the gap, jittered rows).
     assert sigma["reg"]["c_m"] < 0.1 * TRUTH["c_m"]
-    assert sigma["irr"]["c_m"] < 1.5 * sigma["reg"]["c_m"]
+    assert sigma["irr"]["c_m"] < 2.0 * sigma["reg"]["c_m"]
 
 
 def test_identify_cli_on_jittered_data_with_a_gap(tmp_path):

@@ -167,6 +167,13 @@ def build_parser() -> Parser:
         "profile-likelihood intervals where a linear one fails its checks; profile: profiles for all "
         "(fit.json says which kind each is)",
     )
+    ap.add_argument(
+        "--no-noise-bias",
+        dest="noise_bias",
+        action="store_false",
+        help="compare with the simulated speed as it is, not as the camera's noise biases the measured one "
+        "(the fits before this option; their estimates are biased, see README: Identify)",
+    )
     add_effects_option(ap)
     ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
     ap.add_argument(
@@ -215,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         start=start,
         verbose=not args.quiet,
         intervals=args.intervals,
+        noise_bias=args.noise_bias,
     )
     fit.check(model)
     # The other fit is checked against this data set and model before the fit starts (compare_fits.py).

@@ -38,6 +38,7 @@ creeps along.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -162,6 +163,9 @@ class Identification:
     ipopt_print: int = 0  # Ipopt's print level (5: its own iteration table)
     ipopt_options: dict[str, object] = field(default_factory=dict)  # raw Ipopt options by name
     intervals: IntervalMode = "linear"  # "auto": profiles where linear ones fail; "profile": all
+    # Compare the measured speed with the simulated one as the camera's noise biases it (runs.Setup):
+    # without, the estimate itself is biased (c_m about 11% low) and no interval covers its truth.
+    noise_bias: bool = True
 
     def __post_init__(self) -> None:
         check_choice("--objective", self.objective, OBJECTIVES)
@@ -241,10 +245,18 @@ class Identification:
             model.params(**{name: value})  # validates name and value
         return free_bounds(model, self.free, self.fix, self.bounds, self.start)
 
+    def _setup(self, model: CompiledModel, experiment: object, base: dict[str, float]) -> Setup:
+        s = setup(model, experiment, self.step, base)
+        if self.noise_bias and s.velocity is not None:
+            from werofi_cg.identify.runs import speed_noise
+
+            s = dataclasses.replace(s, speed_noise_var=speed_noise(s) ** 2)
+        return s
+
     def _prepare(self, dataset: Dataset, model: CompiledModel) -> Problem:
         base = dict(self.base) | dict(self.fix)
-        self.setups_ = [setup(model, e, self.step, base) for e in dataset.identify]
-        self.validate_setups_ = [setup(model, e, self.step, base) for e in dataset.validate]
+        self.setups_ = [self._setup(model, e, base) for e in dataset.identify]
+        self.validate_setups_ = [self._setup(model, e, base) for e in dataset.validate]
         self.model_ = model
         self.problem_ = self.build(model, self.setups_)
         return self.problem_

@@ -104,7 +104,8 @@ class Problem:
 
 def _group_key(s: Setup) -> tuple:
     """Experiments with the same sample times share one mapped (parallel) simulation."""
-    return (s.n_steps, s.step, s.sample.shape, s.velocity is None, s.t.tobytes(), s.experiment.t0_s)
+    var = np.asarray(s.speed_noise_var, dtype=float).tobytes()
+    return (s.n_steps, s.step, s.sample.shape, s.velocity is None, s.t.tobytes(), s.experiment.t0_s, var)
 
 
 def _simulator(model: CompiledModel, s: Setup, idx: list[int]) -> ca.Function:
@@ -124,7 +125,7 @@ def _simulator(model: CompiledModel, s: Setup, idx: list[int]) -> ca.Function:
     else:
         d = ca.DM(s.velocity.T.tocsc())
         vx, vy = ca.mtimes(pos[0, :], d), ca.mtimes(pos[1, :], d)
-        v = ca.sqrt(vx**2 + vy**2 + SPEED_EPS**2).T
+        v = ca.sqrt(vx**2 + vy**2 + SPEED_EPS**2 + ca.DM(np.broadcast_to(s.speed_noise_var, (n,))).T).T
     return ca.Function("experiment", [lam, x0, p_in], [v, ca.vec(pos.T)], ["lam", "x0", "p"], ["v", "pos"])
 
 

@@ -47,6 +47,9 @@ class Setup:
     v_meas: np.ndarray  # measured resultant speed at the samples
     velocity: sps.csr_matrix | None  # speed estimator, None when the CSV gives the speed
     gaps: tuple[tuple[float, float], ...] = ()  # (start, end) [s] of gaps the comparison skips
+    # Variance [m^2/s^2] added under the simulated speed's square root (Identification.noise_bias): camera
+    # noise biases the measured |D (p + n)| upward by about var / 2v, which the noise-free track lacks.
+    speed_noise_var: np.ndarray | float = 0.0
 
     @property
     def t(self) -> np.ndarray:

@@ -98,7 +98,7 @@ class CompiledResiduals:
         if s.velocity is None:
             return speed
         vx, vy = s.velocity @ pos[:, 0], s.velocity @ pos[:, 1]
-        return np.sqrt(vx**2 + vy**2 + SPEED_EPS**2)
+        return np.sqrt(vx**2 + vy**2 + SPEED_EPS**2 + s.speed_noise_var)
 
     def _simulate(self, s: Setup, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = self.params(s, theta)
@@ -128,7 +128,7 @@ class CompiledResiduals:
         if s.velocity is None:
             return m["speed"], m["pos"], m["dspeed"][:, :n_dir], dpos
         vx, vy = s.velocity @ m["pos"][:, 0], s.velocity @ m["pos"][:, 1]
-        v = np.sqrt(vx**2 + vy**2 + SPEED_EPS**2)
+        v = np.sqrt(vx**2 + vy**2 + SPEED_EPS**2 + s.speed_noise_var)
         dvx, dvy = s.velocity @ dpos[:, 0, :], s.velocity @ dpos[:, 1, :]
         return v, m["pos"], (vx[:, None] * dvx + vy[:, None] * dvy) / v[:, None], dpos
 

@@ -69,6 +69,7 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
             "seconds": round(fit.solve_seconds_, 3),
             "step": fit.step,
             "multistart": fit.multistart,
+            "noise_bias": fit.noise_bias,
         },
     }
     record["warnings"] = [*warnings, *record["warnings"]]
