@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from werofi_cg.errors import SimulationError, UsageError
-from werofi_cg.outputs import check_file, published, write_atomic
+from werofi_cg.outputs import published, write_atomic
 
 EXIT_USAGE = 2
 EXIT_SIGINT = 128 + signal.SIGINT  # 130, what a shell reports for Ctrl-C
@@ -77,11 +77,6 @@ def run(main: Callable[[list[str] | None], int], argv: list[str] | None = None) 
             signal.signal(signal.SIGTERM, old)
 
 
-def check_writable(path: Path, force: bool = True, header: str | None = None) -> Path:
-    """Fail early (before any work) when ``path`` must not be written; see :func:`werofi_cg.outputs.check_file`."""
-    return check_file(path, force, "--out", header)
-
-
 def parse_sets(items: list[str], option: str = "--set") -> dict[str, float]:
     """``NAME=VALUE`` pairs of ``option`` into a dict (names are checked by the model); each name once."""
     out: dict[str, float] = {}
@@ -137,7 +132,6 @@ __all__ = [
     "Parser",
     "Terminated",
     "add_effects_option",
-    "check_writable",
     "parse_sets",
     "run",
     "select_model",

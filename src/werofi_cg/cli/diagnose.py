@@ -58,8 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     from werofi_cg.identify.fit import FitError
     from werofi_cg.measurements.dataset import load_dataset
     from werofi_cg.measurements.synth import DEMO
-    from werofi_cg.report.diagnosis_report import sentences, write_outputs
+    from werofi_cg.report.diagnosis_report import write_outputs
     from werofi_cg.report.fit_report import load_fit
+    from werofi_cg.report.sentences import diagnosis_sentences
 
     provenance = select_model(args.effects, quiet=args.quiet)  # the library's effects, then those of --effects DIR
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
@@ -74,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         write_outputs(claimed.staging, record, records, base, provenance)
         claimed.publish()
-    for line in sentences(record):
+    for line in diagnosis_sentences(record):
         print(line)
     print(f"\nwrote {out}/diagnosis.json and {out}/diagnosis.html")
     return 0

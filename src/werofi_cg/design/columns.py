@@ -25,14 +25,7 @@ def columns(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Over ``setups``, at baseline values ``at``: J0 (n, len(base.names_)) with the candidate off, the
     candidate's secant columns (n, k) and the residual with the candidate at its typical value."""
-    probe = Identification(
-        extra_free=list(base.extra_free) + [p for p in c.parameters if p not in base.names_],
-        fix=base.fix,
-        base=base.base,
-        step=base.step,
-        bounds=base.bounds,
-        verbose=False,
-    )
+    probe = base.variant([p for p in c.parameters if p not in base.names_], verbose=False)
     prob = probe.build(base.model_, setups)
     names = list(prob.names)
     jac, r0 = prob.speed_jacobian(prob.theta(at))

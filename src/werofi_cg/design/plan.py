@@ -102,15 +102,7 @@ def alternative(dataset: Dataset, base: Identification, c: Candidate) -> tuple[d
 
     Returns its baseline values, or the baseline fit's and a warning when that fit fails.
     """
-    alt = Identification(
-        extra_free=list(base.extra_free),
-        fix=dict(base.fix) | dict(zip(c.parameters, c.typical)),
-        base=base.base,
-        step=base.step,
-        bounds=base.bounds,
-        start=dict(base.params_),
-        verbose=False,
-    )
+    alt = base.variant(fix=dict(base.fix) | dict(zip(c.parameters, c.typical)), start=dict(base.params_), verbose=False)
     try:
         alt.fit(dataset, base.model_)
     except FitError as exc:

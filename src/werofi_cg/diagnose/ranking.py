@@ -66,14 +66,7 @@ def linearize(fit: Identification) -> Linearization:
     effect_params = [
         p for names in model.effects.values() for p in names if p not in fit.fix and p not in fit.extra_free
     ]
-    probe = Identification(
-        extra_free=list(fit.extra_free) + effect_params,
-        fix=fit.fix,
-        base=fit.base,
-        step=fit.step,
-        bounds=fit.bounds,
-        verbose=False,
-    )
+    probe = fit.variant(effect_params, verbose=False)
     prob = probe.build(model, fit.setups_)
     jac, r = prob.speed_jacobian(prob.theta(fit.params_))
     groups, rates = blocks(fit.setups_)

@@ -79,17 +79,7 @@ def refit_with(base: Identification, dataset: Dataset, entry: ScoreTest) -> Refi
     for n, v in (base.params_ | entry.predicted_parameters).items():  # the step overrides the baseline
         info = model.param_info[n]
         start[n] = min(max(v, info.lower), info.upper)
-    fit = Identification(
-        extra_free=list(base.extra_free) + entry.parameters_tested,
-        fix=base.fix,
-        base=base.base,
-        step=base.step,
-        objective=base.objective,
-        bounds=base.bounds,
-        start=start,
-        verbose=base.verbose,
-        hessian=base.hessian,
-    )
+    fit = base.variant(entry.parameters_tested, start=start)
     fit.fit(dataset)
     return Refit(fit, delta_aic(base, fit, len(entry.parameters_tested)))
 

@@ -41,12 +41,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from werofi_cg.errors import UsageError
 from werofi_cg.identify import ipopt, trust_region
+from werofi_cg.identify.bounds import Bounds, free_bounds
 from werofi_cg.identify.ipopt import IpoptSettings
 from werofi_cg.identify.options import HESSIANS, OBJECTIVES, SOLVERS, Hessian, Objective, Solver, check_choice
 from werofi_cg.identify.problem import SPEED_EPS, Problem, build_problem, simulated_all
@@ -74,52 +76,6 @@ class _Solved:
     iterations: int
     objective: float
     speed_jacobian: np.ndarray | None = None  # dr/dtheta at ``theta`` when the solver already has it
-
-
-@dataclass(frozen=True)
-class Bounds:
-    lower: float
-    upper: float
-    start: float
-    nominal: float = 0.0  # the parameter's natural size: Table III's start, or an effect's typical value
-
-    @property
-    def scale(self) -> float:
-        """lambda = scale * theta. From the parameter's natural size, not from the start: a start on a
-        tiny lower bound (a previous fit's) would make theta steps of O(1) meaningless."""
-        if self.nominal != 0.0:
-            return abs(self.nominal)
-        span = self.upper - self.lower
-        return span / 2 if math.isfinite(span) and span > 0 else 1.0
-
-
-def free_bounds(
-    model: CompiledModel,
-    free: list[str],
-    fix: dict[str, float],
-    bounds: dict[str, tuple[float, float]],
-    start: dict[str, float],
-) -> dict[str, Bounds]:
-    """Bounds and start of every free parameter, validated (names, start inside bounds)."""
-    out = {}
-    for name in free:
-        info = model.param_info.get(name)
-        if info is None:
-            raise UsageError(f"--free {name}: unknown parameter; known: {', '.join(model.param_names)}")
-        if info.group not in ("hydro", "effect"):
-            raise UsageError(f"--free {name}: only hydrodynamic and effect parameters can be identified")
-        lo, hi = bounds.get(name, (info.lower, info.upper))
-        s = start.get(name, info.start if info.start is not None else info.default)
-        if not lo < hi:
-            raise UsageError(f"--bounds {name}: lower {lo:g} must be below upper {hi:g}")
-        if not lo <= s <= hi:
-            raise UsageError(f"--start {name}={s:g} is outside its bounds [{lo:g}, {hi:g}]")
-        nominal = info.start if info.start else (info.typical or 0.0)
-        out[name] = Bounds(float(lo), float(hi), float(s), float(nominal))
-    for name in fix:
-        if name in out:
-            raise UsageError(f"--fix {name}: the parameter is also free")
-    return out
 
 
 @dataclass
@@ -180,6 +136,15 @@ class Identification:
         names = [n for n in BASELINE if n not in self.fix]
         names += [n for n in self.extra_free if n not in names and n not in self.fix]
         return names
+
+    def variant(self, free: Sequence[str] = (), **changes: object) -> Identification:
+        """The same fit options with ``free`` parameters freed too and ``changes`` applied (unfitted).
+
+        The one way refits, probes and comparisons derive a fit from another, so none of them
+        drops an option (the noise-biased comparison, the solver) that the original had.
+        """
+        extra = [*self.extra_free, *(n for n in free if n not in self.extra_free)]
+        return dataclasses.replace(self, extra_free=extra, **changes)
 
     # ------------------------------------------------------------------ problem
     def build(self, model: CompiledModel, setups: list[Setup]) -> Problem:

@@ -60,6 +60,11 @@ def supported(model: CompiledModel, names: list[str]) -> bool:
     return model.has_sensitivities and all(model.index(n) in model.sens_parameters for n in names)
 
 
+def _estimated_speed(s: Setup, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
+    """The speed the estimator would give, as camera noise biases it (runs.Setup.speed_noise_var)."""
+    return np.sqrt(vx**2 + vy**2 + SPEED_EPS**2 + s.speed_noise_var)
+
+
 class CompiledResiduals:
     """Simulated speeds and positions at the samples, and their derivatives, for theta.
 
@@ -97,8 +102,7 @@ class CompiledResiduals:
     def _speed(self, s: Setup, pos: np.ndarray, speed: np.ndarray) -> np.ndarray:
         if s.velocity is None:
             return speed
-        vx, vy = s.velocity @ pos[:, 0], s.velocity @ pos[:, 1]
-        return np.sqrt(vx**2 + vy**2 + SPEED_EPS**2 + s.speed_noise_var)
+        return _estimated_speed(s, s.velocity @ pos[:, 0], s.velocity @ pos[:, 1])
 
     def _simulate(self, s: Setup, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = self.params(s, theta)
@@ -128,7 +132,7 @@ class CompiledResiduals:
         if s.velocity is None:
             return m["speed"], m["pos"], m["dspeed"][:, :n_dir], dpos
         vx, vy = s.velocity @ m["pos"][:, 0], s.velocity @ m["pos"][:, 1]
-        v = np.sqrt(vx**2 + vy**2 + SPEED_EPS**2 + s.speed_noise_var)
+        v = _estimated_speed(s, vx, vy)
         dvx, dvy = s.velocity @ dpos[:, 0, :], s.velocity @ dpos[:, 1, :]
         return v, m["pos"], (vx[:, None] * dvx + vy[:, None] * dvy) / v[:, None], dpos
 

@@ -252,19 +252,6 @@ def gaussian_covariance(
     return a_inv @ b @ a_inv * (math.pi / 2 if l1 else 1.0)
 
 
-def covariance(
-    jac: np.ndarray,
-    res: np.ndarray,
-    weights: np.ndarray,
-    groups: list[int],
-    rates: list[float],
-    l1: bool,
-    noise_scale: np.ndarray | None = None,
-) -> np.ndarray:
-    """Sandwich covariance of the fitted parameters (module docstring)."""
-    return sandwich(jac, res, weights, groups, rates, l1, noise_scale).covariance
-
-
 def assess(names: list[str], values: dict[str, float], bounds: dict, cov: np.ndarray) -> Uncertainty:
     """Intervals, bound flags and separability warnings from a covariance."""
     sigma = np.sqrt(np.maximum(np.diag(cov), 0.0))

@@ -78,19 +78,10 @@ def comparison_sentences(c: Comparison) -> list[str]:
 # ----------------------------------------------------------------------------------------- a diagnosis
 def _evaluate_refit(base: Identification, row: RankingRow) -> Identification:
     """The refit of ``row`` rebuilt at its parameters on the baseline's experiments (no solve)."""
-    from werofi_cg.identify.fit import Identification
     from werofi_cg.measurements.dataset import Dataset
 
     experiments = tuple(s.experiment for s in [*base.setups_, *base.validate_setups_])
-    fit = Identification(
-        extra_free=list(base.extra_free) + [n for n in row.parameters if n not in base.extra_free],
-        fix=base.fix,
-        base=base.base,
-        step=base.step,
-        objective=base.objective,
-        bounds=base.bounds,
-        verbose=False,
-    )
+    fit = base.variant(list(row.parameters), verbose=False)
     return fit.evaluate(
         Dataset("refit", Path("."), experiments), (row.baseline_after or {}) | row.parameters, base.model_
     )

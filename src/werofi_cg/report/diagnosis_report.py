@@ -23,7 +23,6 @@ if TYPE_CHECKING:  # only for the signature: writing a diagnosis needs no model
     from werofi_cg.identify.fit import Identification
 
 # The command line prints these (cli/diagnose.py imports the name).
-sentences = diagnosis_sentences
 
 
 def document(
@@ -65,4 +64,4 @@ def write_outputs(
     write_atomic(out / "diagnosis.json", json.dumps(document(record, analysis, said, model), indent=1) + "\n")
 
 
-__all__ = ["document", "sentences", "write_outputs"]
+__all__ = ["document", "write_outputs"]
