@@ -40,7 +40,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 import werofi_cg
-from bench import diagnose_bench, harness, identify_bench, sweep_bench
+from bench import diagnose_bench, harness, identify_bench, sweep_bench, swim_bench
 from bench.baseline import lambdified_rhs
 from bench.table import BLANK, row, table, yes
 from bench.timing import fmt_ratio, fmt_time, from_seconds, measure
@@ -379,6 +379,9 @@ def main(argv: list[str] | None = None) -> int:
     ivp = baseline_swim(model, rhs, x0, p, swim_states)
     ivp_med = float(ivp["timing"]["median_s"])
 
+    print("bench: swims at the tolerance-controlled step (bench/swim_bench.py) ...", flush=True)
+    tol_swims = swim_bench.run(model)
+
     # 3. A batch on both cores.
     print(f"bench: {BATCH} swims, 2 threads vs 1 ...", flush=True)
     bat = batch(model)
@@ -417,8 +420,10 @@ def main(argv: list[str] | None = None) -> int:
         ),
         row("RHS: ode via ca.external from Python", py_ode.median, py_ode.min, lam_ref, lam.median / py_ode.median),
         BLANK,
+        *swim_bench.rows(tol_swims, ivp_med, ivp_ref),
+        BLANK,
         row(
-            "10 s swim (3000 steps): simulate_steps",
+            "10 s swim (3000 steps at 1/300 s): simulate_steps",
             swim.median,
             swim.min,
             ivp_ref,
@@ -452,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
         ),
         BLANK,
         row(
-            f"{BATCH} swims x 10 s: ThreadPoolExecutor(2)",
+            f"{BATCH} swims x 10 s at 1/300 s: ThreadPoolExecutor(2)",
             par_med,
             bat["parallel"]["min_s"],
             f"same, serial on 1 core {fmt_time(ser_med)}",
@@ -551,6 +556,7 @@ def main(argv: list[str] | None = None) -> int:
             "step_s": STEP,
         },
         "batch": bat,
+        "tolerance_step": tol_swims,
         "codegen": cgt,
         "operation_counts": counts,
         "ns_per_instruction": ns_per_instr,

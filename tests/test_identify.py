@@ -39,8 +39,9 @@ def noisy(tmp_path_factory):
 
 
 def test_noise_free_recovers_every_parameter_within_one_percent(clean):
-    # From the Table III start values (MODEL.md Sec. 4), on positions written to 1 micrometre.
-    fit = Identification(verbose=False).fit(clean)
+    # From the Table III start values (MODEL.md Sec. 4), on positions written to 1 micrometre. Noise-free
+    # data ask for an integration as exact as they are: at the default 0.1 mm, c_f0 comes out 1.4% off.
+    fit = Identification(verbose=False, step_tol=1e-5).fit(clean)
     for name, value in TRUTH.items():
         assert fit.params_[name] == pytest.approx(value, rel=0.01), name
     assert fit.error_percent_ < 0.5
@@ -62,13 +63,13 @@ def test_with_noise_truth_in_intervals_and_error_at_noise_floor(noisy):
 
 def test_true_model_error_equals_noise_floor(noisy):
     # Evaluate the truth itself: its error on the noisy data is what the noise floor claims.
-    from werofi_cg.identify.runs import setup
+    from werofi_cg.identify.runs import setup, tolerance_step
     from werofi_cg.identify.uncertainty import error_percent, noise_floor
     from werofi_cg.model.compiled import compiled
 
     model = compiled()
     fit = Identification(verbose=False)
-    setups = [setup(model, e, fit.step, TRUTH) for e in noisy.identify]
+    setups = [setup(model, e, tolerance_step(model, e, TRUTH, fit.step_tol), TRUTH) for e in noisy.identify]
     fit.model_, fit.names_, fit.params_ = model, list(TRUTH), dict(TRUTH)
     sims = fit.simulated(setups)
     num = sum(np.sum(s.weights * np.abs(s.v_meas - v)) for s, (v, _) in zip(setups, sims))

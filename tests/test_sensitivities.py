@@ -6,7 +6,7 @@ import pytest
 
 from werofi_cg.identify import problem
 from werofi_cg.identify.fit import Identification
-from werofi_cg.identify.runs import setup
+from werofi_cg.identify.runs import setup, tolerance_step
 from werofi_cg.measurements.dataset import load_dataset
 from werofi_cg.measurements.synth import Spec, make_dataset
 from werofi_cg.model.compiled import compiled
@@ -117,7 +117,7 @@ def runs(tmp_path_factory):
 
 def problems(model, dataset, objective="l1", extra_free=()):
     fit = Identification(verbose=False, objective=objective, extra_free=list(extra_free))
-    setups = [setup(model, e, fit.step, {}) for e in dataset.identify]
+    setups = [setup(model, e, tolerance_step(model, e, {}, fit.step_tol), {}) for e in dataset.identify]
     compiled_prob = fit.build(model, setups)
     names, info = fit.free, fit.check(model)
     args = (model, setups, names, compiled_prob.scale)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -93,6 +94,31 @@ def parse_sets(items: list[str], option: str = "--set") -> dict[str, float]:
             raise UsageError(f"{option} {name}: given twice ({out[name]:g} and {number:g})")
         out[name] = number
     return out
+
+
+def add_step_options(ap: argparse.ArgumentParser) -> None:
+    """``--tol M`` and ``--step S``: the RK4 step from a tolerance on the marker track, or fixed."""
+    ap.add_argument(
+        "--tol",
+        type=float,
+        default=1e-4,
+        metavar="M",
+        help="keep the simulated marker within M metres of the converged track over each run "
+        "(default 1e-4, 0.1 mm); the step is chosen once per run and then stays fixed",
+    )
+    ap.add_argument(
+        "--step", type=float, default=None, metavar="S", help="a fixed RK4 step in seconds instead of --tol"
+    )
+
+
+def check_step_options(args: argparse.Namespace) -> None:
+    """Refuse a non-positive or non-finite --tol or --step, and both given at once."""
+    if not (args.tol > 0 and math.isfinite(args.tol)):
+        raise UsageError(f"--tol must be a positive number of metres, got {args.tol!r}")
+    if args.step is not None and not (args.step > 0 and math.isfinite(args.step)):
+        raise UsageError(f"--step must be a positive number, got {args.step!r}")
+    if args.step is not None and args.tol != 1e-4:
+        raise UsageError("--step and --tol: give one (a fixed step ignores the tolerance)")
 
 
 def add_effects_option(ap: argparse.ArgumentParser) -> None:

@@ -20,7 +20,7 @@ import json
 import math
 import sys
 
-from werofi_cg.cli.common import Parser, add_effects_option, select_model
+from werofi_cg.cli.common import Parser, add_effects_option, add_step_options, check_step_options, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.model import ranges
 from werofi_cg.outputs import check_folder, claim
@@ -43,7 +43,7 @@ def _parser() -> Parser:
     ap.add_argument("--duration", type=float, default=30.0, metavar="S", help="duration of each run (default 30)")
     ap.add_argument("--max-torque", type=float, default=1.0, metavar="NM", help="peak torque per servo (1.0 N m)")
     ap.add_argument("--max-power", type=float, default=12.0, metavar="W", help="peak power per servo (12 W)")
-    ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
+    add_step_options(ap)
     add_effects_option(ap)
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     ap.add_argument("--force", action="store_true", help="replace the outputs of an earlier design run in DIR")
@@ -67,7 +67,7 @@ def _check(args: object) -> list[str] | None:
         sys.stderr.write(f"design: warning: {warning}\n")
     if args.duration < MIN_DURATION:
         raise UsageError(f"--duration {args.duration:g} s is too short; at least {MIN_DURATION:g} s")
-    for option in ("--max-torque", "--max-power", "--step"):
+    for option in ("--max-torque", "--max-power"):
         _positive(option, getattr(args, option[2:].replace("-", "_")))
     if args.fit is not None and not args.fit.strip():
         raise UsageError("--fit '': empty path; name a fit.json")
@@ -94,6 +94,7 @@ def _check_candidates(names: list[str] | None) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (errors raise, see :func:`werofi_cg.cli.common.run`)."""
     args = _parser().parse_args(argv)
+    check_step_options(args)
     names = _check(args)
     out = check_folder(args.out)
     model_record = select_model(args.effects, quiet=args.quiet)
@@ -113,7 +114,15 @@ def main(argv: list[str] | None = None) -> int:
     with claim(out, "design", args.force, DESIGN_FILES) as claimed:
         try:
             d = design(
-                dataset, params, names, args.budget, args.duration, limits, step=args.step, verbose=not args.quiet
+                dataset,
+                params,
+                names,
+                args.budget,
+                args.duration,
+                limits,
+                step=args.step,
+                tol=args.tol,
+                verbose=not args.quiet,
             )
         except FitError as exc:
             return _fail(str(exc))

@@ -17,10 +17,9 @@ words what it sees) and the PNG plots.
 
 from __future__ import annotations
 
-import math
 import sys
 
-from werofi_cg.cli.common import Parser, add_effects_option, select_model
+from werofi_cg.cli.common import Parser, add_effects_option, add_step_options, check_step_options, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.outputs import check_folder, claim
 
@@ -39,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fit", metavar="FIT.json", help="use these parameters instead of fitting first")
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     ap.add_argument("--top", type=int, default=3, metavar="N", help="refit the N best candidates (default 3)")
-    ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
+    add_step_options(ap)
     ap.add_argument(
         "--force", action="store_true", help="replace the outputs of an earlier diagnose run in DIR (only those)"
     )
@@ -48,8 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.top < 0:
         raise UsageError("--top must be >= 0")
-    if not (args.step > 0 and math.isfinite(args.step)):
-        raise UsageError(f"--step must be a positive number, got {args.step!r}")
+    check_step_options(args)
     if args.fit is not None and not args.fit.strip():
         raise UsageError("--fit '': empty path; name a fit.json")
     out = check_folder(args.out)
@@ -69,7 +67,9 @@ def main(argv: list[str] | None = None) -> int:
         for warning in dataset.warnings:  # once every check has passed: a refusal stays one line
             print(f"diagnose: warning: {warning}", file=sys.stderr)
         try:
-            record, base, records = diagnose(dataset, params, top=args.top, verbose=not args.quiet, step=args.step)
+            record, base, records = diagnose(
+                dataset, params, top=args.top, verbose=not args.quiet, step=args.step, step_tol=args.tol
+            )
         except FitError as exc:
             sys.stderr.write(f"diagnose: error: {exc}\n")
             return 1

@@ -17,7 +17,14 @@ import math
 import sys
 from typing import TYPE_CHECKING
 
-from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
+from werofi_cg.cli.common import (
+    Parser,
+    add_effects_option,
+    add_step_options,
+    check_step_options,
+    parse_sets,
+    select_model,
+)
 from werofi_cg.errors import UsageError
 from werofi_cg.identify.options import OBJECTIVES, SOLVERS
 from werofi_cg.outputs import check_folder, claim
@@ -175,7 +182,7 @@ def build_parser() -> Parser:
         "(the fits before this option; their estimates are biased, see README: Identify)",
     )
     add_effects_option(ap)
-    ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
+    add_step_options(ap)
     ap.add_argument(
         "--force", action="store_true", help="replace the outputs of an earlier identify run in DIR (only those)"
     )
@@ -189,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     Over 60 lines: every option is checked here, before the claim and the fit, in order.
     """
     args = build_parser().parse_args(argv)
+    check_step_options(args)
     if args.multistart < 0:
         raise UsageError("--multistart must be >= 0")
     if args.seed < 0:
@@ -215,6 +223,7 @@ def main(argv: list[str] | None = None) -> int:
         fix=fix,
         objective=args.objective,
         step=args.step,
+        step_tol=args.tol,
         solver=args.solver,
         multistart=args.multistart,
         seed=args.seed,

@@ -15,7 +15,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
+from werofi_cg.cli.common import (
+    Parser,
+    add_effects_option,
+    add_step_options,
+    check_step_options,
+    parse_sets,
+    select_model,
+)
 from werofi_cg.errors import UsageError
 from werofi_cg.outputs import check_file, note_published, write_atomic
 
@@ -75,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bias", type=float, default=0.0, metavar="RAD", help="CPG offset b1 = b2 (default 0)")
     ap.add_argument("--duration", type=float, default=40.0, metavar="S", help="simulated time (default 40)")
     ap.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="output sample rate (default 50)")
-    ap.add_argument("--step", type=float, default=1 / 300, metavar="S", help="RK4 step (default 1/300)")
+    add_step_options(ap)
     ap.add_argument("--heading0", type=float, default=0.0, metavar="RAD", help="initial heading Theta")
     ap.add_argument(
         "--set",
@@ -97,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         help="replace an existing FILE.csv written by simulate (never a CSV of a data set)",
     )
     args = ap.parse_args(argv)
+    check_step_options(args)
     sets = parse_sets(args.set)
     for name in ("frequency", "amplitude", "bias", "heading0"):
         if name in sets:
@@ -115,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         duration=args.duration,
         rate=args.rate,
         step=args.step,
+        tol=args.tol,
         heading0=args.heading0,
         **sets,
     )

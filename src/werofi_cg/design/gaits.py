@@ -26,11 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from werofi_cg.errors import SimulationError
-from werofi_cg.identify.runs import Setup, setup, speed_noise
+from werofi_cg.identify.runs import Setup, setup, speed_noise, tolerance_step
 from werofi_cg.measurements.dataset import Experiment
 from werofi_cg.model import ranges
 from werofi_cg.model.compiled import CompiledModel
 from werofi_cg.model.simulation import simulate
+from werofi_cg.model.steps import DEFAULT_TOL
 
 #: Grid defaults within the operating range: the paper's amplitudes Amp-1..5.
 FREQUENCIES = tuple(1.0 + 0.5 * k for k in range(9))  # 1 .. 5 Hz
@@ -121,7 +122,8 @@ def probe(
     rate: float,
     marker: tuple[float, float],
     limits: ServoLimits,
-    step: float = 1 / 300,
+    step: float | None = None,
+    tol: float = DEFAULT_TOL,
 ) -> list[Probe]:
     """Swim every gait at ``params`` (noise-free, from rest); a Setup for those within the servo limits."""
     out: list[Probe] = []
@@ -136,7 +138,8 @@ def probe(
         torque = float(np.max(np.abs(m.tau[cycle])))
         power = float(np.max(m.P[cycle]))
         ok = torque <= limits.torque_nm and power <= limits.power_w
-        out.append(Probe(g, torque, power, ok, setup(model, exp, step, params) if ok else None))
+        s = setup(model, exp, step or tolerance_step(model, exp, params, tol), params) if ok else None
+        out.append(Probe(g, torque, power, ok, s))
     return out
 
 

@@ -35,6 +35,7 @@ from werofi_cg.identify.runs import speed_noise
 from werofi_cg.identify.uncertainty import blocks
 from werofi_cg.measurements.dataset import Dataset
 from werofi_cg.model.compiled import CompiledModel
+from werofi_cg.model.steps import DEFAULT_TOL
 
 CURRENT = "water_current"  # the one library effect that makes the heading matter
 
@@ -140,8 +141,10 @@ def _kappa(base: Identification) -> float:
     return max(base.error_percent_ / max(base.noise_floor_percent_, 1e-12), 1.0)
 
 
-def _baseline(dataset: Dataset, fit_params: dict[str, float] | None, verbose: bool, step: float) -> Identification:
-    base = Identification(verbose=verbose, step=step)
+def _baseline(
+    dataset: Dataset, fit_params: dict[str, float] | None, verbose: bool, step: float | None, tol: float
+) -> Identification:
+    base = Identification(verbose=verbose, step=step, step_tol=tol)
     return base.fit(dataset) if fit_params is None else base.evaluate(dataset, fit_params)
 
 
@@ -211,12 +214,13 @@ def design(
     duration: float = 30.0,
     limits: ServoLimits | None = None,
     gaits: list[Gait] | None = None,
-    step: float = 1 / 300,
+    step: float | None = None,
+    tol: float = DEFAULT_TOL,
     verbose: bool = False,
 ) -> Design:
     """Suggest ``budget`` runs of ``duration`` s that best separate each candidate from a re-tuning."""
     limits = limits or ServoLimits()
-    base = _baseline(dataset, fit_params, verbose, step)
+    base = _baseline(dataset, fit_params, verbose, step, tol)
     model = base.model_
     tests = score_tests(base, linearize(base))
     cands = resolve_candidates(model, candidates, tests)
@@ -229,7 +233,7 @@ def design(
     rate, marker = _rate_and_marker(dataset)
     if verbose:
         sys.stderr.write(f"design: probing {len(gaits)} gaits of {duration:g} s at {rate:g} Hz\n")
-    probes = probe(model, gaits, params, duration, rate, marker, limits, step)
+    probes = probe(model, gaits, params, duration, rate, marker, limits, step, tol)
     ok = [p for p in probes if p.feasible and p.setup is not None]
     if not ok:
         raise UsageError("design: no gait of the grid is within the servo limits; raise --max-torque or --max-power")

@@ -53,9 +53,10 @@ from werofi_cg.identify.ipopt import IpoptSettings
 from werofi_cg.identify.options import HESSIANS, OBJECTIVES, SOLVERS, Hessian, Objective, Solver, check_choice
 from werofi_cg.identify.problem import SPEED_EPS, Problem, build_problem, simulated_all
 from werofi_cg.identify.profile import INTERVAL_MODES, IntervalMode
-from werofi_cg.identify.runs import Setup, setup
+from werofi_cg.identify.runs import Setup, setup, step_error, tolerance_step
 from werofi_cg.measurements.dataset import Dataset
 from werofi_cg.model.compiled import CompiledModel, compiled
+from werofi_cg.model.steps import DEFAULT_TOL
 
 __all__ = ["BASELINE", "OBJECTIVES", "SOLVERS", "SPEED_EPS", "Bounds", "FitError", "Identification", "free_bounds"]
 
@@ -88,7 +89,10 @@ class Identification:
     extra_free : effect parameters freed in addition (``--free``).
     fix : parameters held at a value (``--fix NAME=VALUE``), removed from ``free``.
     objective : "l1" (Eq. 22), "lsq" (speed) or "lsq-position".
-    step : RK4 step [s]. multistart : extra random starts (seeded).
+    step, step_tol : a fixed RK4 step [s] for every experiment; without one (default), each
+        experiment's step keeps its marker within ``step_tol`` m (runs.tolerance_step), measured
+        at the start and pinned in ``experiment_steps`` (by name), which variants inherit.
+    multistart : extra random starts (seeded).
     solver, hessian : "trust-region" or "ipopt"; Ipopt's Hessian (ipopt.py).
     intervals : "linear" (uncertainty.gaussian_covariance), "auto" (the calibrated sandwich,
         uncertainty.sandwich, and profile intervals, profile.py, for the parameters whose linear
@@ -105,7 +109,9 @@ class Identification:
     extra_free: list[str] = field(default_factory=list)
     fix: dict[str, float] = field(default_factory=dict)
     objective: Objective = "l1"
-    step: float = 1 / 300
+    step: float | None = None
+    step_tol: float = DEFAULT_TOL
+    experiment_steps: dict[str, float] = field(default_factory=dict)
     multistart: int = 0
     seed: int = 0
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
@@ -128,8 +134,10 @@ class Identification:
         check_choice("--intervals", self.intervals, INTERVAL_MODES)
         check_choice("--solver", self.solver, SOLVERS)
         check_choice("--hessian", self.hessian, HESSIANS)
-        if not (self.step > 0 and math.isfinite(self.step)):
+        if self.step is not None and not (self.step > 0 and math.isfinite(self.step)):
             raise UsageError(f"--step must be a positive number, got {self.step!r}")
+        if not (self.step_tol > 0 and math.isfinite(self.step_tol)):
+            raise UsageError(f"--tol must be a positive number of metres, got {self.step_tol!r}")
 
     @property
     def free(self) -> list[str]:
@@ -211,7 +219,12 @@ class Identification:
         return free_bounds(model, self.free, self.fix, self.bounds, self.start)
 
     def _setup(self, model: CompiledModel, experiment: object, base: dict[str, float]) -> Setup:
-        s = setup(model, experiment, self.step, base)
+        step = self.step or self.experiment_steps.get(experiment.name)
+        if step is None:
+            start = {n: b.start for n, b in free_bounds(model, self.free, self.fix, self.bounds, self.start).items()}
+            step = tolerance_step(model, experiment, base | start, self.step_tol)
+            self.experiment_steps = self.experiment_steps | {experiment.name: step}
+        s = setup(model, experiment, step, base)
         if self.noise_bias and s.velocity is not None:
             from werofi_cg.identify.runs import speed_noise
 
@@ -256,6 +269,7 @@ class Identification:
         self.params_ = {n: float(v) for n, v in zip(prob.names, best.theta * prob.scale)}
         self.objective_value_ = best.objective
         last = best.speed_jacobian
+        self._check_steps(model)
         self._assess(free_bounds(model, self.names_, self.fix, self.bounds, self.start), last)
         return self
 
@@ -278,6 +292,21 @@ class Identification:
         self.objective_value_ = float(np.sum(prob.weights * np.abs(r)) / prob.weights.sum())
         self._assess(info, None)
         return self
+
+    def _check_steps(self, model: CompiledModel) -> None:
+        """Each identify experiment's step-doubling error at the optimum (``step_errors_``), warned above tol."""
+        self.step_errors_, self.step_warnings_ = {}, []
+        for s in self.setups_:
+            p = s.p.copy()
+            for name, value in self.params_.items():
+                p[model.index(name)] = value
+            err = self.step_errors_[s.name] = step_error(model, s, p)
+            if self.step is None and err > self.step_tol:
+                self.step_warnings_.append(
+                    f"experiment {s.name}: at the fitted parameters its step {s.step:.4g} s keeps the marker "
+                    f"within {1e3 * err:.3g} mm, not the --tol {1e3 * self.step_tol:g} mm measured at the start; "
+                    "refit with a smaller --tol or a fixed --step"
+                )
 
     def _assess(self, info: dict[str, Bounds], last_jacobian: np.ndarray | None) -> None:
         from werofi_cg.identify.uncertainty import error_percent, noise_floor

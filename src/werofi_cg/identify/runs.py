@@ -28,9 +28,9 @@ from werofi_cg.measurements.estimator import (
     trapezoid_weights,
     velocity_operator,
 )
-from werofi_cg.model import ranges
+from werofi_cg.model import ranges, steps
 from werofi_cg.model.compiled import CompiledModel
-from werofi_cg.model.simulation import experiment_params, initial_state
+from werofi_cg.model.simulation import experiment_params, initial_state, integrate, marker_track
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class Setup:
     x0: np.ndarray
     step: float
     n_steps: int
-    sample: sps.csr_matrix  # (n_samples, n_steps + 1): grid states -> sample times (linear)
+    sample: sps.csr_matrix  # (n_samples, n_steps + 1): grid states -> sample times (cubic, steps.py)
     weights: np.ndarray  # trapezoid weights of the samples [s]: sum_j w_j e_j ~ integral e dt
     v_meas: np.ndarray  # measured resultant speed at the samples
     velocity: sps.csr_matrix | None  # speed estimator, None when the CSV gives the speed
@@ -60,13 +60,19 @@ class Setup:
         return self.experiment.name
 
 
-def setup(model: CompiledModel, exp: Experiment, step: float, params: dict[str, float]) -> Setup:
-    """The fixed part of experiment ``exp`` under baseline ``params`` (by name)."""
+def _start(model: CompiledModel, exp: Experiment, params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Parameter vector and initial state of ``exp`` under baseline ``params`` (by name)."""
     values = dict(params)
     values.update({"marker_x": exp.marker[0], "marker_y": exp.marker[1]})
     values.update(exp.cpg)
     p = experiment_params(model, exp.frequency_hz, exp.amplitude_m, exp.bias_rad, exp.gamma, **values)
     x0 = initial_state(model, p, heading=exp.heading0_rad, marker=(float(exp.x[0]), float(exp.y[0])))
+    return p, x0
+
+
+def setup(model: CompiledModel, exp: Experiment, step: float, params: dict[str, float]) -> Setup:
+    """The fixed part of experiment ``exp`` under baseline ``params`` (by name)."""
+    p, x0 = _start(model, exp, params)
     tau = np.asarray(exp.t, dtype=float) - exp.t0_s  # time since the CPG started
     n_steps = max(ranges.check_steps(float(tau[-1]), step, f"experiment {exp.name}", UsageError), 1)
     sample = sample_operator(tau, step, n_steps)
@@ -78,20 +84,42 @@ def setup(model: CompiledModel, exp: Experiment, step: float, params: dict[str, 
     return Setup(exp, p, x0, step, n_steps, sample, weights, v_meas, velocity, find_gaps(exp.t))
 
 
+def tolerance_step(model: CompiledModel, exp: Experiment, params: dict[str, float], tol: float) -> float:
+    """The RK4 step for ``exp`` that keeps its marker within ``tol`` m at ``params``, by step doubling.
+
+    Measured once, at the start of a fit: the step then stays fixed whatever the parameters, so
+    the objective stays smooth in them (``step_error`` checks it again at the optimum). With
+    regular samples, every candidate step puts each sample on a node.
+    """
+    p, x0 = _start(model, exp, params)
+    duration = max(float(exp.t[-1] - exp.t0_s), steps.MAX_STEP)
+    dt = np.diff(np.asarray(exp.t, dtype=float))
+    regular = dt.size > 0 and np.max(np.abs(dt - np.median(dt))) <= UNIFORM_JITTER * np.median(dt)
+    base = steps.base_step(float(np.median(dt)) if regular else None)
+
+    def markers(step: float, n_steps: int) -> np.ndarray:
+        ranges.check_steps(duration, step, f"experiment {exp.name} at --tol {tol:g}", UsageError)
+        return marker_track(model, integrate(model, x0, p, step, n_steps), p)[0]
+
+    return steps.measure_step(markers, duration, tol, base)
+
+
+def step_error(model: CompiledModel, s: Setup, p: np.ndarray) -> float:
+    """Step-doubling estimate [m] of the marker error of ``s``'s step at parameters ``p``."""
+    coarse = marker_track(model, integrate(model, s.x0, p, s.step, s.n_steps), p)[0]
+    fine = marker_track(model, integrate(model, s.x0, p, s.step / 2, 2 * s.n_steps), p)[0]
+    return float(steps.DOUBLING_FACTOR * np.max(np.linalg.norm(coarse - fine[::2], axis=1)))
+
+
 def sample_operator(tau: np.ndarray, step: float, n_steps: int) -> sps.csr_matrix:
-    """Linear interpolation of the RK4 grid states 0..n_steps at times ``tau`` (any spacing).
+    """The RK4 grid states 0..n_steps at times ``tau`` (any spacing), by cubic interpolation.
 
     Canonical CSR (sorted indices, no duplicates), as ``casadi.DM`` needs. Times before
     0 (the CPG start) take state 0: the fish is at rest until then.
     """
-    pos = np.clip(tau / step, 0.0, n_steps)
-    k = np.minimum(np.floor(pos + 1e-9).astype(int), n_steps - 1)
-    frac = np.clip(pos - k, 0.0, 1.0)
-    frac[np.abs(frac) < 1e-9] = 0.0
-    rows = np.repeat(np.arange(tau.size), 2)
-    cols = np.column_stack([k, k + 1]).ravel()
-    vals = np.column_stack([1 - frac, frac]).ravel()
-    sample = sps.csr_matrix((vals, (rows, cols)), shape=(tau.size, n_steps + 1))
+    nodes, w = steps.cubic_weights(tau, step, n_steps)
+    rows = np.repeat(np.arange(tau.size), 4)
+    sample = sps.csr_matrix((w.ravel(), (rows, nodes.ravel())), shape=(tau.size, n_steps + 1))
     sample.eliminate_zeros()
     sample.sum_duplicates()
     sample.sort_indices()

@@ -78,7 +78,9 @@ def chunk_function(model: CompiledModel, name: str) -> ChunkFunction:
     key = (name, threading.get_ident())
     if key not in funcs:
         prefix = f"{name}_map"
-        found = [f["name"] for f in model.manifest["functions"] if f["name"].startswith(prefix)]
+        names = [f["name"] for f in model.manifest["functions"]]
+        # A function with no map (``shape``) is bound as it is, a chunk of one: for one state or a few.
+        found = [n for n in names if n.startswith(prefix)] or [n for n in names if n == name]
         if not found:
             raise ValueError(f"{model.generated}: no {prefix}<n> function; regenerate it (make codegen)")
         funcs[key] = ChunkFunction(model, found[0])

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from werofi_cg.errors import SimulationError, UsageError
-from werofi_cg.model import ranges
+from werofi_cg.model import ranges, steps
 from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.servo import ServoMeasures, evaluate, servo_measures
@@ -71,6 +71,8 @@ class Swim:
     tail_t: np.ndarray | None = None  # the fine RK4 grid over the last two tail beats, for the servo measures
     tail_states: np.ndarray | None = None
     model: CompiledModel | None = field(default=None, repr=False, compare=False)  # the model that swam
+    step: float = 0.0  # the RK4 step [s]
+    step_source: str = "fixed"  # "fixed" (given), "table" or "measured" (from the tolerance, steps.py)
 
     @property
     def U(self) -> float:  # noqa: N802 - the paper's symbol
@@ -142,7 +144,7 @@ def initial_state(
     x0 = np.zeros(len(model.state_names))
     x0[i_theta] = heading
     x0[i_xi1], x0[i_xi2] = cpg
-    beta = np.asarray(model.function("shape")(x0, p)[1]).ravel()
+    beta = over_states(model, "shape", x0, p)["beta"][0]
     x0[i_phi] = beta[1] / 2
     if marker is not None:
         m = np.array([p[model.index("marker_x")], p[model.index("marker_y")]])
@@ -233,13 +235,61 @@ def _check_run(duration: float, rate: float, step: float) -> tuple[int, list[str
     return n_steps, [warning] if warning else []
 
 
+def swim_step(
+    model: CompiledModel, p: np.ndarray, x0: np.ndarray, duration: float, tol: float, dt: float | None
+) -> tuple[float, str]:
+    """The RK4 step that keeps the marker within ``tol`` m over the swim, and where it came from.
+
+    The gait table (steps.py) where it was measured: the library model at its own physical
+    parameters, from rest with the CPG at phase 0 (or pi: the mirror image). Otherwise measured by step doubling on
+    this very swim, with candidate steps that put the samples ``dt`` apart on nodes.
+    """
+    if not (tol > 0 and math.isfinite(tol)):
+        raise UsageError(f"tol must be a positive number of metres, got {tol!r}")
+    i_xi = state_index(model, "xi1", "xi2")
+    gait = _gait(model, p)
+    xi = x0[i_xi]
+    # From phases (pi, pi) a swim is the mirror image of one from (0, 0) with -b, which the table holds.
+    if gait is not None and (np.all(xi == 0.0) or np.all(xi == math.pi)):
+        step = steps.table_step(model.manifest.get("c_sha256"), *gait, duration, tol)
+        if step is not None:
+            return step, "table"
+
+    def markers(step: float, n_steps: int) -> np.ndarray:
+        ranges.check_steps(duration, step, f"--tol {tol:g}")
+        return marker_track(model, integrate(model, x0, p, step, n_steps), p)[0]
+
+    return steps.measure_step(markers, duration, tol, steps.base_step(dt)), "measured"
+
+
+def _gait(model: CompiledModel, p: np.ndarray) -> tuple[float, float, float] | None:
+    """(f, a, b) when ``p`` is a plain gait of the model at its own physical parameters, else None."""
+    nominal, gait = _nominal(model)
+    i_nu1, i_nu2, i_g1, i_g2, i_b1, i_b2 = gait
+    a = model.a_ref * float(p[i_g1]) / model.gamma_ref[0]
+    same = np.array_equal(np.delete(p, gait), nominal)
+    if not (same and p[i_nu1] == p[i_nu2] and p[i_b1] == p[i_b2]):
+        return None
+    if not math.isclose(float(p[i_g2]), model.gamma_ref[1] * a / model.a_ref, rel_tol=1e-12):
+        return None
+    return float(p[i_nu1]), a, float(p[i_b1])
+
+
+@functools.cache
+def _nominal(model: CompiledModel) -> tuple[np.ndarray, list[int]]:
+    """The model's default parameters less the gait's, and the gait's indices (cached per model)."""
+    gait = [model.index(n) for n in ("nu1", "nu2", "gamma1", "gamma2", "b1", "b2")]
+    return np.delete(model.params(), gait), gait
+
+
 def simulate(
     frequency: float = 2.0,
     amplitude: float | None = None,
     bias: float = 0.0,
     duration: float = 40.0,
     rate: float = 50.0,
-    step: float = 1 / 300,
+    step: float | None = None,
+    tol: float = steps.DEFAULT_TOL,
     heading0: float = 0.0,
     position0: tuple[float, float] = (0.0, 0.0),
     gamma: tuple[float, float] | None = None,
@@ -252,7 +302,9 @@ def simulate(
     ----------
     frequency, amplitude, bias : swing frequency [Hz], tail-tip amplitude a [m] (None: the
         manifest's a_ref, 0.085 m), CPG offset b [rad].
-    duration, rate, step : simulated time [s], output rate [Hz], RK4 step [s].
+    duration, rate : simulated time [s], output rate [Hz].
+    step, tol : a fixed RK4 step [s]; without one, the step that keeps the marker within
+        ``tol`` m of the converged track over the swim (``swim_step``; ``Swim.step`` says which).
     heading0, position0 : initial Theta [rad] and position of O_0 [m].
     gamma : CPG amplitudes instead of ``amplitude``.
     cpg0 : initial CPG phases (xi_1, xi_2); (pi, pi) mirrors (0, 0).
@@ -274,13 +326,20 @@ def simulate(
     model = compiled()
     duration = _check_positive("duration", duration)
     rate = _check_positive("rate", rate)
-    step = _check_positive("step", step)
-    if step > duration:
-        raise UsageError(f"step {step:g} s must not exceed the duration {duration:g} s")
+    if step is not None:
+        step = _check_positive("step", step)
+        if step > duration:
+            raise UsageError(f"step {step:g} s must not exceed the duration {duration:g} s")
     p = experiment_params(model, frequency, amplitude, bias, gamma, **params)
     warnings = _check_ranges(model, frequency, amplitude, bias, gamma, params)
-    n_steps, said = _check_run(duration, rate, step)
+    ranges.check("duration", duration, "duration")  # refused before a tolerance is measured
+    ranges.check_memory(1, int(min(math.floor(duration * rate) + 1, 2**62)), "duration x rate")
     x0 = initial_state(model, p, heading0, position0, cpg=cpg0)
+    source = "fixed"
+    if step is None:
+        step, source = swim_step(model, p, x0, duration, tol, 1.0 / rate)
+        step = min(step, duration)
+    n_steps, said = _check_run(duration, rate, step)
     states = integrate(model, x0, p, step, n_steps)
     t_fine = step * np.arange(n_steps + 1)
     pos_fine, speed_fine = marker_track(model, states, p)
@@ -291,9 +350,9 @@ def simulate(
     if abs(ratio - round(ratio)) < 1e-9:  # output times on the RK4 grid: the track is already there
         on_grid = np.round(t_out / step).astype(int)
         out_states, pos, speed = states[on_grid], pos_fine[on_grid], speed_fine[on_grid]
-    else:
-        out_states = np.column_stack([np.interp(t_out, t_fine, col) for col in states.T])
-        pos, speed = marker_track(model, out_states, p)
+    else:  # the marker too by 4th-order interpolation: it is as smooth as the states
+        out = steps.interpolate(np.column_stack([states, pos_fine, speed_fine]), t_out, step)
+        out_states, pos, speed = out[:, : states.shape[1]], out[:, -3:-1], out[:, -1]
     freq = float(p[model.index("nu1")])
     steady = steady_speed(t_fine, speed_fine, freq)
     sw = steady.U / (freq * model.body_length)
@@ -316,6 +375,8 @@ def simulate(
         t_fine[tail:],
         states[tail:],
         model,
+        step,
+        source,
     )
 
 

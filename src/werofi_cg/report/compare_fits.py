@@ -120,8 +120,19 @@ def evaluate_other(path: str | Path, dataset: Dataset, model: CompiledModel) -> 
     recorded = _recorded_runs(path, data)
     _check_runs(path, recorded, dataset)
     solver = data.get("solver") if isinstance(data.get("solver"), dict) else {}
-    step = solver.get("step", 1 / 300)
-    if isinstance(step, bool) or not isinstance(step, int | float) or not (math.isfinite(step) and step > 0):
+    step = solver.get("step", 1 / 300)  # fits before the tolerance-controlled step had one step for all
+    pinned = solver.get("steps_s") if step is None else {}
+    if step is None and not (
+        isinstance(pinned, dict)
+        and all(
+            not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v) and v > 0
+            for v in pinned.values()
+        )
+    ):
+        raise _refuse(path, "solver.steps_s must map each experiment to a positive step when solver.step is null")
+    if step is not None and (
+        isinstance(step, bool) or not isinstance(step, int | float) or not (math.isfinite(step) and step > 0)
+    ):
         raise _refuse(path, f"solver.step must be a positive number, got {json.dumps(step)}")
     objective = data.get("objective_kind", "l1")
     params = tables["parameters"]
@@ -130,7 +141,8 @@ def evaluate_other(path: str | Path, dataset: Dataset, model: CompiledModel) -> 
             extra_free=[n for n in params if n not in BASELINE],
             fix=tables["fixed"],
             base=tables["other_parameters"],
-            step=float(step),
+            step=None if step is None else float(step),
+            experiment_steps={str(k): float(v) for k, v in pinned.items()},
             objective=objective if objective in OBJECTIVES else "l1",
             verbose=False,
         )
