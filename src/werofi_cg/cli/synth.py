@@ -19,6 +19,7 @@ from werofi_cg.measurements.synth import (
     make_dataset,
     parse_spec,
 )
+from werofi_cg.model.servo_loss import parse_loss
 
 EPILOG = """\
 Each run starts at rest at the origin (CPG at zero, Phi at its rest angle) with the
@@ -37,6 +38,14 @@ The bundled demo (src/werofi_cg/data/demo) hides a water current the paper's mod
     --set c_d0=2.0 --set c_d12=6.0 --set c_d3=1.0 --set K_s=1.5 --set u_cx=0.02
     --set u_cy=-0.015
 """
+
+
+SERVO_LOSS_HELP = (
+    "also write servo powers P1, P2 drawn by this loss model (model/servo_loss.py), comma-separated key=value: "
+    "P0 (W), c_cu (W/(N m)^2), eta (0-1], regen (share of back-driven power returned), for both servos or with "
+    "_1/_2 for one, and noise (W, iid Gaussian); unset keys P0=0.5,c_cu=2,eta=0.6,regen=0,noise=0. "
+    "E.g. P0=0.5,c_cu=2.0,eta=0.6,noise=0.02"
+)
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):
@@ -95,6 +104,7 @@ def build_parser() -> Parser:
     ap.add_argument("--step", type=float, default=DEFAULT_STEP, metavar="S", help="RK4 step (default 1/300)")
     ap.add_argument("--speed-column", action="store_true", help="also write the model's exact marker speed")
     ap.add_argument("--reels", action="store_true", help="also write the model's reel angles A1, A2")
+    ap.add_argument("--servo-loss", metavar="SPEC", help=SERVO_LOSS_HELP)
     ap.add_argument("--name", help="data set name (default: the folder's name)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing data set in DIR")
     add_effects_option(ap)
@@ -113,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     preset = args.preset or (None if args.experiment else "paper")
     runs = PRESETS[preset]() if preset else []
     runs += [parse_spec(text) for text in args.experiment]
+    loss, power_noise = parse_loss(args.servo_loss) if args.servo_loss is not None else (None, 0.0)
     select_model(args.effects)  # derives and compiles a model with --effects on first use
     out = make_dataset(
         Path(args.out),
@@ -127,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         reels=args.reels,
         force=args.force,
         name=args.name,
+        servo_loss=loss,
+        power_noise=power_noise,
         # --force does not change the set; leaving it out keeps a rerun byte-identical.
         command=shlex.join(["python", "-m", "werofi_cg.synth", *(a for a in argv if a != "--force")]),
     )

@@ -39,6 +39,7 @@ creeps along.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Sequence
@@ -356,6 +357,16 @@ class Identification:
         f = ca.Function("evaluate", [sym], [ca.densify(e) for pair in sims for e in pair])
         vals = f.call([ca.DM([self.params_[n] for n in names])])
         return [(np.asarray(vals[2 * k]).ravel(), np.asarray(vals[2 * k + 1])) for k in range(len(setups))]
+
+    @functools.cached_property
+    def servo_power_(self) -> object:
+        """Measured against simulated servo power and the loss model fitted to it (servo_loss.py), at the fit.
+
+        None when no experiment has P columns. Computed on first access, after the hydrodynamic fit.
+        """
+        from werofi_cg.identify.servo_loss import assess_fit
+
+        return assess_fit(self)
 
     def residuals(self) -> np.ndarray:
         """Speed residuals r = v_meas - v_sim at the fitted parameters (all identify samples)."""

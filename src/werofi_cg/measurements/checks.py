@@ -16,6 +16,8 @@ from werofi_cg.model import ranges
 #: A track starting this long after (or before) the CPG start is suspicious: the model
 #: swims that unrecorded time from rest, longer than the shortest operating run.
 MAX_START_OFFSET_S = 10.0
+#: A hobby servo draws tens of watts at the most; a median |P| above this is in milliwatts.
+MAX_MEDIAN_POWER_W = 1000.0
 
 
 def check_settings(merged: dict[str, Any], where: dict[str, str], manifest: str) -> list[str]:
@@ -91,3 +93,22 @@ def shared_file_warnings(experiments: Sequence[Any], manifest: str) -> list[str]
                 f"{manifest}: experiments {names} read the same file {group[0].file.name}; a copy-paste slip?"
             )
     return warnings
+
+
+def check_power(columns: dict[str, np.ndarray], shown: str, span: str) -> None:
+    """The servo power columns (DATA.md): both or neither, in watts. Negative values are data (back-driven).
+
+    NaN and empty fields are refused by the CSV reader already (tracks.py: finite numbers only).
+    """
+    present = [c for c in ("P1", "P2") if c in columns]
+    if len(present) == 1:
+        other = "P2" if present[0] == "P1" else "P1"
+        raise DataError(
+            shown, "header", f"column {present[0]!r} without {other!r}; expected both servo powers P1, P2 or neither"
+        )
+    for name in present:
+        median = float(np.median(np.abs(columns[name])))
+        if median > MAX_MEDIAN_POWER_W:
+            raise DataError(
+                shown, span, f"column {name!r} has median |P| = {median:g}, which looks like milliwatts; expected W"
+            )

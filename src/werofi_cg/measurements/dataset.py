@@ -17,7 +17,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from werofi_cg.measurements.checks import check_settings, check_times, shared_file_warnings
+from werofi_cg.measurements.checks import check_power, check_settings, check_times, shared_file_warnings
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.measurements.estimator import estimate_speed, find_gaps
 from werofi_cg.measurements.manifest import (
@@ -275,6 +275,7 @@ def _build_experiment(
     columns, span = read_csv(csv_path, shown)
     warnings += check_clock(columns["t"], shown, span, merged.get("sample_rate_hz"))
     warnings += check_track(columns, shown, span, merged["frequency_hz"])
+    check_power(columns, shown, span)
     warnings += check_times(columns["t"], merged.get("t0_s", 0.0), shown, span, manifest, where)
     experiment = Experiment(
         name=merged["name"],

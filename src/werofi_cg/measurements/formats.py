@@ -11,7 +11,7 @@ from werofi_cg.measurements.specs import Spec
 from werofi_cg.model.simulation import Swim
 
 POSITION_FMT = "%.6f"  # 1 micrometre, far below any camera's resolution
-VALUE_FMT = "%.6f"  # speed [m/s] and reel angles [rad]
+VALUE_FMT = "%.6f"  # speed [m/s], reel angles [rad] and servo powers [W]
 TIME_FMT = "%.4f"
 TRUTH = "synth.json"
 
@@ -76,9 +76,14 @@ def _time_format(rate: float) -> str:
 
 
 def track_csv(
-    swim: Swim, noise_xy: np.ndarray, rate: float, speed: bool = False, reels: np.ndarray | None = None
+    swim: Swim,
+    noise_xy: np.ndarray,
+    rate: float,
+    speed: bool = False,
+    reels: np.ndarray | None = None,
+    power: np.ndarray | None = None,
 ) -> str:
-    """One experiment's CSV: t, x, y (+ noise), optionally speed and A1, A2.
+    """One experiment's CSV: t, x, y (+ noise), optionally speed, A1, A2 and P1, P2.
 
     Parameters
     ----------
@@ -92,6 +97,8 @@ def track_csv(
         Also write the model's exact (noise-free) marker speed.
     reels : numpy.ndarray or None
         (n, 2) reel angles A1, A2 [rad] to write.
+    power : numpy.ndarray or None
+        (n, 2) servo powers P1, P2 [W] to write.
 
     Returns
     -------
@@ -106,6 +113,10 @@ def track_csv(
     if reels is not None:
         cols += [reels[:, 0], reels[:, 1]]
         names += ["A1", "A2"]
+        fmt += [VALUE_FMT, VALUE_FMT]
+    if power is not None:
+        cols += [power[:, 0], power[:, 1]]
+        names += ["P1", "P2"]
         fmt += [VALUE_FMT, VALUE_FMT]
     buf = io.StringIO()
     np.savetxt(buf, np.column_stack(cols), delimiter=",", header=",".join(names), comments="", fmt=fmt)

@@ -4,12 +4,15 @@ Every experiment is a swim from rest (MODEL.md Sec. 2): O_0 at the origin, the C
 zero, Phi at its rest angle and Theta = the experiment's heading, simulated with
 :func:`werofi_cg.swim.simulate` and sampled at the output rate from t = 0. Each CSV holds
 t, x, y of the marker (default the head CM, MODEL.md Sec. 5) with iid Gaussian position
-noise added, and optionally the model's exact marker speed and reel angles A1, A2.
+noise added, and optionally the model's exact marker speed, reel angles A1, A2 and servo
+powers P1, P2 drawn through a servo loss model (model/servo_loss.py) with iid Gaussian noise.
 
 The noise comes from one ``numpy.random.default_rng(seed)`` for the whole set: for each
 experiment in order, ``rng.normal(0, noise, size=(n, 2))`` is drawn and its columns are
 added to x and y. Positions are written to 1 micrometre (``%.6f``), so a set is
-byte-reproducible from its seed.
+byte-reproducible from its seed. The power noise comes from a second generator,
+``numpy.random.default_rng([seed, 1])``, ``normal(0, power_noise, size=(n, 2))`` per
+experiment in order, so adding P columns leaves x and y as they were.
 
 Besides ``dataset.toml`` (DATA.md keys only, so a reader sees what an experimenter
 would know) the folder gets ``synth.json``: the ground truth, i.e. every parameter by
@@ -57,7 +60,8 @@ from werofi_cg.measurements.specs import (
     positive,
 )
 from werofi_cg.model.compiled import CompiledModel, compiled
-from werofi_cg.model.simulation import simulate
+from werofi_cg.model.servo_loss import ServoLoss
+from werofi_cg.model.simulation import Swim, simulate
 from werofi_cg.outputs import claim
 
 __all__ = [
@@ -127,6 +131,16 @@ def _check_experiments(experiments: list[Spec], duration: float, rate: float) ->
 # --------------------------------------------------------------------------- writing
 
 
+def _loss_truth(loss: ServoLoss, noise: float) -> dict[str, object]:
+    """synth.json's record of the servo loss model behind P1, P2."""
+    return {
+        "servo_loss": loss.as_dict(),
+        "power_noise_w": noise,
+        "power_noise_draw": "numpy.random.default_rng([seed, 1]).normal(0, power_noise_w, size=(samples, 2)) "
+        "per experiment in order; column 0 added to P1, column 1 to P2",
+    }
+
+
 def reel_angles(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Reel angles A1, A2 at ``states`` from the compiled 'shape' function.
 
@@ -159,6 +173,7 @@ def _equivalent_command(
     speed_column: bool,
     reels: bool,
     name: str,
+    loss: tuple[ServoLoss, float] | None = None,
 ) -> str:
     """A command line that makes the same set, for sets made through the Python API."""
     args = ["python", "-m", "werofi_cg.synth", "--out", str(out), "--name", name]
@@ -171,7 +186,16 @@ def _equivalent_command(
         args += ["--set", f"{k}={v!r}"]
     args += ["--noise", repr(noise), "--seed", str(seed), "--rate", repr(rate), "--step", repr(step)]
     args += ["--speed-column"] * speed_column + ["--reels"] * reels
+    if loss is not None:
+        values = ",".join(f"{k}={v!r}" for k, v in loss[0].as_dict().items())
+        args += ["--servo-loss", f"{values},noise={loss[1]!r}"]
     return shlex.join(args)
+
+
+def servo_power(swim: Swim, loss: ServoLoss, noise: np.ndarray) -> np.ndarray:
+    """Electrical servo powers P1, P2 (n, 2) [W] at the swim's output times: the loss model plus ``noise``."""
+    track = swim.servo_track()
+    return loss.electrical(track["tau"], track["P"]) + noise
 
 
 def make_dataset(
@@ -189,6 +213,8 @@ def make_dataset(
     name: str | None = None,
     *,
     command: str | None = None,
+    servo_loss: ServoLoss | None = None,
+    power_noise: float = 0.0,
 ) -> Path:
     """Simulate ``experiments`` and write them as a data set (DATA.md) with its truth (synth.json).
 
@@ -224,6 +250,9 @@ def make_dataset(
     command : str or None
         Command line recorded in synth.json; default an equivalent ``python -m
         werofi_cg.synth`` call.
+    servo_loss : ServoLoss or None
+        Also write P1, P2: the electrical power this loss model draws for the model's
+        torques and mechanical powers, plus iid Gaussian noise of std ``power_noise`` [W].
 
     Returns
     -------
@@ -248,6 +277,9 @@ def make_dataset(
         raise UsageError(f"noise must be >= 0 (a standard deviation in metres), got {noise:g}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise UsageError(f"seed must be a non-negative integer, got {seed!r}")
+    power_noise = finite("power_noise", power_noise)
+    if power_noise < 0:
+        raise UsageError(f"power_noise must be >= 0 (a standard deviation in W), got {power_noise:g}")
     rate = positive("rate", rate)
     duration = positive("duration", duration)
     step = positive("step", step)
@@ -267,6 +299,7 @@ def make_dataset(
         marker = (shared["marker_x"], shared["marker_y"])
         cpg = {k: shared[k] for k in CPG_KEYS if k in params}
         rng = np.random.default_rng(int(seed))
+        rng_power = np.random.default_rng([int(seed), 1])  # its own stream: x, y as without P columns
         texts: dict[str, str] = {}
         records = []
         for s, file in zip(runs, files, strict=True):
@@ -286,11 +319,17 @@ def make_dataset(
             # Drawn even when noise is 0, so the noise of a run does not depend on the others' settings.
             noise_xy = rng.normal(0.0, noise, size=(len(swim.t), 2))
             reel = reel_angles(model, swim.states, swim.p) if reels else None
-            texts[file] = track_csv(swim, noise_xy, rate, speed=speed_column, reels=reel)
+            power = None
+            if servo_loss is not None:
+                power = servo_power(swim, servo_loss, rng_power.normal(0.0, power_noise, size=(len(swim.t), 2)))
+            texts[file] = track_csv(swim, noise_xy, rate, speed=speed_column, reels=reel, power=power)
             records.append({**asdict(s), "file": file, "samples": len(swim.t), "parameters": model.as_dict(swim.p)})
 
         if command is None:
-            command = _equivalent_command(out, runs, params, noise, int(seed), rate, step, speed_column, reels, name)
+            loss = None if servo_loss is None else (servo_loss, power_noise)
+            command = _equivalent_command(
+                out, runs, params, noise, int(seed), rate, step, speed_column, reels, name, loss
+            )
         truth = {
             "generator": "werofi_cg.synth",
             "command": command,
@@ -303,6 +342,7 @@ def make_dataset(
             "duration_s": duration,
             "speed_column": bool(speed_column),
             "reels": bool(reels),
+            **({} if servo_loss is None else _loss_truth(servo_loss, power_noise)),
             "noise_draw": "numpy.random.default_rng(seed).normal(0, noise_m, size=(samples, 2)) per experiment "
             "in order; column 0 added to x, column 1 to y",
             "marker": list(marker),

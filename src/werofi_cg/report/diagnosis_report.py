@@ -30,14 +30,18 @@ def document(
     analysis: FailureAnalysis,
     said: FailureSentences | None = None,
     model: dict[str, object] | None = None,
+    servo_power: dict[str, object] | None = None,
 ) -> dict[str, Any]:
     """diagnosis.json: the record, then under ``failure`` the analysis with its sentences and verdict.
 
-    ``model`` (``cli.common.select_model``: effect folders, files, the C's hash) goes last.
+    ``servo_power`` (fit.json's ``servo_loss``, identify/servo_loss.py: measured against simulated
+    power, the loss model) follows when the data have P columns; ``model``
+    (``cli.common.select_model``: effect folders, files, the C's hash) goes last.
     """
     said = said or failure_sentences(analysis)
     failure = jsonify(analysis) | {"sentences": jsonify(said), "verdict": verdict(analysis, said)}
     doc = jsonify(record) | {"failure": failure}
+    doc |= {"servo_power": servo_power} if servo_power is not None else {}
     return doc | ({"model": dict(model)} if model is not None else {})
 
 
@@ -60,8 +64,17 @@ def write_outputs(
     missing = "Which effect is missing"
     sections = [*report_sections(analysis, figures, said, refit), (missing, diagnosis_sentences(record), [])]
     tables = report_tables(analysis) | {missing: ranking_table(record)}
+    power = base.servo_power_  # None without P columns
+    if power is not None:
+        from werofi_cg.report.servo_power import plot_power_summary, power_sentences, power_table
+
+        heading = "Servo power: measured against the model"
+        plot_power_summary(out / "failure_servo_power.png", power)
+        sections.append((heading, power_sentences(power.record), [out / "failure_servo_power.png"]))
+        tables[heading] = power_table(power.record)
     write_html(out / "diagnosis.html", "werofi_cg diagnosis", sections, tables)
-    write_atomic(out / "diagnosis.json", json.dumps(document(record, analysis, said, model), indent=1) + "\n")
+    doc = document(record, analysis, said, model, None if power is None else power.record)
+    write_atomic(out / "diagnosis.json", json.dumps(doc, indent=1) + "\n")
 
 
 __all__ = ["document", "write_outputs"]

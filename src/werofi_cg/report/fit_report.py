@@ -77,19 +77,31 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
         record["interval_kind"] = {n: unc.kind.get(n, "linear") for n in fit.names_}
         record["linear_ci95"] = {n: list(unc.linear_ci95[n]) for n in fit.names_ if n in unc.linear_ci95}
         record["why_not_linear"] = dict(unc.why)
+    power = getattr(fit, "servo_power_", None)
+    if power is not None:  # the data have P1, P2 columns (identify/servo_loss.py)
+        record["servo_loss"] = power.record
     if model is not None:
         record["model"] = dict(model) | {"effects_in_model": list(fit.model_.effects)}
     return record
 
 
-def _plot_experiment(path: Path, e: dict) -> None:
+def _plot_experiment(path: Path, e: dict, track: Any = None, loss: Any = None) -> None:
+    """Speed and trajectory; below them both servos' power when the run has P columns."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from werofi_cg.report.servo_power import power_axes
+
     s = e["setup"]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [1.6, 1]})
+    if track is None:
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [1.6, 1]})
+    else:
+        fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), gridspec_kw={"width_ratios": [1.6, 1]})
+        (ax1, ax2), (ax3, ax4) = axes
+        power_axes(ax3, track, loss, 0)
+        power_axes(ax4, track, loss, 1)
     ax1.plot(s.t, s.v_meas, color="0.55", lw=1, label="measured")
     ax1.plot(s.t, e["v_sim"], color="C0", lw=1.2, label="simulated")
     ax1.set_xlabel("t [s]")
@@ -138,9 +150,11 @@ def write_fit_files(
     """Write fit.json, correlation.csv and the PNGs into ``folder`` (a claim's staging folder)."""
     folder = Path(folder)
     paths = []
+    power = getattr(fit, "servo_power_", None)
+    tracks = {} if power is None else {t.setup.name: t for t in power.tracks}
     for e in fit.experiments_:
         paths.append(folder / plot_name(e["name"]))
-        _plot_experiment(paths[-1], e)
+        _plot_experiment(paths[-1], e, tracks.get(e["name"]), None if power is None else power.loss)
     _plot_table(folder / "errors.png", fit)
     corr = fit.uncertainty_.correlation
     lines = ["," + ",".join(fit.names_)] + [
@@ -175,6 +189,11 @@ def summary(fit) -> str:
     for e in fit.experiments_:
         lines.append(f"{e['name']:14s} {e['role']:9s} {e['error_percent']:8.2f} {e['noise_floor_percent']:8.2f}")
     lines.append(f"{'all identify':14s} {'':9s} {fit.error_percent_:8.2f} {fit.noise_floor_percent_:8.2f}")
+    power = getattr(fit, "servo_power_", None)
+    if power is not None:
+        from werofi_cg.report.servo_power import power_summary
+
+        lines += ["", *power_summary(power.record)]
     if unc.warnings:
         lines += ["", "warnings:"] + [f"  - {w}" for w in unc.warnings]
     excess = fit.error_percent_ - fit.noise_floor_percent_
