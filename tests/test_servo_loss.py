@@ -97,10 +97,11 @@ def test_identify_writes_the_power_comparison_and_plain_data_stays_as_it_was(tmp
     assert "servo_loss" not in fn
     assert fp["parameters"] == fn["parameters"]  # x, y are the same draws with and without P columns
     rec = fp["servo_loss"]
+    assert rec["hydrodynamics_propagated"]
     for name, value in TRUTH.as_dict().items():
         lo, hi = rec["ci95"][name]
-        assert abs(rec["parameters"][name] - value) < 5 * rec["sigma"][name] + 0.02 * max(abs(value), 1)
-        assert lo is not None and hi is not None
+        assert lo <= value <= hi, name  # c_m's own uncertainty is carried into the loss model's
+        assert rec["sigma"][name] >= rec["sigma_given_hydrodynamics"][name]
     for e in rec["experiments"]:
         mech, elec = e["error"]["mechanical"]["rms_W"], e["error"]["electrical"]["rms_W"]
         assert max(elec) < 0.05 < min(mech)  # the loss model explains what the mechanical power misses

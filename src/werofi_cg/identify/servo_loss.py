@@ -16,8 +16,15 @@ Loss fit (``fit_loss``)
     not independent. Intervals +-1.96 sigma; eta's is the image of 1/eta's interval (its
     sigma by the delta method). A regressor that is zero throughout (a servo never
     back-driven) leaves its coefficient unidentifiable: it is held at 0 and named.
-    The electrical powers of the hydrodynamic fit's simulation are taken as exact: the
-    hydrodynamic parameters' own uncertainty is not propagated.
+
+Propagation (``propagate``)
+    the regressors are simulated at the fitted hydrodynamic parameters lambda, which are
+    uncertain themselves: a torque off by a misfit drag coefficient biases the loss fit
+    however much power data there are. The coefficients' Jacobian G = d beta / d lambda
+    (central differences, two simulations per free parameter) carries the hydrodynamic
+    fit's covariance over: Cov = Cov(beta | lambda) + G Cov(lambda) G^T, the two parts
+    independent because the power noise is independent of the camera's. ``sigma`` and
+    ``ci95`` are the total; ``sigma_given_hydrodynamics`` the regression's part alone.
 
 Comparison (``compare``)
     per experiment and servo, over the last whole CPG cycle of the samples (found from the
@@ -29,6 +36,7 @@ Comparison (``compare``)
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,7 +54,8 @@ MODEL_TEXT = (
 )
 COVARIANCE_TEXT = (
     f"weighted least squares (trapezoid weights); sandwich covariance with Newey-West (Bartlett, {LAG_S:g} s) "
-    "within each experiment; hydrodynamic parameters taken as exact"
+    "within each experiment; plus the hydrodynamic fit's covariance carried over by d(coefficients)/d(parameters) "
+    "(central differences), when propagated"
 )
 
 
@@ -66,13 +75,19 @@ class LossFit:
     """The fitted loss model: coefficients (P0, c_cu, 1/eta, regen) and their covariance, per servo."""
 
     coef: tuple[np.ndarray, np.ndarray]
-    cov: tuple[np.ndarray, np.ndarray]
+    cov: tuple[np.ndarray, np.ndarray]  # the total: the regression's, plus the hydrodynamics' when propagated
+    cov_regression: tuple[np.ndarray, np.ndarray]  # Cov(beta | lambda)
     unidentified: tuple[tuple[str, ...], tuple[str, ...]]  # coefficients held at 0 (zero regressor)
     rms_W: tuple[float, float]  # noqa: N815 - the residuals' weighted RMS on the fitted experiments
 
     def electrical(self, tau: np.ndarray, power: np.ndarray) -> np.ndarray:
         """Predicted electrical power (n, 2) [W]."""
         return np.column_stack([regressors(tau[:, i], power[:, i]) @ self.coef[i] for i in range(2)])
+
+    def with_hydrodynamics(self, g: tuple[np.ndarray, np.ndarray], cov_lambda: np.ndarray) -> LossFit:
+        """The same fit with the hydrodynamic covariance carried over by G = d beta / d lambda (4 x n each)."""
+        cov = tuple(self.cov_regression[i] + g[i] @ cov_lambda @ g[i].T for i in range(2))
+        return dataclasses.replace(self, cov=cov)
 
     def table(self) -> dict[str, dict[str, object]]:
         """``parameters``, ``ci95``, ``sigma`` by name (P0_1, P0_2, c_cu_1, ...), eta from 1/eta.
@@ -153,7 +168,25 @@ def fit_loss(tracks: list[ServoTrack]) -> LossFit:
         covs.append(cov)
         dropped.append(tuple(f"{n}_{i + 1}" for n, k in zip(NAMES, keep) if not k))
         rms.append(float(np.sqrt(np.sum(w * r**2) / np.sum(w))))
-    return LossFit((coefs[0], coefs[1]), (covs[0], covs[1]), (dropped[0], dropped[1]), (rms[0], rms[1]))
+    cov = (covs[0], covs[1])
+    return LossFit((coefs[0], coefs[1]), cov, cov, (dropped[0], dropped[1]), (rms[0], rms[1]))
+
+
+def propagate(
+    model: CompiledModel, setups: list[Setup], params: dict[str, float], names: list[str]
+) -> tuple[np.ndarray, np.ndarray]:
+    """G = d beta / d lambda per servo (4 x len(names)), central differences over the fitted runs."""
+    cols: list[list[np.ndarray]] = [[], []]
+    for name in names:
+        h = 1e-4 * max(abs(params[name]), 1e-2)
+        betas = []
+        for sign in (1.0, -1.0):
+            moved = dict(params) | {name: params[name] + sign * h}
+            betas.append(fit_loss(simulate_servo(model, setups, moved)).coef)
+        for i in range(2):
+            cols[i].append((betas[0][i] - betas[1][i]) / (2 * h))
+    empty = np.zeros((len(NAMES), 0))
+    return tuple(np.column_stack(c) if c else empty for c in cols)
 
 
 def _measures(t: np.ndarray, power: np.ndarray, cycle: tuple[float, float] | None) -> dict[str, list | None]:
@@ -201,16 +234,32 @@ class ServoPower:
     record: dict[str, object]
 
 
-def assess(model: CompiledModel, setups: list[Setup], params: dict[str, float]) -> ServoPower | None:
-    """Simulate, fit the loss model on the identify-role runs, compare every run; None without P columns."""
+def assess(
+    model: CompiledModel,
+    setups: list[Setup],
+    params: dict[str, float],
+    hydrodynamics: tuple[list[str], np.ndarray] | None = None,
+) -> ServoPower | None:
+    """Simulate, fit the loss model on the identify-role runs, compare every run; None without P columns.
+
+    ``hydrodynamics``: the free parameters' names and covariance (lambda units) to propagate
+    (module docstring); None takes ``params`` as exact.
+    """
     tracks = simulate_servo(model, setups, params)
     if not tracks:
         return None
     fitted = [t for t in tracks if t.setup.experiment.role == "identify"]
     loss = fit_loss(fitted) if fitted else None
+    if loss is not None and hydrodynamics is not None:
+        names, cov_lambda = hydrodynamics
+        g = propagate(model, [t.setup for t in fitted], params, names)
+        loss = loss.with_hydrodynamics(g, np.asarray(cov_lambda, dtype=float))
     record: dict[str, object] = {"model": MODEL_TEXT, "fitted_on": [t.setup.name for t in fitted]}
     if loss is not None:
         record |= loss.table()
+        given = dataclasses.replace(loss, cov=loss.cov_regression).table()["sigma"]
+        record["sigma_given_hydrodynamics"] = given
+        record["hydrodynamics_propagated"] = hydrodynamics is not None
         record["unidentified"] = [n for names in loss.unidentified for n in names]
         record["rms_residual_W"] = list(loss.rms_W)
         record["covariance"] = COVARIANCE_TEXT
@@ -219,8 +268,22 @@ def assess(model: CompiledModel, setups: list[Setup], params: dict[str, float]) 
 
 
 def assess_fit(fit: object) -> ServoPower | None:
-    """``assess`` at an Identification's fitted parameters, over its identify and validate runs."""
-    return assess(fit.model_, [*fit.setups_, *fit.validate_setups_], dict(fit.params_))
+    """``assess`` at an Identification's fitted parameters, over its identify and validate runs.
+
+    The fit's covariance of its free parameters is propagated into the loss model's intervals.
+    """
+    hydro = (list(fit.names_), fit.uncertainty_.covariance)
+    return assess(fit.model_, [*fit.setups_, *fit.validate_setups_], dict(fit.params_), hydro)
 
 
-__all__ = ["LossFit", "ServoPower", "ServoTrack", "assess", "assess_fit", "compare", "fit_loss", "simulate_servo"]
+__all__ = [
+    "LossFit",
+    "ServoPower",
+    "ServoTrack",
+    "assess",
+    "assess_fit",
+    "compare",
+    "fit_loss",
+    "propagate",
+    "simulate_servo",
+]
