@@ -107,6 +107,19 @@ def test_identify_writes_the_power_comparison_and_plain_data_stays_as_it_was(tmp
         assert max(elec) < 0.05 < min(mech)  # the loss model explains what the mechanical power misses
 
 
+def test_power_only_in_a_validate_run_is_compared_not_fitted(tmp_path):
+    runs = [*RUNS, Spec("v", 2.5, duration=10.0, role="validate")]
+    folder = make_dataset(tmp_path / "v", runs, noise=0.001, seed=5, servo_loss=TRUTH, power_noise=0.03)
+    for name in ("a", "b"):
+        path = folder / f"{name}.csv"
+        path.write_text("\n".join(",".join(line.split(",")[:3]) for line in path.read_text().splitlines()) + "\n")
+    power = _assess_at_truth(folder)
+    assert power.loss is None and "parameters" not in power.record
+    (only,) = power.record["experiments"]
+    assert only["name"] == "v" and "electrical" not in only
+    assert min(only["error"]["mechanical"]["rms_W"]) > 0.1  # the losses the mechanical power lacks
+
+
 def _with_columns(folder, header, rows):
     """Rewrite experiment a's CSV with ``header`` and each row's extra fields from ``rows(i)``."""
     path = folder / "a.csv"

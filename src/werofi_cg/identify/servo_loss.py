@@ -249,12 +249,16 @@ def assess(
     if not tracks:
         return None
     fitted = [t for t in tracks if t.setup.experiment.role == "identify"]
-    loss = fit_loss(fitted) if fitted else None
-    if loss is not None and hydrodynamics is not None:
-        names, cov_lambda = hydrodynamics
-        g = propagate(model, [t.setup for t in fitted], params, names)
-        loss = loss.with_hydrodynamics(g, np.asarray(cov_lambda, dtype=float))
     record: dict[str, object] = {"model": MODEL_TEXT, "fitted_on": [t.setup.name for t in fitted]}
+    try:
+        loss = fit_loss(fitted) if fitted else None
+        if loss is not None and hydrodynamics is not None:
+            names, cov_lambda = hydrodynamics
+            g = propagate(model, [t.setup for t in fitted], params, names)
+            loss = loss.with_hydrodynamics(g, np.asarray(cov_lambda, dtype=float))
+    except np.linalg.LinAlgError:  # e.g. runs so short or alike that tau^2 and P are collinear
+        loss = None
+        record["not_fitted"] = "the regressors 1, tau^2, max(P, 0), min(P, 0) are collinear on these runs"
     if loss is not None:
         record |= loss.table()
         given = dataclasses.replace(loss, cov=loss.cov_regression).table()["sigma"]

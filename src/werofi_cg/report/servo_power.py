@@ -77,6 +77,8 @@ def power_summary(record: dict) -> list[str]:
             lo, hi = (("-" if v is None else f"{v:.4f}") for v in record["ci95"][name])
             lines.append(f"{name:10s} {value:10.4f}   [{lo}, {hi}]")
         lines.append("")
+    if "not_fitted" in record:
+        lines += [f"servo loss model not fitted: {record['not_fitted']}", ""]
     lines.append("servo power over the last CPG cycle, servo 1 / servo 2 [W]: mean, peak-to-peak; RMS error")
     for e in record["experiments"]:
         kinds = [k for k in ("measured", "mechanical", "electrical") if k in e]
@@ -105,9 +107,8 @@ def power_sentences(record: dict) -> list[str]:
     runs = record["experiments"]
     mech = [np.mean(e["error"]["mechanical"]["rms_W"]) for e in runs]
     said.append(
-        f"{len(runs)} run(s) have measured servo power. The model's mechanical power P = tau dA/dt misses the "
-        f"measured power by {np.mean(mech):.3g} W RMS on average: a servo draws electrical power, which "
-        "the mechanical power leaves out."
+        f"{len(runs)} run(s) have measured servo power. The model's mechanical power P = tau dA/dt differs "
+        f"from it by {np.mean(mech):.3g} W RMS on average; a servo's electrical losses are not in it."
     )
     if record.get("parameters"):
         p, ci = record["parameters"], record["ci95"]
@@ -125,7 +126,8 @@ def power_sentences(record: dict) -> list[str]:
             + f" (95% intervals). With it the error falls to {np.mean(elec):.3g} W RMS."
         )
     else:
-        said.append("No identify-role run has P columns, so no loss model is fitted.")
+        why = record.get("not_fitted", "no identify-role run has P columns")
+        said.append(f"No loss model is fitted: {why}.")
     return said
 
 
