@@ -12,6 +12,7 @@ from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.runs import setup
 from werofi_cg.identify.servo_loss import assess
 from werofi_cg.measurements.dataset import DataError, load_dataset
+from werofi_cg.measurements.specs import DEFAULT_STEP
 from werofi_cg.measurements.synth import Spec, make_dataset
 from werofi_cg.model.compiled import compiled
 from werofi_cg.model.servo_loss import LOSSLESS, NAMES, ServoLoss, parse_loss
@@ -56,7 +57,8 @@ def test_measured_equals_mechanical_gives_zero_error_and_a_lossless_servo(tmp_pa
     """P columns = the model's own mechanical power: zero error, P0 = c_cu = 0, eta = regen = 1."""
     lossless = ServoLoss(**{n: (LOSSLESS[n], LOSSLESS[n]) for n in NAMES})
     folder = make_dataset(tmp_path / "exact", RUNS, noise=0.001, seed=2, servo_loss=lossless)
-    fit = Identification(verbose=False).evaluate(load_dataset(folder), compiled().defaults())
+    # The synth's own step: "the model's own power" is the same discretization, not one within --tol of it.
+    fit = Identification(verbose=False, step=DEFAULT_STEP).evaluate(load_dataset(folder), compiled().defaults())
     rec = fit_record(fit)["servo_loss"]
     assert rec["fitted_on"] == ["a", "b"]
     for name, value in lossless.as_dict().items():

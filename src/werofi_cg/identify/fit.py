@@ -54,7 +54,7 @@ from werofi_cg.identify.ipopt import IpoptSettings
 from werofi_cg.identify.options import HESSIANS, OBJECTIVES, SOLVERS, Hessian, Objective, Solver, check_choice
 from werofi_cg.identify.problem import SPEED_EPS, Problem, build_problem, simulated_all
 from werofi_cg.identify.profile import INTERVAL_MODES, IntervalMode
-from werofi_cg.identify.runs import Setup, setup, step_error, tolerance_step
+from werofi_cg.identify.runs import Setup, setup, step_errors, tolerance_step
 from werofi_cg.measurements.dataset import Dataset
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.steps import DEFAULT_TOL
@@ -296,18 +296,8 @@ class Identification:
 
     def _check_steps(self, model: CompiledModel) -> None:
         """Each identify experiment's step-doubling error at the optimum (``step_errors_``), warned above tol."""
-        self.step_errors_, self.step_warnings_ = {}, []
-        for s in self.setups_:
-            p = s.p.copy()
-            for name, value in self.params_.items():
-                p[model.index(name)] = value
-            err = self.step_errors_[s.name] = step_error(model, s, p)
-            if self.step is None and err > self.step_tol:
-                self.step_warnings_.append(
-                    f"experiment {s.name}: at the fitted parameters its step {s.step:.4g} s keeps the marker "
-                    f"within {1e3 * err:.3g} mm, not the --tol {1e3 * self.step_tol:g} mm measured at the start; "
-                    "refit with a smaller --tol or a fixed --step"
-                )
+        tol = None if self.step is not None else self.step_tol
+        self.step_errors_, self.step_warnings_ = step_errors(model, self.setups_, self.params_, tol)
 
     def _assess(self, info: dict[str, Bounds], last_jacobian: np.ndarray | None) -> None:
         from werofi_cg.identify.uncertainty import error_percent, noise_floor

@@ -111,6 +111,28 @@ def step_error(model: CompiledModel, s: Setup, p: np.ndarray) -> float:
     return float(steps.DOUBLING_FACTOR * np.max(np.linalg.norm(coarse - fine[::2], axis=1)))
 
 
+def step_errors(
+    model: CompiledModel, setups: list[Setup], params: dict[str, float], tol: float | None
+) -> tuple[dict[str, float], list[str]]:
+    """``step_error`` of each experiment at ``params`` (by name), and a warning for each above ``tol``.
+
+    A fit measures its steps at the start; this says whether they still hold at the optimum.
+    """
+    errors, warnings = {}, []
+    for s in setups:
+        p = s.p.copy()
+        for name, value in params.items():
+            p[model.index(name)] = value
+        err = errors[s.name] = step_error(model, s, p)
+        if tol is not None and err > tol:
+            warnings.append(
+                f"experiment {s.name}: at the fitted parameters its step {s.step:.4g} s keeps the marker "
+                f"within {1e3 * err:.3g} mm, not the --tol {1e3 * tol:g} mm measured at the start; "
+                "refit with a smaller --tol or a fixed --step"
+            )
+    return errors, warnings
+
+
 def sample_operator(tau: np.ndarray, step: float, n_steps: int) -> sps.csr_matrix:
     """The RK4 grid states 0..n_steps at times ``tau`` (any spacing), by cubic interpolation.
 
