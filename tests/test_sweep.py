@@ -72,7 +72,13 @@ def test_gait_is_bit_identical_to_simulate_of_its_length():
     for gait in (Gait(0, 5.0, 0.09, 0.0), Gait(1, 4.5, 0.07, 0.3)):
         row = run_gait(gait, GaitSettings())
         assert row.settled and row.duration < 60
-        swim = simulate(frequency=gait.frequency, amplitude=gait.amplitude, bias=gait.bias, duration=row.duration)
+        swim = simulate(
+            frequency=gait.frequency,
+            amplitude=gait.amplitude,
+            bias=gait.bias,
+            duration=row.duration,
+            step=GaitSettings().step,  # a sweep keeps its fixed step (README: The step)
+        )
         assert row.U == swim.U and row.Sw == swim.swimming_number
         assert all(math.isfinite(getattr(row, c)) for c in SERVO_COLUMNS) and row.COT > 0
         if gait.bias:
@@ -88,7 +94,8 @@ def test_unsettled_gait_is_kept_and_marked():
 
 def test_fixed_duration():
     row = run_gait(Gait(0, 2.0, 0.085, 0.0), GaitSettings(duration=20.0))
-    assert row.U == simulate(frequency=2.0, amplitude=0.085, duration=20.0).U and row.duration == 20.0
+    assert row.U == simulate(frequency=2.0, amplitude=0.085, duration=20.0, step=GaitSettings().step).U
+    assert row.duration == 20.0
 
 
 def test_row_text_round_trips_to_the_bit():
