@@ -351,7 +351,8 @@ def simulate(
         on_grid = np.round(t_out / step).astype(int)
         out_states, pos, speed = states[on_grid], pos_fine[on_grid], speed_fine[on_grid]
     else:  # the marker too by 4th-order interpolation: it is as smooth as the states
-        out = steps.interpolate(np.column_stack([states, pos_fine, speed_fine]), t_out, step)
+        nodes, w = _output_weights(duration, rate, step, n_steps)
+        out = np.einsum("mk,mkj->mj", w, np.column_stack([states, pos_fine, speed_fine])[nodes])
         out_states, pos, speed = out[:, : states.shape[1]], out[:, -3:-1], out[:, -1]
     freq = float(p[model.index("nu1")])
     steady = steady_speed(t_fine, speed_fine, freq)
@@ -378,6 +379,15 @@ def simulate(
         step,
         source,
     )
+
+
+@functools.lru_cache(maxsize=32)
+def _output_weights(duration: float, rate: float, step: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``steps.cubic_weights`` at the output times; the same for every swim of one length, rate and step."""
+    t_out = np.arange(0.0, duration + 1e-9, 1.0 / rate)
+    nodes, w = steps.cubic_weights(t_out[t_out <= step * n_steps + 1e-12], step, n_steps)
+    nodes.flags.writeable = w.flags.writeable = False
+    return nodes, w
 
 
 def _turning_radius(
