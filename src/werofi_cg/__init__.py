@@ -14,7 +14,7 @@ from werofi_cg.errors import SimulationError, UsageError
 _LAZY = {
     "simulate": "werofi_cg.model.simulation",
     "Swim": "werofi_cg.model.simulation",
-    "steady_speed": "werofi_cg.model.simulation",
+    "steady_speed": "werofi_cg.model.measures",
     "compiled": "werofi_cg.model.compiled",
 }
 

@@ -1,14 +1,10 @@
-"""Simulate a swim with the compiled model, and the measures of a swim.
+"""Simulate a swim with the compiled model.
 
 ``simulate`` sets up the experiment of MODEL.md Sec. 2 and 5 (CPG from rest,
-fish at rest with the fin at its rest angle), integrates with the compiled RK4
-loop (one C call), and returns the marker track and q at the
-output rate, plus the step-resolution speed used for the steady speed.
-
-Measures (MODEL.md Sec. 5): the steady speed U is the mean resultant speed of
-the marker over the last whole tail-beat cycle, once consecutive cycle means
-differ by less than 0.1%; Sw = U / (f L); the turning radius is U over the
-mean yaw rate of the last cycle.
+fish at rest with the fin at its rest angle), picks the RK4 step for the
+tolerance (steps.py), integrates with the compiled RK4 loop (one C call), and
+returns the marker track and q at the output rate with the measures of
+measures.py (U, Sw = U / (f L), the turning radius).
 """
 
 from __future__ import annotations
@@ -23,9 +19,9 @@ from werofi_cg.errors import SimulationError, UsageError
 from werofi_cg.model import ranges, steps
 from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel, compiled
+from werofi_cg.model.measures import SteadySpeed, steady_speed, turning_radius
 from werofi_cg.model.servo import ServoMeasures, evaluate, servo_measures
 
-SETTLE_TOL = 1e-3
 #: Beyond these the state has blown up (a swimming fish stays far inside).
 BLOWUP = {"position": 1e3, "rate": 1e4}
 #: State groups by name (the manifest's state list), never by raw index.
@@ -40,16 +36,6 @@ def state_index(model: CompiledModel, *names: str) -> list[int]:
         return [model.state_names.index(n) for n in names]
     except ValueError:
         raise ValueError(f"unknown state in {names}; the model's states: {', '.join(model.state_names)}") from None
-
-
-@dataclass(frozen=True)
-class SteadySpeed:
-    """Cycle-mean speeds and the steady speed taken from them."""
-
-    U: float
-    settled: bool
-    change: float  # relative change between the last two cycle means
-    cycle_means: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -181,24 +167,6 @@ def marker_track(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> tup
     """
     out = over_states(model, "marker", states, p)
     return out["pos"], out["speed"]
-
-
-def cycle_means(t: np.ndarray, v: np.ndarray, frequency: float) -> np.ndarray:
-    """Mean of v over each whole cycle [k/f, (k+1)/f) by the trapezoid rule on the fine grid."""
-    cum = np.concatenate([[0.0], np.cumsum(np.diff(t) * (v[1:] + v[:-1]) / 2)])
-    period = 1.0 / frequency
-    n = int(math.floor((t[-1] - t[0]) / period + 1e-9))
-    edges = t[0] + period * np.arange(n + 1)
-    return np.diff(np.interp(edges, t, cum)) / period
-
-
-def steady_speed(t: np.ndarray, speed: np.ndarray, frequency: float) -> SteadySpeed:
-    """Steady speed U: the last whole cycle's mean, settled if it moved < 0.1% from the one before."""
-    means = cycle_means(t, speed, frequency)
-    if len(means) < 2:
-        return SteadySpeed(float(means[-1]) if len(means) else float("nan"), False, float("inf"), means)
-    change = abs(means[-1] - means[-2]) / max(abs(means[-1]), 1e-300)
-    return SteadySpeed(float(means[-1]), bool(change < SETTLE_TOL), float(change), means)
 
 
 def _check_ranges(
@@ -357,7 +325,7 @@ def simulate(
     freq = float(p[model.index("nu1")])
     steady = steady_speed(t_fine, speed_fine, freq)
     sw = steady.U / (freq * model.body_length)
-    radius = _turning_radius(model, p, t_fine, states, steady.U, freq)
+    radius = turning_radius(model, p, t_fine, states, steady.U, freq)
     q = out_states[:, state_index(model, *Q)]
     tail = max(len(t_fine) - int(math.ceil(2.2 / (freq * step))) - 2, 0)  # two beats and a margin: the CPG runs fast
     return Swim(
@@ -388,20 +356,3 @@ def _output_weights(duration: float, rate: float, step: float, n_steps: int) -> 
     nodes, w = steps.cubic_weights(t_out[t_out <= step * n_steps + 1e-12], step, n_steps)
     nodes.flags.writeable = w.flags.writeable = False
     return nodes, w
-
-
-def _turning_radius(
-    model: CompiledModel, p: np.ndarray, t_fine: np.ndarray, states: np.ndarray, u: float, freq: float
-) -> float | None:
-    """U over the mean yaw rate of the last whole cycle; None for a straight swim (no bias)."""
-    if not (abs(p[model.index("b1")]) > 0 or abs(p[model.index("b2")]) > 0):
-        return None
-    period = 1.0 / freq
-    k = int(math.floor(t_fine[-1] / period + 1e-9))
-    if k < 1:
-        return None
-    (i_theta,) = state_index(model, "Theta")
-    t_a, t_b = (k - 1) * period, k * period
-    dtheta = np.interp(t_b, t_fine, states[:, i_theta]) - np.interp(t_a, t_fine, states[:, i_theta])
-    yaw = dtheta / period
-    return u / abs(yaw) if yaw != 0 else math.inf

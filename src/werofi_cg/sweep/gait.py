@@ -28,7 +28,8 @@ import numpy as np
 
 from werofi_cg.model import ranges, servo
 from werofi_cg.model.compiled import CompiledModel, compiled
-from werofi_cg.model.simulation import SETTLE_TOL, cycle_means, experiment_params, initial_state, integrate
+from werofi_cg.model.measures import SETTLE_TOL, cycle_means
+from werofi_cg.model.simulation import experiment_params, initial_state, integrate
 from werofi_cg.sweep.grid import Gait
 
 #: Simulated seconds per C call. Only the cost of overshooting the settling cycle depends on it.
