@@ -129,6 +129,7 @@ class Identification:
     # Compare the measured speed with the simulated one as the camera's noise biases it (runs.Setup):
     # without, the estimate itself is biased (c_m about 11% low) and no interval covers its truth.
     noise_bias: bool = True
+    bootstrap: int = 0  # parametric bootstrap refits for the intervals (bootstrap.py; seeded by ``seed``)
 
     def __post_init__(self) -> None:
         check_choice("--objective", self.objective, OBJECTIVES)
@@ -240,8 +241,11 @@ class Identification:
         self.problem_ = self.build(model, self.setups_)
         return self.problem_
 
-    def fit(self, dataset: Dataset, model: CompiledModel | None = None) -> Identification:
-        """Identify the free parameters on the identify-role experiments of ``dataset``."""
+    def fit(self, dataset: Dataset, model: CompiledModel | None = None, executor: object = None) -> Identification:
+        """Identify the free parameters on the identify-role experiments of ``dataset``.
+
+        ``executor`` (sweep.executor's) runs the multistart's starts and the bootstrap's refits.
+        """
         model = model or compiled()
         self.check(model)
         prob = self._prepare(dataset, model)
@@ -253,9 +257,9 @@ class Identification:
             starts.append(np.exp(rng.uniform(lo_log, hi_log)))
         best = None
         t0 = time.perf_counter()
-        for k, th0 in enumerate(starts):
-            label = f"start {k + 1}/{len(starts)}" if len(starts) > 1 else self.solver
-            solved = self._solve_one(prob, th0, label)
+        from werofi_cg.identify.repeated import solve_starts  # on the executor when given (repeated.py)
+
+        for solved in solve_starts(self, prob, starts, dataset, executor):
             if best is None or (solved.success and (not best.success or solved.objective < best.objective)):
                 best = solved
         self.solve_seconds_ = time.perf_counter() - t0
@@ -272,6 +276,10 @@ class Identification:
         last = best.speed_jacobian
         self._check_steps(model)
         self._assess(free_bounds(model, self.names_, self.fix, self.bounds, self.start), last)
+        if self.bootstrap:
+            from werofi_cg.identify.bootstrap import apply_bootstrap
+
+            self.uncertainty_ = apply_bootstrap(self, executor)
         return self
 
     def evaluate(

@@ -71,6 +71,7 @@ class Uncertainty:
     kind: dict[str, IntervalKind] = field(default_factory=dict)  # which method made each ci95
     linear_ci95: dict[str, tuple[float, float]] = field(default_factory=dict)  # the sandwich's, always
     why: dict[str, str] = field(default_factory=dict)  # why a linear interval was not trusted
+    bootstrap: dict | None = None  # the bootstrap's settings and spread when it made the intervals (bootstrap.py)
 
 
 @dataclass(frozen=True)

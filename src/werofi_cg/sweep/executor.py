@@ -19,7 +19,7 @@ import math
 import multiprocessing
 import os
 import signal
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -96,6 +96,10 @@ class SerialExecutor:
         for task in tasks:
             yield run_task(task, settings)
 
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+        """``fn`` of each item, in order (any picklable module-level ``fn``: identify's starts and refits)."""
+        return [fn(item) for item in items]
+
     def close(self) -> None:
         pass
 
@@ -110,9 +114,11 @@ class ProcessExecutor:
 
     name = "local processes"
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, start_method: str = "fork") -> None:
+        # identify's jobs need "spawn": a fit leaves the compiled loops' threads, which a fork would deadlock on.
         self.workers = workers
-        self._pool = ProcessPoolExecutor(workers, multiprocessing.get_context("fork"), initializer=_worker_init)
+        context = multiprocessing.get_context(start_method)
+        self._pool = ProcessPoolExecutor(workers, context, initializer=_worker_init)
 
     def run(self, tasks: Sequence[Task], settings: GaitSettings) -> Iterator[list[Row]]:
         pending = {self._pool.submit(run_task, task, settings) for task in tasks}
@@ -124,6 +130,10 @@ class ProcessExecutor:
         finally:
             for future in pending:
                 future.cancel()
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+        """``fn`` of each item on the workers, results in the items' order."""
+        return list(self._pool.map(fn, items))
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
@@ -162,6 +172,10 @@ class DaskExecutor:
         finally:
             self.client.cancel([f for f in futures if not f.done()])
 
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+        """``fn`` of each item on the cluster, results in the items' order."""
+        return self.client.gather(self.client.map(fn, list(items), pure=False))
+
     def close(self) -> None:
         self.client.close()
         if self.cluster is not None:
@@ -190,14 +204,16 @@ def _connect(client_class: Any, address: str) -> Any:
     return client
 
 
-def make_executor(scheduler: str | None, workers: int | None) -> SerialExecutor | ProcessExecutor | DaskExecutor:
+def make_executor(
+    scheduler: str | None, workers: int | None, start_method: str = "fork"
+) -> SerialExecutor | ProcessExecutor | DaskExecutor:
     """The executor the options name: Dask when ``scheduler`` is given, else local processes (1: serial)."""
     if scheduler is not None:
         return DaskExecutor(scheduler)
     n = workers if workers is not None else len(os.sched_getaffinity(0))
     if n < 1:
         raise UsageError(f"--workers {n}: expected at least 1")
-    return SerialExecutor() if n == 1 else ProcessExecutor(n)
+    return SerialExecutor() if n == 1 else ProcessExecutor(n, start_method)
 
 
 __all__ = ["DaskExecutor", "ProcessExecutor", "SerialExecutor", "Task", "make_executor", "plan_tasks", "run_task"]
