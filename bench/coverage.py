@@ -21,10 +21,11 @@ import shutil
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from werofi_cg.sweep.executor import make_executor
 
 BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
 # Where truths are drawn (log-uniform): inside the bounds of MODEL.md Sec. 4, away from them.
@@ -38,6 +39,8 @@ TRUTH_BOX = {
     "c_d3": (0.3, 3.0),
     "K_s": (0.5, 3.0),
 }
+# Freed effect parameters (``--free ...,c_my``): their truths, drawn after the baseline's (log-uniform when positive).
+EFFECT_BOX = {"c_my": (0.2, 1.0), "u_cx": (-0.05, 0.05), "u_cy": (-0.05, 0.05)}
 FREQUENCIES = (1.5, 2.5, 3.5)
 
 
@@ -47,7 +50,12 @@ def draw_set(index: int, seed: int, free: tuple[str, ...]) -> tuple[dict[str, fl
     truth = {n: float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) for n, (lo, hi) in TRUTH_BOX.items()}
     runs = [(f, float(rng.uniform(0.06, 0.09)), 0.0, float(rng.uniform(-math.pi, math.pi))) for f in FREQUENCIES]
     runs.append((2.0, 0.085, float(rng.choice([-0.47, 0.47])), float(rng.uniform(-math.pi, math.pi))))
-    return truth, runs, int(rng.integers(2**31))
+    noise_seed = int(rng.integers(2**31))
+    for name, (lo, hi) in EFFECT_BOX.items():  # drawn last: the baseline's draws stay those of earlier studies
+        value = float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) if lo > 0 else float(rng.uniform(lo, hi))
+        if name in free:
+            truth[name] = value
+    return truth, runs, noise_seed
 
 
 def legacy_interval(fit, name: str) -> tuple[float, float]:
@@ -79,8 +87,17 @@ def one_set(args: tuple) -> dict:
         ds = load_dataset(tmp / "set")
         t0 = time.perf_counter()
         fix = {n: v for n, v in truth.items() if n not in free}
+        extra = [n for n in free if n not in BASELINE]
+        replicates = int(rest[2]) if len(rest) > 2 and intervals == "bootstrap" else 0
         fit = Identification(
-            fix=fix, step=step, intervals=intervals, objective=objective, noise_bias=noise_bias, verbose=False
+            fix=fix,
+            extra_free=extra,
+            step=step,
+            intervals="linear" if intervals == "bootstrap" else intervals,
+            bootstrap=replicates,
+            objective=objective,
+            noise_bias=noise_bias,
+            verbose=False,
         ).fit(ds)
         seconds = time.perf_counter() - t0
     except Exception as exc:  # a failed fit is reported, never silently dropped
@@ -122,6 +139,7 @@ def summarise(results: list[dict], free: tuple[str, ...]) -> dict:
             widths = [r["intervals"][n][which][1] - r["intervals"][n][which][0] for r in ok]
             row[which] = {"coverage": float(np.mean(inside)), "mean_width": float(np.mean(widths))}
         row["profiled_share"] = float(np.mean([r["intervals"][n]["kind"] == "profile" for r in ok]))
+        row["kinds"] = sorted({r["intervals"][n]["kind"] for r in ok})
         table[n] = row
     return {"sets": len(ok), "failed": len(results) - len(ok), "table": table}
 
@@ -131,12 +149,13 @@ def markdown(summary: dict, settings: dict) -> str:
         f"{summary['sets']} sets ({summary['failed']} failed fits), {settings['describe']}",
         "",
         "| parameter | legacy linear: coverage | width | linear (sandwich): coverage | width "
-        "| chosen: coverage | width | profiled |",
-        "|---|---|---|---|---|---|---|---|",
+        "| chosen: coverage | width | profiled | kind |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for n, row in summary["table"].items():
         cells = [f"{row[w]['coverage']:.3f} | {row[w]['mean_width']:.4g}" for w in ("legacy", "linear", "chosen")]
-        lines.append(f"| {n} | " + " | ".join(cells) + f" | {row['profiled_share']:.0%} |")
+        kinds = ", ".join(row["kinds"])
+        lines.append(f"| {n} | " + " | ".join(cells) + f" | {row['profiled_share']:.0%} | {kinds} |")
     return "\n".join(lines) + "\n"
 
 
@@ -149,7 +168,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--rate", type=float, default=50.0)
     ap.add_argument("--step", type=float, default=1 / 300)
-    ap.add_argument("--intervals", default="auto", choices=("linear", "auto", "profile"))
+    ap.add_argument("--intervals", default="auto", choices=("linear", "auto", "profile", "bootstrap"))
+    ap.add_argument("--bootstrap", type=int, default=40, metavar="N", help="refits per set with --intervals bootstrap")
     ap.add_argument("--objective", default="l1", choices=("l1", "lsq", "lsq-position"))
     ap.add_argument(
         "--no-noise-bias", dest="noise_bias", action="store_false", help="fit with Identification(noise_bias=False)"
@@ -158,21 +178,27 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
     jobs = [
-        (i, a.seed, free, a.duration, a.rate, a.step, a.intervals, a.objective, a.noise_bias) for i in range(a.sets)
+        (i, a.seed, free, a.duration, a.rate, a.step, a.intervals, a.objective, a.noise_bias, a.bootstrap)
+        for i in range(a.sets)
     ]
     t0 = time.perf_counter()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    with ProcessPoolExecutor(max_workers=a.workers) as pool:
-        results = []
-        for r in pool.map(one_set, jobs):
-            results.append(r)
+    executor = make_executor(None, a.workers, "spawn")  # the sweep's executor (identify's start method)
+    results = []
+    try:
+        for k in range(0, len(jobs), 2 * a.workers):  # in rounds, for the progress line
+            results += executor.map(one_set, jobs[k : k + 2 * a.workers])
             sys.stderr.write(f"\r  {len(results)}/{a.sets} sets ({time.perf_counter() - t0:.0f} s)")
+    finally:
+        executor.close()
     sys.stderr.write("\n")
     wall = time.perf_counter() - t0
     settings = {
         "describe": f"{len(FREQUENCIES) + 1} runs of {a.duration:g} s at {a.rate:g} Hz (f = "
         f"{', '.join(f'{f:g}' for f in FREQUENCIES)} Hz and a 2 Hz turn), 1 mm noise, free: {', '.join(free)}; "
-        f"objective={a.objective}, intervals={a.intervals}; {wall:.0f} s on {a.workers} workers",
+        f"objective={a.objective}, intervals={a.intervals}"
+        + (f" ({a.bootstrap} refits)" if a.intervals == "bootstrap" else "")
+        + f"; {wall:.0f} s on {a.workers} workers",
         **vars(a),
         "truth_box": TRUTH_BOX,
         "wall_seconds": wall,

@@ -29,6 +29,8 @@ from werofi_cg.errors import UsageError
 from werofi_cg.identify.options import OBJECTIVES, SOLVERS
 from werofi_cg.outputs import check_folder, claim
 
+MIN_REPLICATES = 20  # identify.bootstrap.MIN_REPLICATES (not imported here: the CLI checks before the heavy imports)
+
 if TYPE_CHECKING:
     from werofi_cg.measurements.dataset import Dataset
     from werofi_cg.model.compiled import CompiledModel
@@ -159,7 +161,19 @@ def build_parser() -> Parser:
         "per step (default); ipopt: the whole NLP by Ipopt (slower, a cross-check)",
     )
     ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts (default 0)")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the random starts")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the random starts and of the bootstrap's noise")
+    ap.add_argument(
+        "--bootstrap",
+        type=int,
+        default=0,
+        metavar="N",
+        help="95%% intervals from N parametric bootstrap refits (simulate from the fit, new camera noise, refit; "
+        "bias-corrected percentile; N >= 100 recommended); fit.json's interval_kind says 'bootstrap'",
+    )
+    ap.add_argument(
+        "--workers", type=int, metavar="N", help="local processes for --multistart/--bootstrap (default: all cores)"
+    )
+    ap.add_argument("--scheduler", metavar="ADDRESS", help="run --multistart/--bootstrap on Dask (ADDRESS or local:N)")
     ap.add_argument(
         "--compare",
         metavar="OTHER_FIT.json",
@@ -201,6 +215,13 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError("--multistart must be >= 0")
     if args.seed < 0:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    if args.bootstrap != 0 and args.bootstrap < MIN_REPLICATES:
+        raise UsageError(f"--bootstrap {args.bootstrap}: expected 0 (none) or at least {MIN_REPLICATES} refits")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: expected at least 1")
+    for option, value in (("--workers", args.workers), ("--scheduler", args.scheduler)):
+        if value is not None and args.multistart == 0 and args.bootstrap == 0:
+            raise UsageError(f"{option}: nothing to run on it; it takes effect with --multistart N or --bootstrap N")
     if args.compare is not None and not args.compare.strip():
         raise UsageError("--compare '': empty path; name a fit.json")
     out = check_folder(args.out)
@@ -213,6 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     from werofi_cg.model.compiled import compiled
     from werofi_cg.report.compare_fits import COMPARE_FILES, evaluate_other, write_comparison
     from werofi_cg.report.fit_report import fit_files, summary, write_fit_files
+    from werofi_cg.sweep.executor import make_executor
 
     provenance = select_model(args.effects, quiet=args.quiet)
     dataset = load_dataset(args.dataset if args.dataset else DEMO)
@@ -232,10 +254,14 @@ def main(argv: list[str] | None = None) -> int:
         verbose=not args.quiet,
         intervals=args.intervals,
         noise_bias=args.noise_bias,
+        bootstrap=args.bootstrap,
     )
     fit.check(model)
     # The other fit is checked against this data set and model before the fit starts (compare_fits.py).
     other = evaluate_other(args.compare, dataset, model) if args.compare is not None else None
+    # Before the claim: an unreachable --scheduler is a usage error, not a half-written folder.
+    repeated = args.multistart > 0 or args.bootstrap > 0
+    executor = make_executor(args.scheduler, args.workers, "spawn") if repeated else None
     expected = fit_files([e.name for e in dataset.experiments]) + (list(COMPARE_FILES) if other else [])
     with claim(out, "identify", args.force, expected) as claimed:
         for warning in dataset.warnings:  # once every check has passed: a refusal stays one line
@@ -246,10 +272,13 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         try:
-            fit.fit(dataset, model)
+            fit.fit(dataset, model, executor)
         except FitError as exc:
             sys.stderr.write(f"identify: error: {exc}\n")
             return 1
+        finally:
+            if executor is not None:
+                executor.close()
         write_fit_files(claimed.staging, fit, provenance, dataset.warnings)
         said = write_comparison(claimed.staging, other, fit, model) if other is not None else []
         claimed.publish()

@@ -5,4 +5,5 @@ import sys
 from werofi_cg.cli.common import run
 from werofi_cg.cli.identify import main
 
-sys.exit(run(main))
+if __name__ == "__main__":  # not in the spawned workers of --multistart/--bootstrap, which import this module
+    sys.exit(run(main))

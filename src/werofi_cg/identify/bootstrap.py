@@ -85,9 +85,7 @@ def _refit(job: tuple) -> np.ndarray | None:
 
 def refits(fit: Identification, executor: Any = None) -> tuple[np.ndarray, int]:
     """The fit's ``bootstrap`` refits (rows in ``names_`` order, failures dropped) and the failures."""
-    options = fit.variant(
-        start=dict(fit.params_), multistart=0, bootstrap=0, intervals="linear", verbose=False
-    )
+    options = fit.variant(start=dict(fit.params_), multistart=0, bootstrap=0, intervals="linear", verbose=False)
     generated = str(fit.model_.generated)
     jobs = [(options, replicate(fit, b), generated) for b in range(fit.bootstrap)]
     out = run_jobs(_refit, jobs, executor)

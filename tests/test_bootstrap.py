@@ -1,0 +1,99 @@
+"""The parametric bootstrap (identify --bootstrap N) and repeated solves on the sweep executor."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from werofi_cg.identify.bootstrap import MIN_REPLICATES, bc_interval, replicate
+from werofi_cg.identify.fit import Identification
+from werofi_cg.identify.runs import position_noise
+from werofi_cg.measurements.dataset import load_dataset
+from werofi_cg.measurements.synth import Spec, make_dataset
+from werofi_cg.sweep.executor import make_executor
+
+TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
+FIX = {n: v for n, v in TRUTH.items() if n not in ("c_m", "c_d3", "K_s")}
+
+
+def test_bias_corrected_interval_removes_a_median_bias_and_keeps_a_centred_one():
+    rng = np.random.default_rng(3)
+    z = rng.normal(0.0, 1.0, 200_000)
+    # Refits centred on the estimate: the percentile interval, +-1.96.
+    lo, hi = bc_interval(5.0, 5.0 + z)
+    assert lo == pytest.approx(5.0 - 1.96, abs=0.03) and hi == pytest.approx(5.0 + 1.96, abs=0.03)
+    # Refits shifted by b from the estimate (as the estimate is from its truth): the interval moves by -b.
+    lo, hi = bc_interval(5.0, 5.0 + 0.5 + z)
+    assert lo == pytest.approx(5.0 - 0.5 - 1.96, abs=0.03) and hi == pytest.approx(5.0 - 0.5 + 1.96, abs=0.03)
+    # Refits piled on a bound below the estimate's: the interval stays inside what the refits reached.
+    lo, hi = bc_interval(0.01, np.maximum(0.01, z))
+    assert lo == 0.01 and 0.01 < hi < 2.0
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    runs = [Spec("a", 1.5, heading=0.3), Spec("b", 2.5, heading=2.0)]
+    path = make_dataset(tmp_path_factory.mktemp("bs") / "set", runs, TRUTH, noise=0.001, seed=5, duration=6.0)
+    return load_dataset(path)
+
+
+def test_replicates_carry_the_tracks_noise_level_and_are_reproducible(small):
+    fit = Identification(fix=FIX, verbose=False).fit(small)
+    a, b, other = replicate(fit, 0), replicate(fit, 0), replicate(fit, 1)
+    for ea, eb, eo, orig in zip(a.experiments, b.experiments, other.experiments, small.experiments):
+        assert np.array_equal(ea.x, eb.x) and not np.array_equal(ea.x, eo.x)
+        # The synth drew 1 mm; the replicate's noise is the level estimated from the measured track.
+        assert position_noise(ea.t, ea.x, ea.y) == pytest.approx(0.001, rel=0.15)
+        assert position_noise(orig.t, orig.x, orig.y) == pytest.approx(0.001, rel=0.15)
+
+
+def test_bootstrap_and_multistart_are_the_same_on_two_processes_as_serial(small):
+    serial = Identification(fix=FIX, bootstrap=MIN_REPLICATES, multistart=2, verbose=False).fit(small)
+    executor = make_executor(None, 2, "spawn")
+    try:
+        parallel = Identification(fix=FIX, bootstrap=MIN_REPLICATES, multistart=2, verbose=False)
+        parallel.fit(small, executor=executor)
+    finally:
+        executor.close()
+    assert parallel.params_ == serial.params_
+    assert parallel.uncertainty_.ci95 == serial.uncertainty_.ci95
+    unc = serial.uncertainty_
+    assert set(unc.kind.values()) == {"bootstrap"} and unc.bootstrap["replicates"] == MIN_REPLICATES
+    for name in serial.names_:  # the estimate inside; same order of size as the linear interval
+        lo, hi = unc.ci95[name]
+        lin = unc.linear_ci95[name]
+        assert lo <= serial.params_[name] <= hi, name
+        assert 0.2 < (hi - lo) / (lin[1] - lin[0]) < 5.0, name
+
+
+def test_cli_refuses_bad_bootstrap_and_idle_executor_options(tmp_path):
+    from werofi_cg.cli import identify as cli
+
+    assert cli.MIN_REPLICATES == MIN_REPLICATES
+    for extra, says in (
+        (["--bootstrap", "5"], "--bootstrap 5"),
+        (["--workers", "2"], "--workers"),
+        (["--scheduler", "local:2"], "--scheduler"),
+        (["--bootstrap", "40", "--workers", "0"], "--workers 0"),
+    ):
+        out = tmp_path / "out"
+        cmd = [sys.executable, "-m", "werofi_cg.identify", "--out", str(out), *extra]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        assert proc.returncode == 2, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and says in proc.stderr
+        assert not out.exists()
+
+
+def test_cli_bootstrap_records_its_kind_and_settings(tmp_path):
+    data, fit = tmp_path / "data", tmp_path / "fit"
+    runs = ["--experiment", "f=1.5,duration=6", "--experiment", "f=2.5,duration=6,heading=2"]
+    subprocess.run([sys.executable, "-m", "werofi_cg.synth", "--out", str(data), *runs, "--seed", "4"], check=True)
+    cmd = [sys.executable, "-m", "werofi_cg.identify", str(data), "--out", str(fit), "--quiet", "--workers", "2"]
+    cmd += ["--bootstrap", "20", "--seed", "3"] + [f"--fix={n}={v}" for n, v in FIX.items()]
+    subprocess.run(cmd, check=True, capture_output=True)
+    record = json.loads((fit / "fit.json").read_text())
+    assert set(record["interval_kind"].values()) == {"bootstrap"}
+    assert record["bootstrap"]["replicates"] == 20 and record["bootstrap"]["seed"] == 3
+    assert record["bootstrap"]["method"] == "bias-corrected percentile"
