@@ -44,7 +44,14 @@ EFFECT_BOX = {"c_my": (0.2, 1.0), "u_cx": (-0.05, 0.05), "u_cy": (-0.05, 0.05)}
 FREQUENCIES = (1.5, 2.5, 3.5)
 
 
-def draw_set(index: int, seed: int, free: tuple[str, ...]) -> tuple[dict[str, float], list[tuple], int]:
+# "rich" adds four runs to the four: slower and faster straight swims and two more turns, so that
+# the friction coefficients are seen at other speeds and body angles (drawn after everything else).
+RICH = ((1.0, 0.0), (4.0, 0.0), (3.0, -0.3), (1.5, 0.3))
+
+
+def draw_set(
+    index: int, seed: int, free: tuple[str, ...], design: str = "four"
+) -> tuple[dict[str, float], list[tuple], int]:
     """Truth, runs (f, a, b, heading) and noise seed of set ``index``: reproducible from ``seed``."""
     rng = np.random.default_rng([seed, index])
     truth = {n: float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) for n, (lo, hi) in TRUTH_BOX.items()}
@@ -55,6 +62,9 @@ def draw_set(index: int, seed: int, free: tuple[str, ...]) -> tuple[dict[str, fl
         value = float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) if lo > 0 else float(rng.uniform(lo, hi))
         if name in free:
             truth[name] = value
+    if design == "rich":
+        for f, b in RICH:
+            runs.append((f, float(rng.uniform(0.055, 0.09)), b, float(rng.uniform(-math.pi, math.pi))))
     return truth, runs, noise_seed
 
 
@@ -75,11 +85,13 @@ def one_set(args: tuple) -> dict:
     index, seed, free, duration, rate, step, intervals, *rest = args
     objective = rest[0] if rest else "l1"
     noise_bias = bool(rest[1]) if len(rest) > 1 else True
+    refit = rest[3] if len(rest) > 3 else None  # an effect: fitted as the diagnosis's refit of it
+    design = rest[4] if len(rest) > 4 else "four"
     from werofi_cg.identify.fit import Identification
     from werofi_cg.measurements.dataset import load_dataset
     from werofi_cg.measurements.synth import Spec, make_dataset
 
-    truth, runs, noise_seed = draw_set(index, seed, free)
+    truth, runs, noise_seed = draw_set(index, seed, free, design)
     specs = [Spec(f"r{k}", f, a=a, b=b, heading=h) for k, (f, a, b, h) in enumerate(runs)]
     tmp = Path(tempfile.mkdtemp(prefix="coverage-"))
     try:
@@ -89,6 +101,10 @@ def one_set(args: tuple) -> dict:
         fix = {n: v for n, v in truth.items() if n not in free}
         extra = [n for n in free if n not in BASELINE]
         replicates = int(rest[2]) if len(rest) > 2 and intervals == "bootstrap" else 0
+        if refit is not None:  # the diagnosis's path: a baseline without the effect, then refits.refit_with
+            fit = _refit(ds, fix, refit, step, intervals, replicates, objective, noise_bias)
+            seconds = time.perf_counter() - t0
+            return _record(index, truth, fit, seconds)
         fit = Identification(
             fix=fix,
             extra_free=extra,
@@ -104,6 +120,34 @@ def one_set(args: tuple) -> dict:
         return {"index": index, "error": f"{type(exc).__name__}: {exc}"}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    return _record(index, truth, fit, seconds)
+
+
+def _refit(ds, fix: dict, effect: str, step: float, intervals: str, replicates: int, objective, noise_bias):
+    """The baseline fitted without ``effect``, then refitted with it as ``diagnose`` does (refits.refit_with)."""
+    from werofi_cg.diagnose.ranking import linearize, score_tests
+    from werofi_cg.diagnose.refits import refit_with
+    from werofi_cg.identify.fit import Identification
+
+    effect_params = set(ds_effects(effect))
+    fix = {n: v for n, v in fix.items() if n not in effect_params}
+    kind = "linear" if intervals == "bootstrap" else intervals
+    base = Identification(fix=fix, step=step, intervals=kind, objective=objective, noise_bias=noise_bias, verbose=False)
+    base.fit(ds)
+    base.bootstrap = replicates  # the refit's intervals only (refit_with derives the refit from base.variant)
+    entry = next(e for e in score_tests(base, linearize(base)) if e.effect == effect)
+    return refit_with(base, ds, entry).fit
+
+
+def ds_effects(effect: str) -> tuple[str, ...]:
+    """The parameters of a library effect."""
+    from werofi_cg.model.compiled import compiled
+
+    return tuple(compiled().effects[effect])
+
+
+def _record(index: int, truth: dict, fit, seconds: float) -> dict:
+    """One set's row: truth, estimate, costs and every free parameter's intervals."""
     unc = fit.uncertainty_
     cost = fit.profile_cost_
     return {
@@ -174,11 +218,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--no-noise-bias", dest="noise_bias", action="store_false", help="fit with Identification(noise_bias=False)"
     )
+    ap.add_argument(
+        "--refit",
+        metavar="EFFECT",
+        help="fit the baseline without EFFECT (its parameters in --free), then refit with it as diagnose does",
+    )
+    ap.add_argument("--design", default="four", choices=("four", "rich"), help="four runs, or eight (RICH)")
     ap.add_argument("--json", default="out/coverage.json")
     a = ap.parse_args(argv)
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
     jobs = [
-        (i, a.seed, free, a.duration, a.rate, a.step, a.intervals, a.objective, a.noise_bias, a.bootstrap)
+        (
+            i,
+            a.seed,
+            free,
+            a.duration,
+            a.rate,
+            a.step,
+            a.intervals,
+            a.objective,
+            a.noise_bias,
+            a.bootstrap,
+            a.refit,
+            a.design,
+        )
         for i in range(a.sets)
     ]
     t0 = time.perf_counter()
@@ -195,7 +258,11 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     settings = {
         "describe": f"{len(FREQUENCIES) + 1} runs of {a.duration:g} s at {a.rate:g} Hz (f = "
-        f"{', '.join(f'{f:g}' for f in FREQUENCIES)} Hz and a 2 Hz turn), 1 mm noise, free: {', '.join(free)}; "
+        f"{', '.join(f'{f:g}' for f in FREQUENCIES)} Hz and a 2 Hz turn"
+        + (", and 1, 4 Hz straight, 3 Hz b=-0.3, 1.5 Hz b=0.3" if a.design == "rich" else "")
+        + f"), 1 mm noise, free: {', '.join(free)}"
+        + (f", refitted with {a.refit} as diagnose does" if a.refit else "")
+        + "; "
         f"objective={a.objective}, intervals={a.intervals}"
         + (f" ({a.bootstrap} refits)" if a.intervals == "bootstrap" else "")
         + f"; {wall:.0f} s on {a.workers} workers",
