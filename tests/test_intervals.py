@@ -1,7 +1,7 @@
 """95% intervals: the sandwich's parts against Monte Carlo, profile intervals and their kind.
 
 The coverage study itself is ``python -m bench.coverage`` (200 sets, minutes); its small
-version here is 40 sets with the default (linear) intervals. A calibrated 95% interval
+version here is 40 sets with the default (linear) intervals and lateral added mass freed. A calibrated 95% interval
 covers fewer than 32 of 40 truths with probability below 1% (binomial), so 0.80 is the
 threshold. It passes because the fit compares the measured speed with the simulated one
 as camera noise biases it (``Identification.noise_bias``, the default); without that the
@@ -76,15 +76,30 @@ def test_profile_intervals_say_their_kind_and_contain_the_estimate(small):
     assert set(linear.uncertainty_.kind.values()) == {"linear"} and linear.profile_cost_ is None
 
 
-def test_coverage_of_forty_sets_is_at_least_080():
+def test_coverage_of_forty_sets_is_at_least_080_with_an_effect_parameter_freed():
+    # Lateral added mass hidden at a truth drawn in [0.2, 1] and freed with c_m, c_d3, K_s.
     from bench.coverage import one_set, summarise
 
-    free = ("c_m", "c_d3", "K_s")
+    free = ("c_m", "c_d3", "K_s", "c_my")
     results = [one_set((i, 7, free, 8.0, 50.0, 1 / 300, "linear", "l1", True)) for i in range(40)]
     summary = summarise(results, free)
     assert summary["failed"] == 0
     for name, row in summary["table"].items():
         assert row["chosen"]["coverage"] >= 0.80, (name, row)
+
+
+def test_the_diagnosis_refit_reaches_the_joint_fit_and_its_interval():
+    # diagnose's path (a baseline without the effect, then refits.refit_with from the score test's
+    # step) ends at the optimum of fitting the effect jointly, with the same interval: so the
+    # coverage of the joint fit (above; python -m bench.coverage --refit for the path itself) is the refit's.
+    from bench.coverage import one_set
+
+    free = ("c_m", "c_d3", "K_s", "c_my")
+    joint = one_set((1, 7, free, 8.0, 50.0, 1 / 300, "linear", "l1", True))
+    refit = one_set((1, 7, free, 8.0, 50.0, 1 / 300, "linear", "l1", True, 0, "lateral_added_mass"))
+    assert refit["estimate"]["c_my"] == pytest.approx(joint["estimate"]["c_my"], rel=1e-3)
+    for end_r, end_j in zip(refit["intervals"]["c_my"]["chosen"], joint["intervals"]["c_my"]["chosen"]):
+        assert end_r == pytest.approx(end_j, rel=1e-2, abs=1e-3)
 
 
 def test_cli_intervals_auto_records_the_kind_of_each_interval(tmp_path):

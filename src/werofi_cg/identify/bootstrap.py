@@ -33,7 +33,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from scipy.stats import norm
@@ -43,8 +43,7 @@ from werofi_cg.identify.runs import position_noise, speed_noise
 from werofi_cg.identify.uncertainty import Uncertainty
 from werofi_cg.measurements.dataset import Dataset
 
-if TYPE_CHECKING:
-    from werofi_cg.identify.fit import Identification
+Identification = Any  # identify.fit.Identification: not imported, fit.py imports this module
 
 MIN_REPLICATES = 20
 Z95 = 1.959963984540054
@@ -73,12 +72,11 @@ def replicate(fit: Identification, index: int) -> Dataset:
 def _refit(job: tuple) -> np.ndarray | None:
     """One replicate refitted from the fit; its parameters in ``names_`` order, or None if it failed."""
     options, dataset, generated = job
-    from werofi_cg.identify.fit import FitError
     from werofi_cg.model.compiled import compiled
 
     try:
         refit = options.fit(dataset, compiled(Path(generated)))
-    except FitError:
+    except RuntimeError:  # fit.FitError (not imported: fit.py imports this module) or a failed evaluation
         return None
     return np.array([refit.params_[n] for n in refit.names_])
 

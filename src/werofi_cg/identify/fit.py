@@ -98,7 +98,8 @@ class Identification:
     intervals : "linear" (uncertainty.gaussian_covariance), "auto" (the calibrated sandwich,
         uncertainty.sandwich, and profile intervals, profile.py, for the parameters whose linear
         interval fails its checks) or "profile" (profiles for all). Profiles cost constrained
-        refits, and neither passes the coverage study yet (bench/coverage.py), so "linear" stays the default.
+        refits; "linear" stays the default (coverage: README, Uncertainty). bootstrap : parametric
+        bootstrap refits (bootstrap.py) for every interval when > 0.
 
     Fitted attributes: ``names_``, ``params_``, ``objective_value_``, ``problem_`` (the
     :class:`Problem`), ``jacobian_`` (d r / d lambda at the optimum), ``uncertainty_``,

@@ -14,14 +14,16 @@ from __future__ import annotations
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from werofi_cg.identify.fit import Identification, _Solved
-    from werofi_cg.identify.problem import Problem
-    from werofi_cg.measurements.dataset import Dataset
+from werofi_cg.identify.problem import Problem
+from werofi_cg.measurements.dataset import Dataset
+
+# identify.fit's Identification and _Solved: not imported, fit.py imports this module.
+Identification = Any
+_Solved = Any
 
 _PROBLEMS: dict[str, tuple[Any, Any]] = {}  # token -> (options, Problem), the latest fit's only
 

@@ -23,12 +23,13 @@ error) is within about 10% of Monte Carlo. ``score_covariance`` (Bartlett, LAG_S
 kept for the diagnosis's effective sample size and score tests.
 
 Intervals are lambda +- 1.96 sigma cut at the bounds ("linear"); a parameter on a
-bound gets a one-sided interval from the bound. A default fit still takes sigma from
+bound gets a one-sided interval from the bound. A default fit takes sigma from
 ``gaussian_covariance`` (the first form); ``Identification(intervals="auto")`` from
-``sandwich``. Measured by ``python -m bench.coverage``: neither covers 95% yet, because
-the fitted estimate itself is biased (c_m by about -11% in the median), which no
-interval around it can repair. profile.py replaces those a linear
-interval cannot be trusted for ("profile"); ``Uncertainty.kind`` says which is which.
+``sandwich``. Measured by ``python -m bench.coverage`` (README: Uncertainty) where the data
+determine the parameters (c_m, c_d3, K_s and lateral added mass free): the first form covers
+0.97-0.985, the calibrated sandwich 0.90-0.94 with intervals about 25% narrower. profile.py
+replaces those a linear interval cannot be trusted for ("profile"), bootstrap.py all of them
+("bootstrap"); ``Uncertainty.kind`` says which is which.
 
 Noise floor: the error the true model would show on this data. Position noise
 sigma_pos is estimated from each track's 4th differences; through the linear
