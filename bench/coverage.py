@@ -40,7 +40,7 @@ TRUTH_BOX = {
     "K_s": (0.5, 3.0),
 }
 # Freed effect parameters (``--free ...,c_my``): their truths, drawn after the baseline's (log-uniform when positive).
-EFFECT_BOX = {"c_my": (0.2, 1.0), "u_cx": (-0.05, 0.05), "u_cy": (-0.05, 0.05)}
+EFFECT_BOX = {"c_my": (0.2, 1.0), "u_cx": (-0.05, 0.05), "u_cy": (-0.05, 0.05), "c_n": (1.0, 4.0)}
 FREQUENCIES = (1.5, 2.5, 3.5)
 
 
@@ -192,7 +192,7 @@ def markdown(summary: dict, settings: dict) -> str:
     lines = [
         f"{summary['sets']} sets ({summary['failed']} failed fits), {settings['describe']}",
         "",
-        "| parameter | legacy linear: coverage | width | linear (sandwich): coverage | width "
+        "| parameter | legacy linear: coverage | width | fit's linear (auto: sandwich): coverage | width "
         "| chosen: coverage | width | profiled | kind |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
