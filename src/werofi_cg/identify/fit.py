@@ -49,11 +49,13 @@ import numpy as np
 
 from werofi_cg.errors import UsageError
 from werofi_cg.identify import ipopt, trust_region
+from werofi_cg.identify.bootstrap import apply_bootstrap
 from werofi_cg.identify.bounds import Bounds, free_bounds
 from werofi_cg.identify.ipopt import IpoptSettings
 from werofi_cg.identify.options import HESSIANS, OBJECTIVES, SOLVERS, Hessian, Objective, Solver, check_choice
 from werofi_cg.identify.problem import SPEED_EPS, Problem, build_problem, simulated_all
 from werofi_cg.identify.profile import INTERVAL_MODES, IntervalMode
+from werofi_cg.identify.repeated import solve_starts
 from werofi_cg.identify.runs import Setup, setup, step_errors, tolerance_step
 from werofi_cg.measurements.dataset import Dataset
 from werofi_cg.model.compiled import CompiledModel, compiled
@@ -243,10 +245,7 @@ class Identification:
         return self.problem_
 
     def fit(self, dataset: Dataset, model: CompiledModel | None = None, executor: object = None) -> Identification:
-        """Identify the free parameters on the identify-role experiments of ``dataset``.
-
-        ``executor`` (sweep.executor's) runs the multistart's starts and the bootstrap's refits.
-        """
+        """Identify the free parameters on ``dataset``'s identify runs; ``executor`` runs the starts and bootstrap."""
         model = model or compiled()
         self.check(model)
         prob = self._prepare(dataset, model)
@@ -258,8 +257,6 @@ class Identification:
             starts.append(np.exp(rng.uniform(lo_log, hi_log)))
         best = None
         t0 = time.perf_counter()
-        from werofi_cg.identify.repeated import solve_starts  # on the executor when given (repeated.py)
-
         for solved in solve_starts(self, prob, starts, dataset, executor):
             if best is None or (solved.success and (not best.success or solved.objective < best.objective)):
                 best = solved
@@ -278,8 +275,6 @@ class Identification:
         self._check_steps(model)
         self._assess(free_bounds(model, self.names_, self.fix, self.bounds, self.start), last)
         if self.bootstrap:
-            from werofi_cg.identify.bootstrap import apply_bootstrap
-
             self.uncertainty_ = apply_bootstrap(self, executor)
         return self
 
