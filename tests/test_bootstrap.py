@@ -97,3 +97,14 @@ def test_cli_bootstrap_records_its_kind_and_settings(tmp_path):
     assert set(record["interval_kind"].values()) == {"bootstrap"}
     assert record["bootstrap"]["replicates"] == 20 and record["bootstrap"]["seed"] == 3
     assert record["bootstrap"]["method"] == "bias-corrected percentile"
+
+
+def test_every_executor_maps_in_the_items_order():
+    pytest.importorskip("distributed")
+    items = [-3, 1, -2, 5, 0]
+    for scheduler, workers in ((None, 1), (None, 2), ("local:2", None)):
+        executor = make_executor(scheduler, workers, "spawn")
+        try:
+            assert executor.map(abs, items) == [3, 1, 2, 5, 0], executor.name
+        finally:
+            executor.close()
