@@ -26,6 +26,10 @@ Chosen over the alternatives for what this model does:
 BC assumes a monotone transform makes the estimator normal with constant variance; it
 ignores the acceleration (no jackknife over 4-10 unlike runs). Its 2.5% tails rest on a
 few refits: use N >= 100 for a reported interval (``MIN_REPLICATES`` refuses fewer than 20).
+
+Not yet calibrated (python -m bench.coverage --intervals bootstrap, README: Uncertainty): over
+20 sets its intervals are about 60% as wide as the default linear ones and cover 0.70-0.85,
+because the estimator's spread at the estimate is not its spread at the truth.
 """
 
 from __future__ import annotations
