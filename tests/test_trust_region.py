@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from werofi_cg.identify.trust_region import l1_step, lsq_step, minimize, objective
+from werofi_cg.identify.trust_region import l1_step, lsq_step, minimize, objective, ray_minimum
 
 
 def primal_l1(jac, r, c, lo, hi):
@@ -102,9 +102,13 @@ def test_a_simulation_that_blows_up_is_a_rejected_step():
     residuals, jacobian = problem(y, t)
     c = np.full(t.size, 1 / t.size)
     start, lb, ub = np.array([3.0, 0.1]), np.array([0.0, 0.0]), np.array([5.0, 5.0])
-    trials = []
-    minimize("lsq", lambda th: trials.append(th) or residuals(th), jacobian, start, lb, ub, c)
-    first = trials[0]  # where the first step goes: make the simulation fail around it
+    points = []  # every point simulated, by either call
+
+    def logged(fn):
+        return lambda th: points.append(np.array(th)) or fn(th)
+
+    minimize("lsq", logged(residuals), logged(jacobian), start, lb, ub, c)
+    first = points[1]  # where the first step goes (points[0] is the start): make the simulation fail around it
     blown = []
 
     def fragile(theta):
@@ -113,6 +117,50 @@ def test_a_simulation_that_blows_up_is_a_rejected_step():
             return np.full(t.size, np.nan)
         return residuals(theta)
 
-    res = minimize("lsq", fragile, jacobian, start, lb, ub, c, tol=1e-12)
+    def fragile_jacobian(theta):
+        return jacobian(theta)[0], fragile(theta)
+
+    res = minimize("lsq", fragile, fragile_jacobian, start, lb, ub, c, tol=1e-12)
     assert blown
     assert res.success and res.theta == pytest.approx([1.0, 1.0], rel=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["l1", "lsq"])
+def test_line_search_minimum_is_exact(kind):
+    # m(t) + e t^2 along a ray, against a fine grid: the piecewise-linear (or quadratic) model is minimised exactly.
+    rng = np.random.default_rng(5)
+    r, b, c = rng.normal(size=300), rng.normal(size=300), rng.uniform(0.1, 1.0, 300)
+    grid = np.linspace(0, 1, 200001)
+    for e in (1e-3, 1.0, 30.0):
+        t = ray_minimum(kind, r, b, c, e)
+        assert 0 <= t <= 1
+        value = objective(kind, c, r + t * b) + e * t * t
+        best = min(objective(kind, c, r + g * b) + e * g * g for g in grid[::50])
+        assert value <= best + 1e-12
+        # and no point of the fine grid near t does better
+        near = grid[np.abs(grid - t) < 1e-3]
+        assert value <= min(objective(kind, c, r + g * b) + e * g * g for g in near) + 1e-12
+
+
+def test_no_simulation_is_repeated():
+    # A sensitivity pass also gives the residuals: no residual pass where a Jacobian was taken, no Jacobian twice.
+    t = np.linspace(0, 4, 400)
+    rng = np.random.default_rng(2)
+    y = decay(t, np.array([2.0, 0.7])) + 0.01 * rng.standard_normal(t.size)
+    residuals, jacobian = problem(y, t)
+    c = np.full(t.size, 1 / t.size)
+    log = []
+
+    def logged(kind, fn):
+        return lambda th: log.append((kind, th.tobytes())) or fn(th)
+
+    start, lb, ub = np.array([0.5, 3.0]), np.zeros(2), np.full(2, 10.0)
+    res = minimize("l1", logged("r", residuals), logged("j", jacobian), start, lb, ub, c, tol=1e-12)
+    assert res.success
+    jacobians = [p for k, p in log if k == "j"]
+    assert len(set(jacobians)) == len(jacobians)
+    for i, (kind, point) in enumerate(log):
+        if kind == "r":
+            assert ("j", point) not in log[:i]
+    # Some accepted trials were simulated with their Jacobian at once (no residual pass first).
+    assert sum(("r", p) not in log for p in jacobians) > 1

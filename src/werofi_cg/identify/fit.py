@@ -372,6 +372,9 @@ class Identification:
 
     def simulated(self, setups: list[Setup]) -> list[tuple[np.ndarray, np.ndarray]]:
         """Simulated speed (n,) and marker positions (n, 2) at the fitted parameters."""
+        ev = getattr(getattr(self, "problem_", None), "evaluator", None)
+        if ev is not None:  # the compiled loops, without building a CasADi graph per experiment
+            return ev.simulate(setups, self.problem_.theta(self.params_))
         import casadi as ca
 
         names = self.names_

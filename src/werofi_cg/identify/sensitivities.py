@@ -157,6 +157,11 @@ class CompiledResiduals:
             self.seconds["residuals"] += time.perf_counter() - start
             return ev
 
+    def simulate(self, setups: list[Setup], theta: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Speed (n,) and marker positions (n, 2) of any experiments (validation runs too) at ``theta``."""
+        theta = np.asarray(theta, dtype=float).ravel().copy()
+        return list(_pool().map(lambda s: self._simulate(s, theta), setups))
+
     def jacobian(self, theta: np.ndarray) -> Evaluation:
         """Speeds, positions and their derivatives at ``theta``."""
         theta = np.asarray(theta, dtype=float).ravel().copy()

@@ -54,9 +54,10 @@ DELTA0, DELTA_MAX, DELTA_MIN = 1.0, 1e3, 1e-10
 ACCEPTABLE = 1e-6  # relative predicted decrease good enough when progress stops
 STALL_ITER, STALL_CHANGE = 5, 1e-6  # ... i.e. the objective fell by < 1e-6 relative over 5 iterations
 DUALITY_TOL = 1e-9  # relative to F
-HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
-IRLS_FLOOR = 1e-2  # reweighting uses |r| but not below this share of the median |r|
-IRLS_HALVINGS = 4
+# No presolve: it finds nothing to remove in these LPs and costs a third of the solve.
+HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10, "presolve": False}
+LINE_SEARCH_BELOW = 0.25  # rho under which the step's own line is searched (minimize)
+SPECULATE_ABOVE = 0.75  # rho over which the next trial takes its Jacobian at once
 
 
 @dataclass
@@ -74,16 +75,37 @@ class Result:
 
 
 def objective(kind: Kind, c: np.ndarray, r: np.ndarray) -> float:
-    return float(c @ np.abs(r)) if kind == "l1" else float(c @ r**2)
+    # An elementwise product and a pairwise sum, not BLAS's dot: a threaded dot of this size waits
+    # for OpenBLAS's threads, which the simulation threads keep busy (20x slower under load).
+    return float(np.sum(c * np.abs(r))) if kind == "l1" else float(np.sum(c * r * r))
+
+
+def _fold(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
+    """The samples whose linearised residual may change sign inside the box, and the rest folded.
+
+    Over the box, r_j + J_j delta lies in r_j + J_j m +- |J_j| w (m, w: the box's centre and
+    half-width). Where that range excludes 0, |r_j + J_j delta| = s_j (r_j + J_j delta) is linear
+    in delta: those samples add up to a constant k and a gradient g, and only the others need a
+    column of the LP. Near convergence the box is small, and so is that set.
+    Returns (mask of the samples that may change sign, g, k).
+    """
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    free = np.abs(r + jac @ mid) <= np.abs(jac) @ half
+    fixed = ~free
+    signed = c[fixed] * np.sign(r[fixed])
+    return free, jac[fixed].T @ signed, float(np.sum(signed * r[fixed]))
 
 
 def _l1_primal(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    n, m = jac.shape[1], r.size
+    """The L1 model as the primal LP, a slack for each sample that may change sign in the box."""
+    free, g, _ = _fold(jac, r, c, lo, hi)
+    jf, rf = jac[free], r[free]
+    n, m = jac.shape[1], rf.size
     eye = sps.identity(m, format="csr")
-    a = sps.vstack([sps.hstack([sps.csr_matrix(jac), -eye]), sps.hstack([sps.csr_matrix(-jac), -eye])])
-    cost = np.concatenate([np.zeros(n), c])
+    a = sps.vstack([sps.hstack([sps.csr_matrix(jf), -eye]), sps.hstack([sps.csr_matrix(-jf), -eye])])
     bounds = list(zip(lo, hi)) + [(0.0, None)] * m
-    res = linprog(cost, A_ub=a.tocsc(), b_ub=np.concatenate([-r, r]), bounds=bounds, method="highs", options=HIGHS)
+    cost = np.concatenate([g, c[free]])
+    res = linprog(cost, A_ub=a.tocsc(), b_ub=np.concatenate([-rf, rf]), bounds=bounds, method="highs", options=HIGHS)
     if res.status != 0:
         raise RuntimeError(f"the L1 step's linear programme failed: {res.message}")
     return np.clip(res.x[:n], lo, hi)
@@ -96,18 +118,24 @@ def l1_step(
     lo: np.ndarray,
     hi: np.ndarray,
 ) -> tuple[np.ndarray, float]:
-    """argmin and min of sum c |r + J delta| over lo <= delta <= hi (lo <= 0 <= hi), exactly."""
+    """argmin and min of sum c |r + J delta| over lo <= delta <= hi (lo <= 0 <= hi), exactly.
+
+    Samples whose sign cannot change inside the box are folded into a gradient (``_fold``), so
+    the dual LP (module docstring) has a column for each of the others only.
+    """
     n = jac.shape[1]
     f = max(objective("l1", c, r), 1e-300)
+    free, g, k = _fold(jac, r, c, lo, hi)
+    cf = c[free]
     # Costs scaled to O(1) (the dual objective is of the size of F): HiGHS's tolerances are absolute.
-    cost = -np.concatenate([r, lo, -hi]) / f
-    a_eq = np.hstack([jac.T, -np.eye(n), np.eye(n)])
-    bounds = np.column_stack([np.concatenate([-c, np.zeros(2 * n)]), np.concatenate([c, np.full(2 * n, np.inf)])])
-    res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(n), bounds=bounds, method="highs-ds", options=HIGHS)
+    cost = -np.concatenate([r[free], lo, -hi]) / f
+    a_eq = np.hstack([jac[free].T, -np.eye(n), np.eye(n)])
+    bounds = np.column_stack([np.concatenate([-cf, np.zeros(2 * n)]), np.concatenate([cf, np.full(2 * n, np.inf)])])
+    res = linprog(cost, A_eq=a_eq, b_eq=-g, bounds=bounds, method="highs-ds", options=HIGHS)
     if res.status != 0:
         delta = _l1_primal(jac, r, c, lo, hi)
         return delta, objective("l1", c, r + jac @ delta)
-    dual_value = -float(res.fun) * f
+    dual_value = -float(res.fun) * f + k
     delta = np.clip(np.asarray(res.eqlin.marginals, dtype=float) * f, lo, hi)
     value = objective("l1", c, r + jac @ delta)
     if value - dual_value > DUALITY_TOL * f:
@@ -130,15 +158,29 @@ def lsq_step(
     return delta, objective("lsq", c, r + jac @ delta)
 
 
-def irls_step(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The weighted least-squares step of the majorizer |z| <= (z^2 + r^2) / (2 |r|) of the L1 model.
+def ray_minimum(kind: Kind, r: np.ndarray, b: np.ndarray, c: np.ndarray, e: float) -> float:
+    """argmin over 0 <= t <= 1 of m(t) + e t^2, m(t) = the model along the ray, sum c |r + t b| (or squares).
 
-    The LP model is linear along a valley of the objective and so only reaches the trust
-    region's edge; this quadratic model carries the curvature the kinks of many samples
-    add up to (iteratively reweighted least squares), and so walks down a valley in few steps.
+    e = F(theta + delta) - m(1) > 0 is what the simulation showed the model to miss at the
+    step's end: taken as a curvature the linearisation lacks (second-order correction).
+    For "l1" the minimum is exact: m is piecewise linear with a kink at each t_j = -r_j / b_j.
     """
-    floor = IRLS_FLOOR * max(float(np.median(np.abs(r))), 1e-300)
-    return lsq_step(jac, r, c / np.maximum(np.abs(r), floor), lo, hi)[0]
+    if kind == "lsq":
+        return float(np.clip(-np.sum(c * r * b) / (np.sum(c * b * b) + e), 0.0, 1.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kinks = -r / b
+    inside = (kinks > 0) & (kinks < 1)
+    order = np.argsort(kinks[inside])
+    t = np.concatenate([[0.0], kinks[inside][order], [1.0]])
+    # Slope of m on each interval between kinks: it rises by 2 c_j |b_j| at kink j.
+    start_sign = np.where(r != 0, np.sign(r), np.sign(b))
+    slope = np.concatenate([[np.sum(c * b * start_sign)], 2 * (c * np.abs(b))[inside][order]]).cumsum()
+    value = np.concatenate([[0.0], np.cumsum(slope * np.diff(t))])  # m(t) - m(0) at the interval ends
+    # Each interval's stationary point of m + e t^2, clipped into it; the ends are candidates too.
+    stat = np.clip(-slope / (2 * e), t[:-1], t[1:])
+    cand = np.concatenate([t, stat])
+    vals = np.concatenate([value + e * t**2, value[:-1] + slope * (stat - t[:-1]) + e * stat**2])
+    return float(cand[np.argmin(vals)])
 
 
 def minimize(
@@ -159,13 +201,16 @@ def minimize(
     ``residuals(theta)`` -> r; ``jacobian(theta)`` -> (J, r). A trial point whose
     simulation is not finite counts as a rejected step.
 
-    Over 60 lines: the trust-region loop (trial, ratio test, radius update, stopping) reads best in one place.
+    Over 60 lines: the trust-region loop (trial, ratio test, line search, radius update, stopping) reads
+    best in one place.
     """
     step_fn = l1_step if kind == "l1" else lsq_step
 
-    def trial(point: np.ndarray) -> float:
-        r_new = residuals(point)
-        return objective(kind, c, r_new) if np.all(np.isfinite(r_new)) else np.inf
+    def trial(point: np.ndarray, with_jacobian: bool) -> tuple[float, np.ndarray | None, np.ndarray]:
+        """F at ``point``; with its Jacobian when asked (one sensitivity pass gives both)."""
+        jac_new, r_new = jacobian(point) if with_jacobian else (None, residuals(point))
+        ok = np.all(np.isfinite(r_new)) and (jac_new is None or np.all(np.isfinite(jac_new)))
+        return (objective(kind, c, r_new) if ok else np.inf), jac_new, r_new
 
     theta = np.clip(np.asarray(theta0, dtype=float), lb, ub)
     jac, r = jacobian(theta)
@@ -176,6 +221,7 @@ def minimize(
     radius, status, t0 = DELTA0, "max_iterations", time.perf_counter()
     it = 0
     history: list[float] = []
+    speculate = True
     for it in range(1, max_iter + 1):
         lo, hi = np.maximum(lb - theta, -radius), np.minimum(ub - theta, radius)
         delta, m = step_fn(jac, r, c, lo, hi)
@@ -183,29 +229,38 @@ def minimize(
         if pred <= tol * f:
             status = "converged"
             break
-        f_new = trial(theta + delta)
+        # After a step the model predicted well, the next is likely accepted: its Jacobian is taken
+        # with its value, and the residual-only pass an accepted point would need first is saved.
+        point = np.clip(theta + delta, lb, ub)  # theta + (lb - theta) need not round to lb
+        f_new, jac_new, r_new = trial(point, speculate)
+        n_jac += jac_new is not None
         rho = (f - f_new) / pred
         size = float(np.max(np.abs(delta)))
-        if rho < 0.25:
+        accept = point if rho > ETA else None
+        searched = rho < LINE_SEARCH_BELOW and np.isfinite(f_new)
+        if searched:
+            # The model missed e = f_new - m at the step's end: e t^2 is the curvature it lacks
+            # along the step. The model plus e t^2 is minimised on the step's line, exactly, and
+            # that point tried (with its Jacobian: it is usually accepted).
+            t = ray_minimum(kind, r, jac @ delta, c, f_new - m)
+            point = np.clip(theta + t * delta, lb, ub)
+            f_ls, jac_ls, r_ls = trial(point, True)
+            n_jac += 1
+            if f_ls < min(f, f_new):
+                accept, f_new, jac_new, r_new = point, f_ls, jac_ls, r_ls
+            radius = max(t, 0.1) * size if f_ls < f else SHRINK * t * size
+        elif rho < 0.25:
             radius = SHRINK * size
         elif rho > 0.75 and size > 0.99 * radius:
             radius = min(GROW * radius, DELTA_MAX)
-        accept = theta + delta if rho > ETA else None
-        if kind == "l1" and size > 0.99 * min(radius, np.max(hi - lo) / 2):
-            # The LP step reached the radius, or did poorly and the radius shrank below it: try
-            # the reweighted least-squares step, halved until it does better than the LP step.
-            quad = irls_step(jac, r, c, np.maximum(lb - theta, -DELTA_MAX), np.minimum(ub - theta, DELTA_MAX))
-            for _ in range(IRLS_HALVINGS):
-                f_quad = trial(theta + quad)
-                if f_quad < min(f, f_new):
-                    accept, f_new = theta + quad, f_quad
-                    radius = max(radius, float(np.max(np.abs(quad))))
-                    break
-                quad = quad / 2
+        speculate = accept is not None and not searched and rho > SPECULATE_ABOVE
         if accept is not None:
-            theta = np.clip(accept, lb, ub)
-            jac, r = jacobian(theta)
-            n_jac += 1
+            theta = accept
+            if jac_new is None:
+                jac, r = jacobian(theta)
+                n_jac += 1
+            else:
+                jac, r = jac_new, r_new
             f = objective(kind, c, r)
         if verbose:
             sys.stderr.write(
