@@ -52,7 +52,7 @@ ETA = 0.01  # accept a step that achieves this share of the predicted decrease
 SHRINK, GROW = 0.25, 2.0
 DELTA0, DELTA_MAX, DELTA_MIN = 1.0, 1e3, 1e-10
 ACCEPTABLE = 1e-6  # relative predicted decrease good enough when progress stops
-STALL_ITER, STALL_CHANGE = 5, 1e-6  # ... i.e. the objective fell by < 1e-6 relative over 5 iterations
+STALL_ITER = 5  # ... and the objective fell by less than tol (relative) over this many iterations
 DUALITY_TOL = 1e-9  # relative to F
 # No presolve: it finds nothing to remove in these LPs and costs a third of the solve.
 HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10, "presolve": False}
@@ -248,7 +248,9 @@ def minimize(
             n_jac += 1
             if f_ls < min(f, f_new):
                 accept, f_new, jac_new, r_new = point, f_ls, jac_ls, r_ls
-            radius = max(t, 0.1) * size if f_ls < f else SHRINK * t * size
+            # A better point on the line keeps the radius at the step: shrinking it to t * size
+            # would make every later step in a curved valley short (zigzag at a geometric rate).
+            radius = size if f_ls < f else SHRINK * t * size
         elif rho < 0.25:
             radius = SHRINK * size
         elif rho > 0.75 and size > 0.99 * radius:
@@ -269,7 +271,7 @@ def minimize(
             )
             sys.stderr.flush()
         history.append(f)
-        if len(history) > STALL_ITER and pred <= ACCEPTABLE * f and history[-STALL_ITER - 1] - f <= STALL_CHANGE * f:
+        if len(history) > STALL_ITER and pred <= ACCEPTABLE * f and history[-STALL_ITER - 1] - f <= tol * f:
             # Creeping along a direction the data hardly determine: the objective no longer moves.
             status = "acceptable"
             break
