@@ -232,7 +232,8 @@ def werofi_fit(dataset: Dataset, objective: str, solver: str = "trust-region", r
     saved, problem_module.ROUTE = problem_module.ROUTE, route
     start = time.perf_counter()
     try:
-        fit.fit(dataset)
+        with identify_costs.model_steps() as steps:
+            fit.fit(dataset)
     except Exception as exc:  # a failed fit is a result of the bench, not a crash of it
         return {
             "objective": objective,
@@ -246,6 +247,7 @@ def werofi_fit(dataset: Dataset, objective: str, solver: str = "trust-region", r
     return {
         "route": fit.problem_.route,
         "evaluations": None if ev is None else {"counts": dict(ev.counts), "seconds": dict(ev.seconds)},
+        "model_steps": steps,
         "objective": objective,
         "wall_s": wall,
         "solve_s": fit.solve_seconds_,
@@ -468,11 +470,14 @@ def notes(res: dict) -> list[str]:
             )
             if f.get("evaluations"):
                 n, t = f["evaluations"]["counts"], f["evaluations"]["seconds"]
-                rest = f["wall_s"] - t["residuals"] - t["jacobians"]
+                steps = f["model_steps"]
+                rest = f["wall_s"] - t["residuals"] - t["jacobians"] - steps["seconds"]
+                kind = "LPs" if f["objective"] == "l1" else "BVLS solves"
+                solved = f"{steps['calls']} {kind} {fmt_time(steps['seconds'])}; " if steps["calls"] else ""
                 out.append(
                     f"  evaluations: {n['jacobians']} Jacobians ({fmt_time(t['jacobians'])}), {n['residuals']} "
-                    f"residuals ({fmt_time(t['residuals'])}); everything else (solver, set-up, intervals) "
-                    f"{fmt_time(rest)}."
+                    f"residuals ({fmt_time(t['residuals'])}); {solved}everything else (solver, set-up, "
+                    f"intervals) {fmt_time(rest)}."
                 )
     out.append(
         "Objectives at each point (l1 = sum w|r|/T, lsq = sum w r^2/T): "

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
 from bench.table import Row, row, yes
 from bench.timing import fmt_time
+from werofi_cg.identify import trust_region
 from werofi_cg.identify.problem import Problem
 from werofi_cg.identify.runs import Setup
 
@@ -36,6 +38,32 @@ def _median(fn: Callable[[], object], repeats: int = 3) -> tuple[float, list[flo
         fn()
         out.append(time.perf_counter() - start)
     return statistics.median(out), out
+
+
+@contextmanager
+def model_steps() -> Iterator[dict[str, float]]:
+    """Counts and times the trust region's model minimisations (l1: the LP, lsq: BVLS) while a fit runs."""
+    out = {"calls": 0, "seconds": 0.0}
+    saved = {name: getattr(trust_region, name) for name in ("l1_step", "lsq_step")}
+
+    def timed(fn: Callable) -> Callable:
+        def run(*args: object) -> object:
+            start = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                out["calls"] += 1
+                out["seconds"] += time.perf_counter() - start
+
+        return run
+
+    for name, fn in saved.items():
+        setattr(trust_region, name, timed(fn))
+    try:
+        yield out
+    finally:
+        for name, fn in saved.items():
+            setattr(trust_region, name, fn)
 
 
 def profile_one(prob: Problem, s: Setup, theta: np.ndarray) -> dict[str, float]:

@@ -9,13 +9,24 @@ Notation
     m(delta)        the same with r replaced by r + J delta (the Gauss-Newton model)
     Delta           trust-region radius (infinity norm, in scaled units)
 
-Each iteration takes one simulation Jacobian and minimises m exactly over the box
-max(lb - theta, -Delta) <= delta <= min(ub - theta, Delta); the step is accepted when
-the ratio rho = (F(theta) - F(theta + delta)) / (F(theta) - m(delta)) exceeds ETA, and
-the radius follows rho (Nocedal & Wright, Algorithm 4.1). The model's minimum is exact,
-so "predicted decrease below tol * F" is first-order stationarity of the bounded
-problem and the stopping test.
+Each iteration minimises m exactly over the box max(lb - theta, -Delta) <= delta <=
+min(ub - theta, Delta); the step is accepted when the ratio rho = (F(theta) -
+F(theta + delta)) / (F(theta) - m(delta)) exceeds ETA, and the radius follows rho
+(Nocedal & Wright, Algorithm 4.1). The model's minimum is exact, so "predicted decrease
+below tol * F" is first-order stationarity of the bounded problem and the stopping test.
 
+What an iteration simulates (``minimize``):
+
+- The trial point: its residuals only, or, after a step the model predicted well (rho >
+  SPECULATE_ABOVE), its Jacobian at once: one sensitivity pass gives both, and an
+  accepted point then costs one pass instead of a residual pass and a Jacobian.
+- When rho < LINE_SEARCH_BELOW: one point on the step's line. The model missed
+  e = F(theta + delta) - m(delta) at the step's end, which the Gauss-Newton model lacks
+  as curvature (sum_j c_j sign(r_j) d^2 r_j, large along a valley the data hardly
+  determine); m(t delta) + e t^2 is minimised over 0 <= t <= 1 exactly (``ray_minimum``)
+  and that point tried, with its Jacobian. This replaced a reweighted least-squares step
+  halved up to four times, whose trials were mostly rejected: on the nine-run bench 40
+  residual passes became 8 (README, Performance).
 Why not an interior-point method on the whole NLP (``solver="ipopt"`` in fit.py): Eq. 22
 is an LP once linearised, and an interior point spends many iterations (each a
 simulation Jacobian) driving the complementarity of one slack per sample: 176 against
@@ -30,7 +41,10 @@ theorem, |z| = max over |y| <= 1 of y z)
     s.t.  J^T y - g+ + g- = 0,   -c <= y <= c,   g+, g- >= 0,
 
 an LP with n equality rows and N + 2n bounded columns, which the dual simplex of HiGHS
-solves fast; delta is the multiplier vector of the n equality rows. The primal model
+solves fast; delta is the multiplier vector of the n equality rows. A sample whose
+linearised residual cannot change sign inside the box has y_j = c_j sign(r_j) fixed: it
+moves to the right-hand side (``_fold``), and near convergence, where the box is small,
+most columns go. The primal model
 value at the recovered delta is checked against the dual optimum (strong duality), and
 the primal LP (2N rows) is solved instead should they differ.
 """
