@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
+from werofi_cg.identify import trust_region
 from werofi_cg.identify.trust_region import l1_step, lsq_step, minimize, objective, ray_minimum
 
 
@@ -22,8 +23,11 @@ def primal_l1(jac, r, c, lo, hi):
     return res.fun
 
 
+@pytest.mark.parametrize("columns", [1500, 10])
 @pytest.mark.parametrize("seed", range(6))
-def test_l1_step_from_the_dual_is_the_primal_optimum(seed):
+def test_l1_step_from_the_dual_is_the_primal_optimum(seed, columns, monkeypatch):
+    # columns=10: the dual LP starts with the 10 samples nearest a kink and must add the rest it needs.
+    monkeypatch.setattr(trust_region, "COLUMNS", columns)
     rng = np.random.default_rng(seed)
     m, n = 60, 4
     jac, r, c = rng.normal(size=(m, n)), rng.normal(size=m), rng.uniform(0.1, 1.0, m)

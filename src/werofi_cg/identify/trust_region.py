@@ -70,6 +70,7 @@ STALL_ITER = 5  # ... and the objective fell by less than tol (relative) over th
 DUALITY_TOL = 1e-9  # relative to F
 # No presolve: it finds nothing to remove in these LPs and costs a third of the solve.
 HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10, "presolve": False}
+COLUMNS, COLUMN_ROUNDS = 1500, 6  # the dual LP's first columns, the rounds that may add some (l1_step)
 LINE_SEARCH_BELOW = 0.25  # rho under which the step's own line is searched (minimize)
 SPECULATE_ABOVE = 0.75  # rho over which the next trial takes its Jacobian at once
 
@@ -95,24 +96,32 @@ def objective(kind: Kind, c: np.ndarray, r: np.ndarray) -> float:
 
 
 def _fold(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
-    """The samples whose linearised residual may change sign inside the box, and the rest folded.
+    """The samples whose linearised residual may change sign inside the box, and how near a kink each is.
 
     Over the box, r_j + J_j delta lies in r_j + J_j m +- |J_j| w (m, w: the box's centre and
     half-width). Where that range excludes 0, |r_j + J_j delta| = s_j (r_j + J_j delta) is linear
-    in delta: those samples add up to a constant k and a gradient g, and only the others need a
-    column of the LP. Near convergence the box is small, and so is that set.
-    Returns (mask of the samples that may change sign, g, k).
+    in delta, s_j the sign at the centre. Returns (q, s): q_j = |r_j + J_j m| / (|J_j| w), <= 1
+    for a sample that may change sign, and s.
     """
     mid, half = (lo + hi) / 2, (hi - lo) / 2
-    free = np.abs(r + jac @ mid) <= np.abs(jac) @ half
-    fixed = ~free
-    signed = c[fixed] * np.sign(r[fixed])
-    return free, jac[fixed].T @ signed, float(np.sum(signed * r[fixed]))
+    centre = r + jac @ mid
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.abs(centre) / (np.abs(jac) @ half)
+    return np.where(np.isnan(q), np.inf, q), np.sign(centre)
+
+
+def _folded(jac: np.ndarray, r: np.ndarray, c: np.ndarray, sign: np.ndarray, columns: np.ndarray) -> tuple:
+    """The samples outside ``columns`` with their sign fixed: a gradient g and a constant k."""
+    fixed = ~columns
+    signed = c[fixed] * sign[fixed]
+    return jac[fixed].T @ signed, float(np.sum(signed * r[fixed]))
 
 
 def _l1_primal(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The L1 model as the primal LP, a slack for each sample that may change sign in the box."""
-    free, g, _ = _fold(jac, r, c, lo, hi)
+    q, sign = _fold(jac, r, c, lo, hi)
+    free = q <= 1
+    g, _ = _folded(jac, r, c, sign, free)
     jf, rf = jac[free], r[free]
     n, m = jac.shape[1], rf.size
     eye = sps.identity(m, format="csr")
@@ -125,6 +134,23 @@ def _l1_primal(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi
     return np.clip(res.x[:n], lo, hi)
 
 
+def _l1_dual(
+    jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, g: np.ndarray, cols
+) -> tuple:
+    """The dual LP over the samples ``cols``, the others in g: (delta, its dual value without k) or None."""
+    n = jac.shape[1]
+    f = max(objective("l1", c, r), 1e-300)
+    cf = c[cols]
+    # Costs scaled to O(1) (the dual objective is of the size of F): HiGHS's tolerances are absolute.
+    cost = -np.concatenate([r[cols], lo, -hi]) / f
+    a_eq = np.hstack([jac[cols].T, -np.eye(n), np.eye(n)])
+    bounds = np.column_stack([np.concatenate([-cf, np.zeros(2 * n)]), np.concatenate([cf, np.full(2 * n, np.inf)])])
+    res = linprog(cost, A_eq=a_eq, b_eq=-g, bounds=bounds, method="highs-ds", options=HIGHS)
+    if res.status != 0:
+        return None
+    return np.clip(np.asarray(res.eqlin.marginals, dtype=float) * f, lo, hi), -float(res.fun) * f
+
+
 def l1_step(
     jac: np.ndarray,
     r: np.ndarray,
@@ -135,27 +161,31 @@ def l1_step(
     """argmin and min of sum c |r + J delta| over lo <= delta <= hi (lo <= 0 <= hi), exactly.
 
     Samples whose sign cannot change inside the box are folded into a gradient (``_fold``), so
-    the dual LP (module docstring) has a column for each of the others only.
+    the dual LP (module docstring) has a column for each of the others only; of those, at first
+    only the COLUMNS nearest a kink. Folding a sample with a fixed sign s_j can only lower the
+    model (s_j z <= |z|), so when every folded sample has that sign at the LP's delta, delta is
+    optimal for the whole model; otherwise those that do not join the columns and it is solved again.
     """
-    n = jac.shape[1]
     f = max(objective("l1", c, r), 1e-300)
-    free, g, k = _fold(jac, r, c, lo, hi)
-    cf = c[free]
-    # Costs scaled to O(1) (the dual objective is of the size of F): HiGHS's tolerances are absolute.
-    cost = -np.concatenate([r[free], lo, -hi]) / f
-    a_eq = np.hstack([jac[free].T, -np.eye(n), np.eye(n)])
-    bounds = np.column_stack([np.concatenate([-cf, np.zeros(2 * n)]), np.concatenate([cf, np.full(2 * n, np.inf)])])
-    res = linprog(cost, A_eq=a_eq, b_eq=-g, bounds=bounds, method="highs-ds", options=HIGHS)
-    if res.status != 0:
-        delta = _l1_primal(jac, r, c, lo, hi)
-        return delta, objective("l1", c, r + jac @ delta)
-    dual_value = -float(res.fun) * f + k
-    delta = np.clip(np.asarray(res.eqlin.marginals, dtype=float) * f, lo, hi)
-    value = objective("l1", c, r + jac @ delta)
-    if value - dual_value > DUALITY_TOL * f:
-        delta = _l1_primal(jac, r, c, lo, hi)
-        value = objective("l1", c, r + jac @ delta)
-    return delta, value
+    q, sign = _fold(jac, r, c, lo, hi)
+    free = q <= 1
+    cols = free if free.sum() <= COLUMNS else q <= np.partition(q, COLUMNS)[COLUMNS]
+    for _ in range(COLUMN_ROUNDS):
+        g, k = _folded(jac, r, c, sign, cols)
+        solved = _l1_dual(jac, r, c, lo, hi, g, cols)
+        if solved is None:
+            break
+        delta, dual_value = solved
+        z = r + jac @ delta
+        wrong = ~cols & (sign * z < 0)
+        if not wrong.any():
+            value = objective("l1", c, z)
+            if value - (dual_value + k) <= DUALITY_TOL * f:
+                return delta, value
+            break
+        cols = cols | wrong
+    delta = _l1_primal(jac, r, c, lo, hi)
+    return delta, objective("l1", c, r + jac @ delta)
 
 
 def lsq_step(
