@@ -2,7 +2,9 @@
 
 Data: ``make_dataset`` with the nine identify runs of ``paper_preset()`` (30 s each, RK4
 step 1/300 s, 50 Hz, 1 mm position noise, seed 0) at the parameters TRUTH, written into a
-temporary folder and read back with ``load_dataset``.
+temporary folder and read back with ``load_dataset``. Fits, baseline and evaluation costs
+all simulate each experiment at the step the fit picks for it (``fit_steps``: the step rule
+of ``runs.tolerance_step`` at the start values, default --tol).
 
 werofi_cg: ``Identification(verbose=False).fit(dataset)`` (Eq. 22 by the trust-region
 Gauss-Newton of trust_region.py; residuals from ``werofi_simulate``, Jacobians from the
@@ -53,7 +55,7 @@ from bench.timing import fmt_ratio, fmt_time
 from werofi_cg.identify import problem as problem_module
 from werofi_cg.identify.fit import SPEED_EPS, Bounds, Identification, free_bounds
 from werofi_cg.identify.problem import Problem, build_problem
-from werofi_cg.identify.runs import Setup, setup
+from werofi_cg.identify.runs import Setup, setup, tolerance_step
 from werofi_cg.measurements.dataset import Dataset, load_dataset
 from werofi_cg.measurements.synth import make_dataset, paper_preset
 from werofi_cg.model.compiled import CompiledModel
@@ -175,8 +177,22 @@ def _errors(params: dict[str, float]) -> dict[str, float]:
     return {n: 100.0 * (params[n] - TRUTH[n]) / TRUTH[n] for n in params}
 
 
+def fit_steps(
+    model: CompiledModel, dataset: Dataset, ident: Identification, info: dict[str, Bounds]
+) -> dict[str, float]:
+    """Each experiment's RK4 step as ``ident`` picks it (runs.tolerance_step at the start values): the same step rule
+    for the baseline, the evaluation costs and the fits."""
+    start = {n: b.start for n, b in info.items()}
+    return {e.name: ident.step or tolerance_step(model, e, start, ident.step_tol) for e in dataset.identify}
+
+
 def baseline_fit(
-    model: CompiledModel, dataset: Dataset, names: list[str], info: dict[str, Bounds], per_eval_s: float, step: float
+    model: CompiledModel,
+    dataset: Dataset,
+    names: list[str],
+    info: dict[str, Bounds],
+    per_eval_s: float,
+    steps: dict[str, float],
 ) -> dict[str, object]:
     """least_squares on the NumPy residual; max_nfev capped when the projection exceeds the budget."""
     n = len(names)
@@ -187,7 +203,7 @@ def baseline_fit(
     affordable = max(1, math.floor(BASELINE_BUDGET_S / ((n + 1) * per_eval_s)))
     max_nfev = min(default_nfev, affordable)
     t0 = time.perf_counter()
-    setups = [setup(model, e, step, {}) for e in dataset.identify]
+    setups = [setup(model, e, steps[e.name], {}) for e in dataset.identify]
     resid = NumpyResiduals(model, setups, names)
     sol = least_squares(
         resid.weighted, start_vals, jac="2-point", bounds=(lo, hi), method="trf", x_scale=start_vals, max_nfev=max_nfev
@@ -272,7 +288,8 @@ def run(model: CompiledModel) -> dict[str, object]:
         t0 = time.perf_counter()
         dataset = make_data(Path(tmp))
         synth_s = time.perf_counter() - t0
-    setups = [setup(model, e, ident.step, {}) for e in dataset.identify]
+    steps = fit_steps(model, dataset, ident, info)
+    setups = [setup(model, e, steps[e.name], {}) for e in dataset.identify]
     prob = ident.build(model, setups)
     resid = NumpyResiduals(model, setups, names)
     agreement = check_agreement(prob, resid, {"start (Table III)": start_vals, "truth": truth})
@@ -295,7 +312,7 @@ def run(model: CompiledModel) -> dict[str, object]:
     fd_jac_s = (len(names) + 1) * np_res[0]  # 2-point: f(x) and one step per parameter
 
     print(f"bench: identify: least_squares baseline (trf, 2-point; budget {BASELINE_BUDGET_S:.0f} s) ...", flush=True)
-    base = baseline_fit(model, dataset, names, info, np_res[0], ident.step)
+    base = baseline_fit(model, dataset, names, info, np_res[0], steps)
     load["after least_squares"] = _load()
     fits = {}
     for key, objective, solver, route in (
@@ -327,6 +344,7 @@ def run(model: CompiledModel) -> dict[str, object]:
             "experiments": [e.name for e in dataset.identify],
             "samples": int(prob.n_res),
             "rk4_steps_per_experiment": [s.n_steps for s in setups],
+            "fit_step_s": steps,
             "synth_s": synth_s,
         },
         "truth": TRUTH,
@@ -445,6 +463,9 @@ def notes(res: dict) -> list[str]:
         f"Identification data: {len(data['experiments'])} identify runs of paper_preset() ({data['duration_s']:g} s "
         f"each, RK4 h = 1/{round(1 / data['step_s'])} s, {data['rate_hz']:g} Hz, {data['noise_m'] * 1e3:g} mm "
         f"noise, seed {data['seed']}), {data['samples']} speed samples; start = Table III, bounds MODEL.md Sec. 4.",
+        "  Fits, baseline and evaluation costs at the same steps, each experiment's as Identification picks it "
+        f"(runs.tolerance_step): h = {', '.join(sorted({f'1/{1 / h:.0f}' for h in data['fit_step_s'].values()}))} s; "
+        f"{', '.join(str(n) for n in data['rk4_steps_per_experiment'])} RK4 steps.",
         f"Agreement (checked before timing): NumPy residual (simulate_steps + marker_track + velocity_operator) vs "
         f"the CasADi residuals Function, max |difference| {ag['max_abs_diff']:.2g} m/s at start and truth "
         f"(tol {AGREE_TOL:g}).",
