@@ -13,9 +13,7 @@ Each iteration minimises m exactly over the box max(lb - theta, -Delta) <= delta
 min(ub - theta, Delta); the step is accepted when the ratio rho = (F(theta) -
 F(theta + delta)) / (F(theta) - m(delta)) exceeds ETA, and the radius follows rho
 (Nocedal & Wright, Algorithm 4.1). The model's minimum is exact, so "predicted decrease
-below tol * F" is first-order stationarity of the bounded problem and the stopping test,
-checked in a box of radius CHECK_RADIUS when the trust region is smaller (any decrease is
-small in a small box).
+below tol * F" is first-order stationarity of the bounded problem and the stopping test.
 
 What an iteration simulates (``minimize``):
 
@@ -75,7 +73,6 @@ HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e
 COLUMNS, COLUMN_ROUNDS = 1500, 6  # the dual LP's first columns, the rounds that may add some (l1_step)
 LINE_SEARCH_BELOW = 0.25  # rho under which the step's own line is searched (minimize)
 SPECULATE_ABOVE = 0.75  # rho over which the next trial takes its Jacobian at once
-CHECK_RADIUS = 1.0  # the box (scaled units) in which "converged" is checked when the radius is smaller
 
 
 @dataclass
@@ -273,12 +270,6 @@ def minimize(
         lo, hi = np.maximum(lb - theta, -radius), np.minimum(ub - theta, radius)
         delta, m = step_fn(jac, r, c, lo, hi)
         pred = f - m
-        if pred <= tol * f and radius < CHECK_RADIUS:
-            # A small radius makes any decrease small: stationarity is checked in a box of O(1) size.
-            lo, hi = np.maximum(lb - theta, -CHECK_RADIUS), np.minimum(ub - theta, CHECK_RADIUS)
-            if f - step_fn(jac, r, c, lo, hi)[1] > tol * f:
-                radius = CHECK_RADIUS
-                continue
         if pred <= tol * f:
             status = "converged"
             break
