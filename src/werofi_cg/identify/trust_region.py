@@ -27,6 +27,7 @@ What an iteration simulates (``minimize``):
   and that point tried, with its Jacobian. This replaced a reweighted least-squares step
   halved up to four times, whose trials were mostly rejected: on the nine-run bench 40
   residual passes became 8 (README, Performance).
+
 Why not an interior-point method on the whole NLP (``solver="ipopt"`` in fit.py): Eq. 22
 is an LP once linearised, and an interior point spends many iterations (each a
 simulation Jacobian) driving the complementarity of one slack per sample: 176 against
