@@ -74,6 +74,9 @@ HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e
 COLUMNS, COLUMN_ROUNDS = 1500, 6  # the dual LP's first columns, the rounds that may add some (l1_step)
 LINE_SEARCH_BELOW = 0.25  # rho under which the step's own line is searched (minimize)
 SPECULATE_ABOVE = 0.75  # rho over which the next trial takes its Jacobian at once
+STUCK = 2  # steps at an unchanged radius before the reweighted least-squares step is tried
+IRLS_FLOOR = 1e-2  # reweighting uses |r| but not below this share of the median |r|
+IRLS_HALVINGS = 4
 
 
 @dataclass
@@ -203,6 +206,17 @@ def lsq_step(
     return delta, objective("lsq", c, r + jac @ delta)
 
 
+def irls_step(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The weighted least-squares step of the majorizer |z| <= (z^2 + r^2) / (2 |r|) of the L1 model.
+
+    The LP model is linear along a valley of the objective and so only reaches the trust
+    region's edge; this quadratic model carries the curvature the kinks of many samples
+    add up to (iteratively reweighted least squares), and so walks down a valley in few steps.
+    """
+    floor = IRLS_FLOOR * max(float(np.median(np.abs(r))), 1e-300)
+    return lsq_step(jac, r, c / np.maximum(np.abs(r), floor), lo, hi)[0]
+
+
 def ray_minimum(kind: Kind, r: np.ndarray, b: np.ndarray, c: np.ndarray, e: float) -> float:
     """argmin over 0 <= t <= 1 of m(t) + e t^2, m(t) = the model along the ray, sum c |r + t b| (or squares).
 
@@ -266,7 +280,7 @@ def minimize(
     radius, status, t0 = DELTA0, "max_iterations", time.perf_counter()
     it = 0
     history: list[float] = []
-    speculate = True
+    speculate, stuck = True, 0
     for it in range(1, max_iter + 1):
         lo, hi = np.maximum(lb - theta, -radius), np.minimum(ub - theta, radius)
         delta, m = step_fn(jac, r, c, lo, hi)
@@ -276,6 +290,7 @@ def minimize(
             break
         # After a step the model predicted well, the next is likely accepted: its Jacobian is taken
         # with its value, and the residual-only pass an accepted point would need first is saved.
+        old_radius = radius
         point = np.clip(theta + delta, lb, ub)  # theta + (lb - theta) need not round to lb
         f_new, jac_new, r_new = trial(point, speculate)
         n_jac += jac_new is not None
@@ -293,13 +308,30 @@ def minimize(
             n_jac += 1
             if f_ls < min(f, f_new):
                 accept, f_new, jac_new, r_new = point, f_ls, jac_ls, r_ls
-            # A better point on the line keeps the radius at the step: shrinking it to t * size
-            # would make every later step in a curved valley short (zigzag at a geometric rate).
-            radius = size if f_ls < f else SHRINK * t * size
+            # Where the corrected model predicted the line's point well, the radius stays at the step:
+            # shrinking it to t * size would make every later step in a curved valley short (a
+            # geometric zigzag). Where it did not, the model holds only nearer: t * size.
+            ls_pred = f - objective(kind, c, r + t * (jac @ delta)) - (f_new - m) * t * t
+            kept = f_ls < f and ls_pred > 0 and (f - f_ls) / ls_pred > SPECULATE_ABOVE
+            radius = size if kept else (max(t, 0.1) * size if f_ls < f else SHRINK * t * size)
         elif rho < 0.25:
             radius = SHRINK * size
         elif rho > 0.75 and size > 0.99 * radius:
             radius = min(GROW * radius, DELTA_MAX)
+        # Steps pinned at a radius that does not grow, STUCK times running: walking
+        # down a valley the LP model is linear along. Try the reweighted step, halved until better.
+        pinned = accept is not None and size > 0.99 * min(old_radius, np.max(hi - lo) / 2) and radius <= old_radius
+        stuck = stuck + 1 if pinned else 0
+        if kind == "l1" and stuck >= STUCK:
+            quad = irls_step(jac, r, c, np.maximum(lb - theta, -DELTA_MAX), np.minimum(ub - theta, DELTA_MAX))
+            for _ in range(IRLS_HALVINGS):
+                point = np.clip(theta + quad, lb, ub)
+                f_quad, jac_q, r_q = trial(point, False)
+                if f_quad < min(f, f_new):
+                    accept, f_new, jac_new, r_new = point, f_quad, jac_q, r_q
+                    radius, stuck = max(radius, float(np.max(np.abs(quad)))), 0
+                    break
+                quad = quad / 2
         speculate = accept is not None and not searched and rho > SPECULATE_ABOVE
         if accept is not None:
             theta = accept
