@@ -24,14 +24,18 @@ What an iteration simulates (``minimize``):
   e = F(theta + delta) - m(delta) at the step's end, which the Gauss-Newton model lacks
   as curvature (sum_j c_j sign(r_j) d^2 r_j, large along a valley the data hardly
   determine); m(t delta) + e t^2 is minimised over 0 <= t <= 1 exactly (``ray_minimum``)
-  and that point tried, with its Jacobian. This replaced a reweighted least-squares step
-  halved up to four times, whose trials were mostly rejected: on the nine-run bench 46
-  residual passes became 7 (README, Performance).
+  and that point tried, with its Jacobian. The radius stays at the step where the
+  corrected model predicted that point well, else it shrinks to the point.
+- After STUCK steps pinned at a radius that does not grow (a valley the LP model is
+  linear along): the reweighted least-squares step (``irls_step``), halved until it does
+  better. It used to be tried at every step that reached the radius, and its trials were
+  mostly rejected: on the nine-run bench 46 residual passes are now 10 (README,
+  Performance).
 
 Why not an interior-point method on the whole NLP (``solver="ipopt"`` in fit.py): Eq. 22
 is an LP once linearised, and an interior point spends many iterations (each a
 simulation Jacobian) driving the complementarity of one slack per sample: 151 against
-this method's 14 on the nine-run bench (README), whose LPs with fixed J take milliseconds.
+this method's 13 on the nine-run bench (README), whose LPs with fixed J take milliseconds.
 
 The L1 model in its dual form
 -----------------------------
