@@ -55,6 +55,8 @@ class Diagnosis:
     excess_percent_points: float
     at_bound: list[str]
     baseline: dict[str, float]
+    # Set when the first baseline fit stopped in a local optimum that a refit's baseline escaped (refits.py).
+    baseline_note: str | None = field(default=None, metadata=OPTIONAL)
 
 
 __all__ = ["Diagnosis", "RankingRow"]

@@ -7,6 +7,7 @@ with "above the noise floor" as floor.py decides.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from dataclasses import dataclass
 
@@ -22,6 +23,7 @@ from werofi_cg.measurements.dataset import Dataset
 
 EXPLAINS = 0.5  # a candidate must remove at least half of the excess error
 REFIT_P = 0.01  # a candidate without predicted gain is still refitted when its score is this significant
+REPOLISH_GAIN = 1e-4  # a baseline refit counts as a deeper optimum when its objective is this much lower
 
 
 @dataclass(frozen=True)
@@ -130,15 +132,33 @@ def _row(
     )
 
 
+def _repolished(base: Identification, dataset: Dataset, refit: Identification) -> Identification | None:
+    """The baseline (no effect) refitted from ``refit``'s baseline parameters, when it beats ``base``.
+
+    A misspecified objective has several valleys. A refit that starts from the baseline may
+    cross into a deeper one that the baseline alone reaches too; its gain is then the
+    baseline's local optimum, not the effect.
+    """
+    polished = base.variant(start={n: refit.params_[n] for n in base.names_}, verbose=False)
+    try:
+        polished.fit(dataset)
+    except FitError:
+        return None
+    return polished if polished.objective_value_ < base.objective_value_ * (1 - REPOLISH_GAIN) else None
+
+
 def diagnose(
     dataset: Dataset,
     fit_params: dict[str, float] | None = None,
     top: int = 3,
     verbose: bool = True,
+    _polished: bool = False,
     **fit_options: object,
 ) -> tuple[Diagnosis, Identification, list[ExperimentResidual]]:
     """Fit (or evaluate), rank the library's effects, refit the best ``top``; the diagnosis record.
 
+    Before an effect is named, the baseline is refitted from that refit's baseline parameters
+    (``_repolished``); when that alone fits better, the diagnosis starts again from it, once.
     Returns the record, the baseline fit and its per-experiment residuals (for analysis.analyse).
     """
     base = Identification(verbose=verbose, **fit_options)
@@ -150,14 +170,14 @@ def diagnose(
     floor, before = base.noise_floor_percent_, base.error_percent_
     excess = before - floor
     significant_excess = above_floor(before, floor)
-    rows, best, best_aic = [], None, 0.0
+    rows, best, best_aic, refits = [], None, 0.0, {}
     for k, entry in enumerate(ranking):
         refit, error = None, None
         if k < top and (entry.predicted_gain > 0 or entry.p_value < REFIT_P):
             if verbose:
                 sys.stderr.write(f"refitting with {entry.effect} ({', '.join(entry.parameters_tested)})\n")
             try:
-                refit = refit_with(base, dataset, entry)
+                refit = refits[entry.effect] = refit_with(base, dataset, entry)
             except FitError as exc:
                 error = str(exc)
         row = _row(entry, before, excess, base, refit, error)
@@ -172,6 +192,19 @@ def diagnose(
         ):
             best, best_aic = entry.effect, row.delta_aic
         rows.append(row)
+    polished = _repolished(base, dataset, refits[best].fit) if best is not None and not _polished else None
+    if polished is not None:
+        if verbose:
+            sys.stderr.write(
+                f"the baseline fit was a local optimum; {best}'s refit found a deeper one: re-diagnosing\n"
+            )
+        record, base2, recs = diagnose(dataset, polished.params_, top, verbose, True, **fit_options)
+        note = (
+            f"the first baseline fit stopped in a local optimum (error {before:.2f}%); refitted from the baseline "
+            f"parameters of {best}'s refit, the baseline alone reached {polished.error_percent_:.2f}%, and the "
+            "diagnosis was made from there"
+        )
+        return dataclasses.replace(record, baseline_note=note), base2, recs
     record = Diagnosis(
         ranking=rows,
         best=best,

@@ -259,7 +259,7 @@ def _not_distinguishable(row: RankingRow) -> str:
 
 def diagnosis_sentences(record: Diagnosis) -> list[str]:
     """Which effect is missing (or that none is, or that none of the library explains it), and why not others."""
-    out = []
+    out = [record.baseline_note[0].upper() + record.baseline_note[1:] + "."] if record.baseline_note else []
     floor, err = record.noise_floor_percent, record.error_percent
     if record.best:
         row = next(r for r in record.ranking if r.effect == record.best)
