@@ -147,6 +147,37 @@ def _repolished(base: Identification, dataset: Dataset, refit: Identification) -
     return polished if polished.objective_value_ < base.objective_value_ * (1 - REPOLISH_GAIN) else None
 
 
+def _rank_and_refit(
+    base: Identification, dataset: Dataset, ranking: list[ScoreTest], top: int, verbose: bool, significant: bool
+) -> tuple[list[RankingRow], str | None, dict[str, Refit]]:
+    """The ranking rows, the effect named best (or None) and the refits, by effect."""
+    floor, before = base.noise_floor_percent_, base.error_percent_
+    excess = before - floor
+    rows, best, best_aic, refits = [], None, 0.0, {}
+    for k, entry in enumerate(ranking):
+        refit, error = None, None
+        if k < top and (entry.predicted_gain > 0 or entry.p_value < REFIT_P):
+            if verbose:
+                sys.stderr.write(f"refitting with {entry.effect} ({', '.join(entry.parameters_tested)})\n")
+            try:
+                refit = refits[entry.effect] = refit_with(base, dataset, entry)
+            except FitError as exc:
+                error = str(exc)
+        row = _row(entry, before, excess, base, refit, error)
+        # Detection rests on significance over all samples (an effect much of which a re-tuning
+        # absorbs may leave the error at the floor); where the error is clearly above the floor,
+        # the named effect must also account for at least half of that excess.
+        if (
+            row.delta_aic is not None
+            and row.delta_aic < SIGNIFICANT_DAIC
+            and (row.explains_half_the_excess or not significant)
+            and row.delta_aic < best_aic
+        ):
+            best, best_aic = entry.effect, row.delta_aic
+        rows.append(row)
+    return rows, best, refits
+
+
 def diagnose(
     dataset: Dataset,
     fit_params: dict[str, float] | None = None,
@@ -170,28 +201,7 @@ def diagnose(
     floor, before = base.noise_floor_percent_, base.error_percent_
     excess = before - floor
     significant_excess = above_floor(before, floor)
-    rows, best, best_aic, refits = [], None, 0.0, {}
-    for k, entry in enumerate(ranking):
-        refit, error = None, None
-        if k < top and (entry.predicted_gain > 0 or entry.p_value < REFIT_P):
-            if verbose:
-                sys.stderr.write(f"refitting with {entry.effect} ({', '.join(entry.parameters_tested)})\n")
-            try:
-                refit = refits[entry.effect] = refit_with(base, dataset, entry)
-            except FitError as exc:
-                error = str(exc)
-        row = _row(entry, before, excess, base, refit, error)
-        # Detection rests on significance over all samples (an effect much of which a re-tuning
-        # absorbs may leave the error at the floor); where the error is clearly above the floor,
-        # the named effect must also account for at least half of that excess.
-        if (
-            row.delta_aic is not None
-            and row.delta_aic < SIGNIFICANT_DAIC
-            and (row.explains_half_the_excess or not significant_excess)
-            and row.delta_aic < best_aic
-        ):
-            best, best_aic = entry.effect, row.delta_aic
-        rows.append(row)
+    rows, best, refits = _rank_and_refit(base, dataset, ranking, top, verbose, significant_excess)
     polished = _repolished(base, dataset, refits[best].fit) if best is not None and not _polished else None
     if polished is not None:
         if verbose:
