@@ -375,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
     print("bench: one 10 s swim (simulate_steps, solve_ivp baseline) ...", flush=True)
     swim = measure(lambda: model.simulate_steps(x0, p, STEP, N_STEPS), number=1, repeats=30, warmup=3)
     # The public call: parameters, start state, the C loop, the marker track, the measures.
-    public = measure(lambda: werofi_cg.simulate(duration=DURATION), number=1, repeats=30, warmup=3)
+    public = measure(lambda: werofi_cg.simulate(duration=DURATION, step=STEP), number=1, repeats=30, warmup=3)
     ivp = baseline_swim(model, rhs, x0, p, swim_states)
     ivp_med = float(ivp["timing"]["median_s"])
 
@@ -440,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
         ),
         row("10 s swim in C only (harness)", c_swim.median, c_swim.min, ivp_ref, ivp_med / c_swim.median),
         row(
-            "10 s swim: werofi_cg.simulate() (public call)",
+            "10 s swim: werofi_cg.simulate(step=1/300)",
             public.median,
             public.min,
             f"bare simulate_steps {fmt_time(swim.median)}",
