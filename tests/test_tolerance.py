@@ -121,3 +121,23 @@ def test_an_unreachable_tolerance_is_an_error_not_a_tiny_step() -> None:
 
     with pytest.raises(werofi_cg.SimulationError, match="no RK4 step"):
         steps.measure_step(markers, 1.0, 1e-4)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["werofi_cg.simulate", "--tol", "-1"],
+        ["werofi_cg.simulate", "--tol", "nan"],
+        ["werofi_cg.simulate", "--step", "0.01", "--tol", "1e-3"],
+        ["werofi_cg.identify", "--tol", "0", "--out", "never_written"],
+        ["werofi_cg.diagnose", "--tol", "inf", "--out", "never_written"],
+    ],
+)
+def test_bad_tolerance_options_are_one_line_and_exit_2(args: list[str], tmp_path) -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", *args], cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and ("--tol" in done.stderr or "--step" in done.stderr)
+    assert not (tmp_path / "never_written").exists()

@@ -63,6 +63,8 @@ def summary(swim: Swim) -> str:
         f"COT = {m.cot:.4g} J/m ((P1 + P2) = {m.total_power:.4g} W over U = {m.U:.5f} m/s; "
         "mechanical power at the reels)"
     )
+    how = {"table": "from the gait table", "measured": "measured by step doubling", "fixed": "fixed by --step"}
+    lines.append(f"RK4 step {swim.step:.4g} s (1/{1 / swim.step:.0f} s), {how.get(swim.step_source, swim.step_source)}")
     lines += [f"warning: {w}" for w in swim.warnings]
     return "\n".join(lines)
 
