@@ -38,10 +38,8 @@ import hashlib
 import inspect
 import math
 import os
-import statistics
 import tempfile
 import time
-from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -51,7 +49,7 @@ from scipy.optimize import least_squares
 
 from bench import identify_costs
 from bench.table import Row, row, table, yes
-from bench.timing import fmt_ratio, fmt_time
+from bench.timing import fmt_ratio, fmt_time, measure
 from werofi_cg.identify import problem as problem_module
 from werofi_cg.identify.fit import SPEED_EPS, Bounds, Identification, free_bounds
 from werofi_cg.identify.problem import Problem, build_problem
@@ -134,16 +132,6 @@ class NumpyResiduals:
             "l1": float(np.dot(self.w, np.abs(r)) / self.total_t),
             "lsq": float(np.dot(self.w, r**2) / self.total_t),
         }
-
-
-def _median_time(fn: Callable[[], object], repeats: int = 3) -> tuple[float, float, list[float]]:
-    fn()  # warm-up
-    out = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - start)
-    return statistics.median(out), min(out), out
 
 
 def _source_hash() -> str:
@@ -300,19 +288,19 @@ def run(model: CompiledModel) -> dict[str, object]:
 
     print("bench: identify: residual and Jacobian evaluations (compiled, CasADi, NumPy) ...", flush=True)
     theta0 = start_vals / prob.scale
-    np_res = _median_time(lambda: resid(start_vals))
+    np_res = measure(lambda: resid(start_vals), repeats=3)
     with ThreadPoolExecutor(2) as pool:
-        np_res2 = _median_time(lambda: resid.threaded(start_vals, pool))
+        np_res2 = measure(lambda: resid.threaded(start_vals, pool), repeats=3)
     costs = identify_costs.measure(prob, prob_ca, theta0)
     theta = ca.MX.sym("theta", len(names))
     jac_fn = ca.Function("jac_residuals", [theta], [ca.jacobian(prob.residuals(theta), theta)])
     # What Ipopt's graph gets: the same compiled Jacobian through the residuals' Callback.
     prob.evaluator.forget()
-    cb_jac = _median_time(lambda: (prob.evaluator.forget(), jac_fn(theta0)), repeats=2)
-    fd_jac_s = (len(names) + 1) * np_res[0]  # 2-point: f(x) and one step per parameter
+    cb_jac = measure(lambda: (prob.evaluator.forget(), jac_fn(theta0)), repeats=2)
+    fd_jac_s = (len(names) + 1) * np_res.median  # 2-point: f(x) and one step per parameter
 
     print(f"bench: identify: least_squares baseline (trf, 2-point; budget {BASELINE_BUDGET_S:.0f} s) ...", flush=True)
-    base = baseline_fit(model, dataset, names, info, np_res[0], steps)
+    base = baseline_fit(model, dataset, names, info, np_res.median, steps)
     load["after least_squares"] = _load()
     fits = {}
     for key, objective, solver, route in (
@@ -354,11 +342,11 @@ def run(model: CompiledModel) -> dict[str, object]:
         "agreement": agreement,
         "evaluation": costs
         | {
-            "numpy_residuals_s": np_res[0],
-            "numpy_residuals_2threads_s": np_res2[0],
-            "callback_jacobian_s": cb_jac[0],
+            "numpy_residuals_s": np_res.median,
+            "numpy_residuals_2threads_s": np_res2.median,
+            "callback_jacobian_s": cb_jac.median,
             "fd_jacobian_2point_s": fd_jac_s,
-            "numpy_samples_s": {"numpy_residuals": np_res[2], "numpy_residuals_2threads": np_res2[2]},
+            "numpy_samples_s": {"numpy_residuals": np_res.seconds, "numpy_residuals_2threads": np_res2.seconds},
         },
         "least_squares": base,
         "fits": fits,

@@ -13,13 +13,13 @@ next to a residual, whatever the Python around them does.
 
 from __future__ import annotations
 
-import statistics
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import numpy as np
 
+from bench import timing
 from bench.table import Row, row, yes
 from bench.timing import fmt_time
 from werofi_cg.identify import trust_region
@@ -31,13 +31,8 @@ JACOBIAN_OVER_RESIDUAL = 3.0
 
 
 def _median(fn: Callable[[], object], repeats: int = 3) -> tuple[float, list[float]]:
-    fn()  # warm-up
-    out = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - start)
-    return statistics.median(out), out
+    sample = timing.measure(fn, repeats=repeats)
+    return sample.median, sample.seconds
 
 
 @contextmanager

@@ -28,7 +28,7 @@ from werofi_cg.errors import SimulationError
 from werofi_cg.model import steps as steps_module
 from werofi_cg.model.compiled import compiled
 from werofi_cg.model.simulation import experiment_params, initial_state, integrate, marker_track
-from werofi_cg.model.steps import DEFAULT_TOL, DOUBLING_FACTOR, TABLE_PATH
+from werofi_cg.model.steps import DEFAULT_TOL, TABLE_PATH, doubling_estimate
 
 UNIT_S = 0.1
 KS = (2, 3, 4, 5, 6, 8, 10, 12, 15, 16, 20, 24, 30, 40, 48, 60, 80, 120)
@@ -65,8 +65,7 @@ def gait_errors(model, f: float, a: float, b: float, duration: float) -> tuple[l
     worst = 0.0
     for i, k in enumerate(KS):
         if k in tracks and 2 * k in tracks:
-            diff = float(np.max(np.linalg.norm(tracks[k] - tracks[2 * k][::2], axis=1)))
-            if DOUBLING_FACTOR * diff <= DEFAULT_TOL:
+            if doubling_estimate(tracks[k], tracks[2 * k]) <= DEFAULT_TOL:
                 worst = max(worst, errors[i] / DEFAULT_TOL)
     return errors, worst
 

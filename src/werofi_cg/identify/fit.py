@@ -240,7 +240,7 @@ class Identification:
         base = dict(self.base) | dict(self.fix)
         self.setups_ = [self._setup(model, e, base) for e in dataset.identify]
         self.validate_setups_ = [self._setup(model, e, base) for e in dataset.validate]
-        self.model_ = model
+        self.model_, self.step_errors_, self.step_warnings_ = model, {}, []  # _check_steps fills them after a fit
         self.problem_ = self.build(model, self.setups_)
         return self.problem_
 

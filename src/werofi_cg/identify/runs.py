@@ -30,7 +30,7 @@ from werofi_cg.measurements.estimator import (
 )
 from werofi_cg.model import ranges, steps
 from werofi_cg.model.compiled import CompiledModel
-from werofi_cg.model.simulation import experiment_params, initial_state, integrate, marker_track
+from werofi_cg.model.simulation import experiment_params, initial_state, integrate, marker_track, measured_step
 
 
 @dataclass(frozen=True)
@@ -95,20 +95,15 @@ def tolerance_step(model: CompiledModel, exp: Experiment, params: dict[str, floa
     duration = max(float(exp.t[-1] - exp.t0_s), steps.MAX_STEP)
     dt = np.diff(np.asarray(exp.t, dtype=float))
     regular = dt.size > 0 and np.max(np.abs(dt - np.median(dt))) <= UNIFORM_JITTER * np.median(dt)
-    base = steps.base_step(float(np.median(dt)) if regular else None)
-
-    def markers(step: float, n_steps: int) -> np.ndarray:
-        ranges.check_steps(duration, step, f"experiment {exp.name} at --tol {tol:g}", UsageError)
-        return marker_track(model, integrate(model, x0, p, step, n_steps), p)[0]
-
-    return steps.measure_step(markers, duration, tol, base)
+    what = f"experiment {exp.name} at --tol {tol:g}"
+    return measured_step(model, x0, p, duration, tol, float(np.median(dt)) if regular else None, what)
 
 
 def step_error(model: CompiledModel, s: Setup, p: np.ndarray) -> float:
     """Step-doubling estimate [m] of the marker error of ``s``'s step at parameters ``p``."""
     coarse = marker_track(model, integrate(model, s.x0, p, s.step, s.n_steps), p)[0]
     fine = marker_track(model, integrate(model, s.x0, p, s.step / 2, 2 * s.n_steps), p)[0]
-    return float(steps.DOUBLING_FACTOR * np.max(np.linalg.norm(coarse - fine[::2], axis=1)))
+    return steps.doubling_estimate(coarse, fine)
 
 
 def step_errors(

@@ -195,14 +195,6 @@ def _check_ranges(
     return [w for w in said if w]
 
 
-def _check_run(duration: float, rate: float, step: float) -> tuple[int, list[str]]:
-    """RK4 steps for the run, refused above 1e8 steps or 1 GiB of state arrays; duration warnings."""
-    warning = ranges.check("duration", duration, "duration")
-    n_steps = ranges.check_steps(duration, step, "duration")
-    ranges.check_memory(n_steps, int(min(math.floor(duration * rate) + 1, 2**62)), "duration x rate")
-    return n_steps, [warning] if warning else []
-
-
 def swim_step(
     model: CompiledModel, p: np.ndarray, x0: np.ndarray, duration: float, tol: float, dt: float | None
 ) -> tuple[float, str]:
@@ -223,11 +215,19 @@ def swim_step(
         if step is not None:
             return step, "table"
 
+    return measured_step(model, x0, p, duration, tol, dt, f"--tol {tol:g}"), "measured"
+
+
+def measured_step(
+    model: CompiledModel, x0: np.ndarray, p: np.ndarray, duration: float, tol: float, dt: float | None, what: str
+) -> float:
+    """``steps.measure_step`` on this run from ``x0``; ``what`` names it in a refusal of too many steps."""
+
     def markers(step: float, n_steps: int) -> np.ndarray:
-        ranges.check_steps(duration, step, f"--tol {tol:g}")
+        ranges.check_steps(duration, step, what)
         return marker_track(model, integrate(model, x0, p, step, n_steps), p)[0]
 
-    return steps.measure_step(markers, duration, tol, steps.base_step(dt)), "measured"
+    return steps.measure_step(markers, duration, tol, steps.base_step(dt))
 
 
 def _gait(model: CompiledModel, p: np.ndarray) -> tuple[float, float, float] | None:
@@ -300,14 +300,17 @@ def simulate(
             raise UsageError(f"step {step:g} s must not exceed the duration {duration:g} s")
     p = experiment_params(model, frequency, amplitude, bias, gamma, **params)
     warnings = _check_ranges(model, frequency, amplitude, bias, gamma, params)
-    ranges.check("duration", duration, "duration")  # refused before a tolerance is measured
-    ranges.check_memory(1, int(min(math.floor(duration * rate) + 1, 2**62)), "duration x rate")
+    # Refused before a tolerance is measured, and again once the step (the grid's size) is known.
+    said = [w for w in [ranges.check("duration", duration, "duration")] if w]
+    n_out = int(min(math.floor(duration * rate) + 1, 2**62))
+    ranges.check_memory(1, n_out, "duration x rate")
     x0 = initial_state(model, p, heading0, position0, cpg=cpg0)
     source = "fixed"
     if step is None:
         step, source = swim_step(model, p, x0, duration, tol, 1.0 / rate)
         step = min(step, duration)
-    n_steps, said = _check_run(duration, rate, step)
+    n_steps = ranges.check_steps(duration, step, "duration")
+    ranges.check_memory(n_steps, n_out, "duration x rate")
     states = integrate(model, x0, p, step, n_steps)
     t_fine = step * np.arange(n_steps + 1)
     pos_fine, speed_fine = marker_track(model, states, p)

@@ -59,6 +59,15 @@ def base_step(dt: float | None) -> float:
     return dt * max(math.floor(MAX_STEP / dt + 1e-9), 1)
 
 
+def doubling_estimate(coarse: np.ndarray, fine: np.ndarray) -> float:
+    """The marker error [m] of a run at h from its positions (n, 2) and those of the same run at h/2.
+
+    They are compared at the nodes they share (every second node of the fine run).
+    """
+    n = min(coarse.shape[0], (fine.shape[0] + 1) // 2)
+    return DOUBLING_FACTOR * float(np.max(np.linalg.norm(coarse[:n] - fine[: 2 * n : 2], axis=1)))
+
+
 def measure_step(
     markers: Callable[[float, int], np.ndarray], duration: float, tol: float, base: float = MAX_STEP
 ) -> float:
@@ -83,9 +92,7 @@ def measure_step(
         j = LADDER[i]
         coarse, fine = run(j), run(2 * j)
         if coarse is not None and fine is not None:
-            n = min(coarse.shape[0], (fine.shape[0] + 1) // 2)
-            diff = float(np.max(np.linalg.norm(coarse[:n] - fine[: 2 * n : 2], axis=1)))
-            estimate = DOUBLING_FACTOR * diff
+            estimate = doubling_estimate(coarse, fine)
             if estimate <= tol:
                 return base / j
             # RK4's error falls at most as h^4: a jump by that rate lands on or before the step needed.

@@ -70,12 +70,12 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
             "step": fit.step,
             "step_tol_m": fit.step_tol,
             "steps_s": {s.name: s.step for s in fit.setups_ + fit.validate_setups_},
-            "step_error_m": {k: float(f"{v:.3g}") for k, v in getattr(fit, "step_errors_", {}).items()},
+            "step_error_m": {k: float(f"{v:.3g}") for k, v in fit.step_errors_.items()},
             "multistart": fit.multistart,
             "noise_bias": fit.noise_bias,
         },
     }
-    record["warnings"] = [*warnings, *getattr(fit, "step_warnings_", []), *record["warnings"]]
+    record["warnings"] = [*warnings, *fit.step_warnings_, *record["warnings"]]
     if unc.kind:  # --intervals auto/profile: which method made each interval, and why
         record["interval_kind"] = {n: unc.kind.get(n, "linear") for n in fit.names_}
         record["linear_ci95"] = {n: list(unc.linear_ci95[n]) for n in fit.names_ if n in unc.linear_ci95}
