@@ -121,3 +121,43 @@ def test_cli_intervals_auto_records_the_kind_of_each_interval(tmp_path):
             assert name in record["why_not_linear"] and name in record["linear_ci95"]
         lo, hi = record["ci95"][name]
         assert lo <= record["parameters"][name] <= hi
+
+
+@pytest.fixture(scope="module")
+def eight_free(tmp_path_factory):
+    """Set 0 of the coverage study (python -m bench.coverage, seed 2024): all eight free, a shallower valley."""
+    from bench.coverage import BASELINE, draw_set
+
+    truth, runs, noise_seed = draw_set(0, 2024, BASELINE)
+    specs = [Spec(f"r{k}", f, a=a, b=b, heading=h) for k, (f, a, b, h) in enumerate(runs)]
+    root = tmp_path_factory.mktemp("eight") / "set"
+    make_dataset(root, specs, truth, noise=0.001, seed=noise_seed, duration=10.0, rate=50.0, step=1 / 300)
+    ds = load_dataset(root)
+    linear = Identification(step=1 / 300, verbose=False).fit(ds)
+    profiled = Identification(step=1 / 300, intervals="profile", verbose=False).fit(ds)
+    return ds, linear, profiled
+
+
+def test_a_profile_below_the_optimum_restarts_the_fit_there(eight_free):
+    # From its default start the eight-parameter fit stops in a shallower valley; a profile refit
+    # finds a lower objective, and the fit restarts from it (intervals.settle).
+    _, linear, profiled = eight_free
+    assert linear.restarts_ == 0 and profiled.restarts_ >= 1
+    assert profiled.objective_value_ < linear.objective_value_ * (1 - 1e-3)
+    assert not any("lower objective" in w for w in profiled.uncertainty_.warnings)
+
+
+def test_profile_ends_lie_at_one_deviance_by_an_independent_constrained_fit(eight_free):
+    # Both ends of a profile interval are at D = 3.84 with one scale kappa, so an independent fit
+    # (the whole solver, the parameter held at the end, the others started at the optimum) rises
+    # above the optimum by the same amount at either end. A refit that stops short or starts down
+    # the wrong side of the valley puts an end too near the estimate, where the rise is smaller.
+    ds, _, fit = eight_free
+    for name in ("c_m", "c_d3", "K_s"):
+        rises = []
+        for end in fit.uncertainty_.ci95[name]:
+            start = {n: v for n, v in fit.params_.items() if n != name}
+            held = Identification(step=1 / 300, fix={name: end}, start=start, verbose=False).fit(ds)
+            rises.append(held.objective_value_ - fit.objective_value_)
+        assert min(rises) > 0, (name, rises)
+        assert 0.75 < rises[0] / rises[1] < 1.33, (name, fit.uncertainty_.ci95[name], rises)

@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from werofi_cg.errors import UsageError
-from werofi_cg.identify import ipopt, trust_region
+from werofi_cg.identify import intervals, ipopt, trust_region
 from werofi_cg.identify.bootstrap import apply_bootstrap
 from werofi_cg.identify.bounds import Bounds, free_bounds
 from werofi_cg.identify.ipopt import IpoptSettings
@@ -106,7 +106,8 @@ class Identification:
     Fitted attributes: ``names_``, ``params_``, ``objective_value_``, ``problem_`` (the
     :class:`Problem`), ``jacobian_`` (d r / d lambda at the optimum), ``uncertainty_``,
     ``experiments_``, ``error_percent_``, ``noise_floor_percent_``, ``setups_``,
-    ``profile_cost_`` (profile.ProfileCost, or None for linear intervals).
+    ``profile_cost_`` (profile.ProfileCost, or None for linear intervals), ``restarts_`` (restarts
+    from a profile point below the fit's objective, intervals.settle).
     ``uncertainty_.kind[name]`` says which kind each interval is.
     """
 
@@ -269,11 +270,9 @@ class Identification:
                 f"(objective {best.objective:.6g}); try --multistart, other --start values or fewer --free"
             )
         self.names_ = list(prob.names)
-        self.params_ = {n: float(v) for n, v in zip(prob.names, best.theta * prob.scale)}
-        self.objective_value_ = best.objective
-        last = best.speed_jacobian
+        intervals.settle(self, free_bounds(model, self.names_, self.fix, self.bounds, self.start), best)
         self._check_steps(model)
-        self._assess(free_bounds(model, self.names_, self.fix, self.bounds, self.start), last)
+        self._assess()
         if self.bootstrap:
             self.uncertainty_ = apply_bootstrap(self, executor)
         return self
@@ -295,7 +294,9 @@ class Identification:
         self.status_, self.iterations_, self.solve_seconds_ = "given", 0, 0.0
         r = self.residuals()
         self.objective_value_ = float(np.sum(prob.weights * np.abs(r)) / prob.weights.sum())
-        self._assess(info, None)
+        self.restarts_ = 0
+        intervals.assign(self, info, None)
+        self._assess()
         return self
 
     def _check_steps(self, model: CompiledModel) -> None:
@@ -303,10 +304,10 @@ class Identification:
         tol = None if self.step is not None else self.step_tol
         self.step_errors_, self.step_warnings_ = step_errors(model, self.setups_, self.params_, tol)
 
-    def _assess(self, info: dict[str, Bounds], last_jacobian: np.ndarray | None) -> None:
+    def _assess(self) -> None:
+        """Noise floors, per-experiment errors and simulations at the fitted parameters."""
         from werofi_cg.identify.uncertainty import error_percent, noise_floor
 
-        self._intervals(info, last_jacobian)
         self.noise_floor_percent_, floors = noise_floor(self.setups_)
         _, val_floors = noise_floor(self.validate_setups_) if self.validate_setups_ else (None, [])
         self.experiments_ = []
@@ -327,39 +328,6 @@ class Identification:
         num = sum(np.sum(e["setup"].weights * np.abs(e["setup"].v_meas - e["v_sim"])) for e in ident)
         den = sum(np.sum(e["setup"].weights * e["setup"].v_meas) for e in ident)
         self.error_percent_ = float(100 * num / den)
-
-    def _intervals(self, info: dict[str, Bounds], last_jacobian: np.ndarray | None) -> None:
-        """Linear intervals; with ``intervals`` "auto" or "profile" the calibrated sandwich and profiles.
-
-        "linear" keeps the first covariance (uncertainty.gaussian_covariance): the calibrated
-        sandwich is narrower and, while the fitted estimate is biased (python -m bench.coverage), covers
-        less; it and the profiles are what "auto" and "profile" use.
-        """
-        from werofi_cg.identify.profile import Profiler, apply_profiles
-        from werofi_cg.identify.runs import speed_noise
-        from werofi_cg.identify.uncertainty import assess, blocks, gaussian_covariance, sandwich
-
-        prob = self.problem_
-        th = prob.theta(self.params_)
-        jac = last_jacobian if last_jacobian is not None else np.asarray(prob.speed_jacobian(th)[0])
-        self.jacobian_ = jac / prob.scale
-        res = self.residuals()
-        groups, rates = blocks(self.setups_)
-        self.profile_cost_ = None
-        if self.intervals == "linear" or self.objective == "lsq-position":
-            l1 = self.objective == "l1"
-            cov = gaussian_covariance(self.jacobian_, res, prob.weights, groups, rates, l1)
-            self.uncertainty_ = assess(self.names_, self.params_, info, cov)
-            return
-        noise = np.concatenate([speed_noise(s) for s in self.setups_])
-        c = prob.weights / prob.weights.sum()  # the speed residuals' c (prob.c is the objective's)
-        parts = sandwich(jac, res, c, groups, rates, self.objective == "l1", noise, self.setups_)
-        cov = parts.covariance * np.outer(prob.scale, prob.scale)
-        self.uncertainty_ = assess(self.names_, self.params_, info, cov)
-        at_bound = np.array([n in self.uncertainty_.at_bound for n in self.names_])
-        profiler = Profiler(prob, th, jac, parts.hessian, parts.score, parts.curvature, at_bound)
-        self.uncertainty_ = apply_profiles(self.uncertainty_, profiler, prob.scale, self.intervals)
-        self.profile_cost_ = profiler.cost
 
     # ------------------------------------------------------------------ results
     def full_params(self) -> dict[str, float]:

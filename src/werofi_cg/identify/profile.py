@@ -24,11 +24,17 @@ correlates with another beyond CORRELATED_PROFILE, or the curvature check fails:
 the linear valley direction, D at the linear interval's ends is not within CURVATURE of
 3.84 (the objective there is not the quadratic the interval assumes).
 
-Cost: each profile point is a constrained refit, warm-started from the nearest point
-already refitted plus the valley direction, with the optimum's Jacobian frozen (each
-trust-region step costs one simulation, no new Jacobian). An end is bracketed from the
-linear end by the quadratic extrapolation of D, then found by interpolating sqrt(D),
-which is linear in t for a quadratic profile: typically 2-4 refits per end.
+Cost: each profile point is a constrained refit by the fit's own trust region (exact
+compiled Jacobians), warm-started from the nearest point already refitted plus the
+valley direction, and run until S_k is known to a few hundredths of D. It has to
+converge: an unconverged refit errs on one side (S_k too high), and makes the interval
+too narrow (python -m bench.coverage). An end is bracketed from the linear end by the
+quadratic extrapolation of D, then found by interpolating sqrt(D), which is linear in t
+for a quadratic profile: typically 2-4 refits per end.
+
+A refit that reaches a lower objective than the fit's shows the fit stopped in a
+shallower valley; ``ProfileCost.lowest`` keeps that point, and the fit restarts from it
+(intervals.py).
 """
 
 from __future__ import annotations
@@ -39,7 +45,6 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from werofi_cg.identify import trust_region
 from werofi_cg.identify.problem import Problem
@@ -54,8 +59,8 @@ CORRELATED_PROFILE = 0.9
 CURVATURE = (0.75, 1.33)  # D at the linear ends, relative to CHI2_95, that a linear interval passes
 D_TOL = 0.25  # an end is found when |D - 3.84| is below this
 MAX_REFITS = 6  # per end
-REFIT_ITER = 8  # Newton steps per refit
-HALVINGS = 4
+REFIT_ITER = 60  # trust-region iterations per refit
+S_TOL = 0.01  # a refit's S_k is converged when its predicted decrease is below S_TOL / kappa (D: 0.02)
 
 
 @dataclass
@@ -66,25 +71,30 @@ class ProfileCost:
     simulations: int = 0
     seconds: float = 0.0
     lower_objective: list[str] = field(default_factory=list)  # parameters whose profile beat S_min
+    lowest: np.ndarray | None = None  # theta of the lowest objective a refit reached below S_min
+    lowest_s: float = math.inf
 
 
 @dataclass(frozen=True)
 class _Point:
-    """One profile point: offset from the optimum, objective, refitted theta, residuals, Jacobian."""
+    """One profile point: offset from the optimum, objective, refitted theta."""
 
     offset: float
     s: float
     theta: np.ndarray
-    r: np.ndarray
-    jac: np.ndarray
 
 
-def _broyden(jac: np.ndarray, step: np.ndarray, change: np.ndarray) -> np.ndarray:
-    """Broyden's rank-one update of the residual Jacobian: J + (dr - J dx) dx^T / |dx|^2."""
-    size = float(step @ step)
-    if size <= 0:
-        return jac
-    return jac + np.outer(change - jac @ step, step) / size
+def _bracket(done: list[_Point], kappa: float, s_min: float) -> tuple | None:
+    """(|offset|, D) of the farthest point below 3.84 and the nearest at or above it, or None."""
+    devs = [(abs(p.offset), 2 * kappa * (p.s - s_min)) for p in done]
+    above = [p for p in devs if p[1] >= CHI2_95]
+    return (max(p for p in devs if p[1] < CHI2_95), min(above)) if above else None
+
+
+def _crossing(a: tuple, b: tuple, margin: float) -> float:
+    """|offset| where sqrt(D) reaches sqrt(3.84) on the line through a and b, kept ``margin`` inside."""
+    frac = (math.sqrt(CHI2_95) - math.sqrt(a[1])) / max(math.sqrt(b[1]) - math.sqrt(a[1]), 1e-12)
+    return a[0] + (b[0] - a[0]) * min(max(frac, margin), 1 - margin)
 
 
 @dataclass
@@ -93,10 +103,8 @@ class Profiler:
 
     prob: Problem
     theta: np.ndarray
-    jac: np.ndarray  # d r / d theta at the optimum
     hessian: np.ndarray  # H, theta units
     score: np.ndarray  # B, theta units
-    curvature: np.ndarray  # c_j psi'_j: H = J^T diag(curvature) J
     at_bound: np.ndarray  # bool per parameter
     cost: ProfileCost = field(default_factory=ProfileCost)
 
@@ -149,46 +157,39 @@ class Profiler:
         return None
 
     # ------------------------------------------------------------ profile points
-    def refit(self, k: int, value: float, warm: np.ndarray, start: _Point, s_tol: float) -> _Point:
-        """S_k(value) by Newton steps on the others from ``warm``, the Jacobian carried from ``start``.
+    def refit(self, k: int, value: float, warm: np.ndarray, s_tol: float) -> _Point:
+        """S_k(value): the others refitted from ``warm`` by the trust region, theta_k held at ``value``.
 
-        The step is the Newton step of the expected objective, -H^-1 J^T c psi(r), H = J^T diag(c psi') J
-        as in the sandwich (uncertainty.py), kept inside the bounds and halved until S falls. J is
-        the nearest profile point's, updated by Broyden's rank-one formula after every move, so it
-        follows a curved valley without new AD Jacobians. S is evaluated exactly: an unconverged
-        refit errs on one side (S_k too high). It stops when S falls by less than ``s_tol``.
+        The objective and Jacobians are the fit's own (exact, compiled); it stops when the
+        predicted decrease falls below ``s_tol``.
         """
         self.cost.refits += 1
+        prob = self.prob
         others = np.array([j for j in range(self.theta.size) if j != k])
-        lo, hi = self.prob.lower[others], self.prob.upper[others]
-        theta = np.clip(np.array(warm, dtype=float), self.prob.lower, self.prob.upper)
-        theta[k] = value
-        r = self._residuals(theta)
-        jac = _broyden(start.jac, theta - start.theta, r - start.r)
-        s = self._value(r)
-        for _ in range(REFIT_ITER):
-            jo = jac[:, others]
-            h = jo.T @ (jo * self.curvature[:, None])
-            chol = np.linalg.cholesky(h + 1e-10 * np.trace(h) / h.shape[0] * np.eye(h.shape[0]))
-            psi = np.sign(r) if self.prob.kind == "l1" else 2 * r
-            # min 1/2 d^T H d + g^T d over the box: a bounded least-squares problem in the Cholesky factor.
-            rhs = -np.linalg.solve(chol, jo.T @ (self.prob.c * psi))
-            step = lsq_linear(chol.T, rhs, bounds=(lo - theta[others], hi - theta[others]), method="bvls").x
-            for _half in range(HALVINGS):
-                trial = theta.copy()
-                trial[others] = np.clip(theta[others] + step, lo, hi)
-                r_new = self._residuals(trial)
-                s_new = self._value(r_new)
-                jac = _broyden(jac, trial - theta, r_new - r)
-                if s_new < s:
-                    break
-                step = step / 2
-            else:
-                break
-            gain, theta, r, s = s - s_new, trial, r_new, s_new
-            if gain < s_tol:
-                break
-        return _Point(value - self.theta[k], s, theta, r, jac)
+
+        def full(x: np.ndarray) -> np.ndarray:
+            theta = self.theta.copy()
+            theta[others], theta[k] = x, value
+            return theta
+
+        def residuals(x: np.ndarray) -> np.ndarray:
+            self.cost.simulations += 1
+            return np.asarray(prob.objective_residuals(full(x))).ravel()
+
+        def jacobian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            self.cost.simulations += 1
+            jac, r = prob.objective_jacobian(full(x))
+            return np.asarray(jac)[:, others], np.asarray(r).ravel()
+
+        lo, hi = prob.lower[others], prob.upper[others]
+        x0 = np.clip(np.asarray(warm, dtype=float)[others], lo, hi)
+        tol = min(1e-6, s_tol / max(self.s_min, 1e-300))
+        res = trust_region.minimize(prob.kind, residuals, jacobian, x0, lo, hi, prob.c, tol=tol, max_iter=REFIT_ITER)
+        s = res.objective if math.isfinite(res.objective) else math.inf
+        theta = full(res.theta)
+        if s < min(self.s_min, self.cost.lowest_s):
+            self.cost.lowest, self.cost.lowest_s = theta, s
+        return _Point(value - self.theta[k], s, theta)
 
     def _residuals(self, theta: np.ndarray) -> np.ndarray:
         self.cost.simulations += 1
@@ -205,16 +206,15 @@ class Profiler:
         room = abs(bound - t_hat)
         if not (math.isfinite(kappa) and sd > 0) or room <= 1e-12 * max(1.0, abs(bound)):
             return float(bound)
-        r0 = np.asarray(self.prob.residuals(self.theta)).ravel()
-        done = [_Point(0.0, self.s_min, self.theta, r0, self.jac)]
+        done = [_Point(0.0, self.s_min, self.theta)]
         offset = min(Z95 * sd, room)
         for _ in range(MAX_REFITS):
             near = min(done, key=lambda p: abs(abs(p.offset) - offset))
             prev = [p for p in done if p is not near]
             # Warm start: along the valley as the last two points trace it, else as the quadratic says.
-            slope = (near.theta - prev[-1].theta) / (near.offset - prev[-1].offset) if prev else side * d
+            slope = (near.theta - prev[-1].theta) / (near.offset - prev[-1].offset) if prev else d
             warm = np.clip(near.theta + (side * offset - near.offset) * slope, self.prob.lower, self.prob.upper)
-            point = self.refit(k, t_hat + side * offset, warm, near, 0.01 / kappa)
+            point = self.refit(k, t_hat + side * offset, warm, S_TOL / kappa)
             if point.s < self.s_min:
                 if self.prob.names[k] not in self.cost.lower_objective:
                     self.cost.lower_objective.append(self.prob.names[k])
@@ -223,20 +223,20 @@ class Profiler:
             dev = 2 * kappa * (point.s - self.s_min)
             if abs(dev - CHI2_95) <= D_TOL:
                 return float(t_hat + side * offset)
-            devs = [(abs(p.offset), 2 * kappa * (p.s - self.s_min)) for p in done]
-            below = [p for p in devs if p[1] < CHI2_95]
-            above = [p for p in devs if p[1] >= CHI2_95]
-            if not above:
+            bracket = _bracket(done, kappa, self.s_min)
+            if bracket is None:
                 if offset >= room:
                     return float(bound)  # the data do not reject the bound
                 grow = math.sqrt(CHI2_95 / max(dev, 1e-3 * CHI2_95)) * 1.15
                 offset = min(offset * min(grow, 4.0), room)
                 continue
-            a, b = max(below), min(above)
-            frac = (math.sqrt(CHI2_95) - math.sqrt(a[1])) / max(math.sqrt(b[1]) - math.sqrt(a[1]), 1e-12)
-            offset = a[0] + (b[0] - a[0]) * min(max(frac, 0.05), 0.95)
-        inside = [abs(p.offset) for p in done if 2 * kappa * (p.s - self.s_min) <= CHI2_95 + D_TOL]
-        return float(t_hat + side * max(inside))
+            offset = _crossing(*bracket, 0.05)
+        # Out of refits: the sqrt(D) interpolation inside the bracket, not the last point inside
+        # (which errs narrow).
+        bracket = _bracket(done, kappa, self.s_min)
+        if bracket is None:
+            return float(t_hat + side * max(abs(p.offset) for p in done))
+        return float(t_hat + side * _crossing(*bracket, 0.0))
 
     def interval(self, k: int) -> tuple[float, float]:
         """Profile interval of parameter k, in theta units."""

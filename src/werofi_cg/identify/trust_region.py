@@ -285,6 +285,7 @@ def minimize(
     it = 0
     history: list[float] = []
     speculate, stuck = True, 0
+    pred = np.inf
     for it in range(1, max_iter + 1):
         lo, hi = np.maximum(lb - theta, -radius), np.minimum(ub - theta, radius)
         delta, m = step_fn(jac, r, c, lo, hi)
@@ -359,6 +360,11 @@ def minimize(
         if radius < DELTA_MIN:
             status = "acceptable" if pred <= ACCEPTABLE * f else "stalled"
             break
+    if status == "max_iterations" and pred <= ACCEPTABLE * f:
+        # Out of iterations while creeping down a valley the data hardly determine (the relative
+        # decrease per STALL_ITER steps above tol, the model's below ACCEPTABLE): as stationary as
+        # "acceptable" says, not a failure.
+        status = "acceptable"
     if verbose:
         sys.stderr.write("\n")
     return Result(theta, f, status, it, n_jac)

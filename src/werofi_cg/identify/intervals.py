@@ -1,0 +1,77 @@
+"""The fit's intervals: linear, calibrated sandwich, profiles; and the restart a profile can force.
+
+Why a module of its own: choosing an interval kind needs the fit's problem, residuals and
+runs, and a profile that finds a lower objective than the fit's changes the fit itself
+(``settle``). Keeping both here leaves fit.py the solve.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from werofi_cg.identify.bounds import Bounds
+
+# identify.fit's Identification and _Solved: not imported, fit.py imports this module.
+Identification = Any
+_Solved = Any
+
+RESTARTS = 2  # restarts of the fit from a lower profile point, at most
+
+
+def assign(fit: Identification, info: dict[str, Bounds], last_jacobian: np.ndarray | None) -> np.ndarray | None:
+    """Set ``fit.uncertainty_``, ``jacobian_``, ``profile_cost_``; return a lower profile point's theta, or None.
+
+    "linear" keeps the first covariance (uncertainty.gaussian_covariance): the calibrated
+    sandwich is narrower and, while the fitted estimate is biased (python -m bench.coverage), covers
+    less; it and the profiles are what "auto" and "profile" use.
+    """
+    from werofi_cg.identify.profile import Profiler, apply_profiles
+    from werofi_cg.identify.runs import speed_noise
+    from werofi_cg.identify.uncertainty import assess, blocks, gaussian_covariance, sandwich
+
+    prob = fit.problem_
+    th = prob.theta(fit.params_)
+    jac = last_jacobian if last_jacobian is not None else np.asarray(prob.speed_jacobian(th)[0])
+    fit.jacobian_ = jac / prob.scale
+    res = fit.residuals()
+    groups, rates = blocks(fit.setups_)
+    fit.profile_cost_ = None
+    if fit.intervals == "linear" or fit.objective == "lsq-position":
+        cov = gaussian_covariance(fit.jacobian_, res, prob.weights, groups, rates, fit.objective == "l1")
+        fit.uncertainty_ = assess(fit.names_, fit.params_, info, cov)
+        return None
+    noise = np.concatenate([speed_noise(s) for s in fit.setups_])
+    c = prob.weights / prob.weights.sum()  # the speed residuals' c (prob.c is the objective's)
+    parts = sandwich(jac, res, c, groups, rates, fit.objective == "l1", noise, fit.setups_)
+    cov = parts.covariance * np.outer(prob.scale, prob.scale)
+    fit.uncertainty_ = assess(fit.names_, fit.params_, info, cov)
+    at_bound = np.array([n in fit.uncertainty_.at_bound for n in fit.names_])
+    profiler = Profiler(prob, th, parts.hessian, parts.score, at_bound)
+    fit.uncertainty_ = apply_profiles(fit.uncertainty_, profiler, prob.scale, fit.intervals)
+    fit.profile_cost_ = profiler.cost
+    return profiler.cost.lowest
+
+
+def settle(fit: Identification, info: dict[str, Bounds], solved: _Solved) -> None:
+    """Adopt ``solved`` and assign intervals; where a profile reaches a lower objective, refit from there.
+
+    A profile refit below the fit's objective shows that the fit stopped in a shallower
+    valley (with eight free parameters it does, python -m bench.coverage): the intervals
+    around it would be centred on the wrong point. The fit restarts from the lowest
+    profile point, at most RESTARTS times; ``fit.restarts_`` counts them.
+    """
+    fit.restarts_ = 0
+    while True:
+        fit.params_ = {n: float(v) for n, v in zip(fit.problem_.names, solved.theta * fit.problem_.scale)}
+        fit.objective_value_ = solved.objective
+        lower = assign(fit, info, solved.speed_jacobian)
+        if lower is None or fit.restarts_ >= RESTARTS:
+            return
+        again = fit._solve_one(fit.problem_, lower, f"restart {fit.restarts_ + 1} from a profile")
+        if not (again.success and again.objective < solved.objective):
+            return
+        fit.restarts_ += 1
+        fit.status_, fit.iterations_ = again.status, fit.iterations_ + again.iterations
+        solved = again
