@@ -1,13 +1,14 @@
 """The parametric bootstrap (identify --bootstrap N) and repeated solves on the sweep executor."""
 
 import json
+import math
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from werofi_cg.identify.bootstrap import MIN_REPLICATES, bc_interval, replicate
+from werofi_cg.identify.bootstrap import METHOD, MIN_REPLICATES, replicate, t_interval, tail_ranks
 from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.runs import position_noise
 from werofi_cg.measurements.dataset import load_dataset
@@ -18,18 +19,34 @@ TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12
 FIX = {n: v for n, v in TRUTH.items() if n not in ("c_m", "c_d3", "K_s")}
 
 
-def test_bias_corrected_interval_removes_a_median_bias_and_keeps_a_centred_one():
+def test_studentized_interval_inverts_a_pivot_whose_spread_scales_with_the_parameter():
+    # An estimator whose spread is proportional to its value, with a median bias b on the log scale:
+    # log(theta_hat) = log(theta) + b + s e. Its refits from theta_hat, studentized by their own
+    # standard errors (s theta_b), give the exact interval log(theta_hat) - b -+ 1.96 s.
     rng = np.random.default_rng(3)
+    est, s, b = 2.0, 0.1, 0.05
+    samples = est * np.exp(b + s * rng.normal(0.0, 1.0, 200_000))
+    lo, hi = t_interval(est, s * est, samples, s * samples, (0.01, 10.0))
+    assert math.log(lo) == pytest.approx(math.log(est) - b - 1.96 * s, abs=0.004)
+    assert math.log(hi) == pytest.approx(math.log(est) - b + 1.96 * s, abs=0.004)
+    # The percentile interval of the same refits sits 2b higher on the log scale: it carries the bias.
+    q_lo, q_hi = np.quantile(samples, [0.025, 0.975])
+    assert lo < q_lo and hi < q_hi
+    # Parameters without a positive lower bound are studentized as they are; ends clip to the bounds.
     z = rng.normal(0.0, 1.0, 200_000)
-    # Refits centred on the estimate: the percentile interval, +-1.96.
-    lo, hi = bc_interval(5.0, 5.0 + z)
-    assert lo == pytest.approx(5.0 - 1.96, abs=0.03) and hi == pytest.approx(5.0 + 1.96, abs=0.03)
-    # Refits shifted by b from the estimate (as the estimate is from its truth): the interval moves by -b.
-    lo, hi = bc_interval(5.0, 5.0 + 0.5 + z)
-    assert lo == pytest.approx(5.0 - 0.5 - 1.96, abs=0.03) and hi == pytest.approx(5.0 - 0.5 + 1.96, abs=0.03)
-    # Refits piled on a bound below the estimate's: the interval stays inside what the refits reached.
-    lo, hi = bc_interval(0.01, np.maximum(0.01, z))
-    assert lo == 0.01 and 0.01 < hi < 2.0
+    lo, hi = t_interval(0.0, 0.01, 0.01 * z, np.full(z.size, 0.01), (-0.015, 1.0))
+    assert lo == -0.015 and hi == pytest.approx(0.0196, abs=4e-4)
+    # With few refits the tails are the order statistics of rank (n + 1) 0.025: the extremes of 40,
+    # which a 41st draw falls between with probability 39/41 (interpolated quantiles: 37/41).
+    assert tail_ranks(np.arange(40.0), 0.025) == (0.0, 39.0)
+    assert tail_ranks(np.arange(199.0), 0.025) == (4.0, 194.0)
+    hits = [
+        tail_ranks(np.sort(d[:40]), 0.025)[0] <= d[40] <= tail_ranks(np.sort(d[:40]), 0.025)[1]
+        for d in rng.normal(size=(20_000, 41))
+    ]
+    assert np.mean(hits) == pytest.approx(39 / 41, abs=0.006)
+    # No usable standard error: the interval says nothing, the bounds.
+    assert t_interval(1.0, 0.0, samples, s * samples, (0.01, 10.0)) == (0.01, 10.0)
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +113,7 @@ def test_cli_bootstrap_records_its_kind_and_settings(tmp_path):
     record = json.loads((fit / "fit.json").read_text())
     assert set(record["interval_kind"].values()) == {"bootstrap"}
     assert record["bootstrap"]["replicates"] == 20 and record["bootstrap"]["seed"] == 3
-    assert record["bootstrap"]["method"] == "bias-corrected percentile"
+    assert record["bootstrap"]["method"] == METHOD
 
 
 def test_every_executor_maps_in_the_items_order():

@@ -168,7 +168,7 @@ def build_parser() -> Parser:
         default=0,
         metavar="N",
         help="95%% intervals from N parametric bootstrap refits (simulate from the fit, new camera noise, refit; "
-        "bias-corrected percentile; N >= 100 recommended; not yet calibrated, see README: Uncertainty)",
+        "studentized on the log scale; N >= 100 recommended; coverage: README, Uncertainty)",
     )
     ap.add_argument(
         "--workers", type=int, metavar="N", help="local processes for --multistart/--bootstrap (default: all cores)"

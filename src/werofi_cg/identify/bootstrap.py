@@ -11,25 +11,26 @@ refits run on the sweep executor (repeated.py). Replicate b draws from
 ``numpy.random.default_rng([seed, b])``, so the intervals are reproducible and the same on
 any executor. Resampling whole experiments instead is degenerate with 4-10 unlike runs.
 
-Interval: the bias-corrected percentile interval (Efron's BC) of the N refits,
+Interval: the studentized bootstrap (bootstrap-t). Each refit b gives its estimate and its
+own linear standard error (uncertainty.gaussian_covariance, the default intervals'); on
+u = log(theta) for a parameter with a positive lower bound (theta itself otherwise),
 
-    z0 = Phi^-1(share of refits below the estimate, ties counted half),
-    [q(Phi(2 z0 - 1.96)), q(Phi(2 z0 + 1.96))],   q the refits' quantiles.
+    t_b = (u_b - u) / se_b,      [u - q_t(0.975) se,  u - q_t(0.025) se],
 
-Chosen over the alternatives for what this model does:
-- percentile: keeps the bounds and is invariant under any monotone reparametrisation, but a
-  median-biased estimator (the valley's far side pulls refits one way) shifts it by the bias
-  instead of correcting it; BC keeps both properties and removes the median bias;
-- basic (2 estimate - quantiles): corrects the bias but reflects refits piled on a bound to
-  the wrong side of it (an estimate on a bound gets a zero-width interval);
-- studentized: needs a standard error per refit, and the linear one is what fails here.
-BC assumes a monotone transform makes the estimator normal with constant variance; it
-ignores the acceleration (no jackknife over 4-10 unlike runs). Its 2.5% tails rest on a
-few refits: use N >= 100 for a reported interval (``MIN_REPLICATES`` refuses fewer than 20).
-
-Not yet calibrated (python -m bench.coverage --intervals bootstrap, README: Uncertainty): over
-20 sets its intervals are about 60% as wide as the default linear ones and cover 0.70-0.85,
-because the estimator's spread at the estimate is not its spread at the truth.
+with u and se the fit's, mapped back and clipped to the bounds. Why this one: the
+estimator's spread changes with the parameters (a c_m fitted low comes with a smaller
+spread than the truth's), and a percentile interval drawn at the estimate inherits the
+estimate's spread, not the truth's. That made the bias-corrected percentile interval
+cover 0.70-0.85 (README). The t pivot divides each refit's error by that refit's own
+standard error, so what carries over from the estimate to the truth is the pivot's
+distribution, which depends on the parameters far less; the log scale makes the spread
+of a positive coefficient nearly proportional to its size, as it is here.
+- percentile / bias-corrected percentile: the estimate's spread (above);
+- basic (2 estimate - quantiles): reflects refits piled on a bound to the wrong side of it.
+The quantiles of t are its order statistics of rank (N + 1) 0.025 from either end
+(``tail_ranks``). A refit without a finite positive standard error is left out. The 2.5%
+tails rest on a few refits: use N >= 100 for a reported interval (``MIN_REPLICATES``
+refuses fewer than 20).
 """
 
 from __future__ import annotations
@@ -44,14 +45,14 @@ from scipy.stats import norm
 
 from werofi_cg.identify.repeated import run_jobs
 from werofi_cg.identify.runs import position_noise, speed_noise
-from werofi_cg.identify.uncertainty import Uncertainty
+from werofi_cg.identify.uncertainty import Uncertainty, blocks, gaussian_covariance
 from werofi_cg.measurements.dataset import Dataset
 
 Identification = Any  # identify.fit.Identification: not imported, fit.py imports this module
 
 MIN_REPLICATES = 20
 Z95 = 1.959963984540054
-METHOD = "bias-corrected percentile"
+METHOD = "studentized (bootstrap-t; log scale for positive parameters)"
 
 
 def replicate(fit: Identification, index: int) -> Dataset:
@@ -74,7 +75,7 @@ def replicate(fit: Identification, index: int) -> Dataset:
 
 
 def _refit(job: tuple) -> np.ndarray | None:
-    """One replicate refitted from the fit; its parameters in ``names_`` order, or None if it failed."""
+    """One replicate refitted from the fit: its parameters then their linear standard errors, or None."""
     options, dataset, generated = job
     from werofi_cg.model.compiled import compiled
 
@@ -82,39 +83,76 @@ def _refit(job: tuple) -> np.ndarray | None:
         refit = options.fit(dataset, compiled(Path(generated)))
     except RuntimeError:  # fit.FitError (not imported: fit.py imports this module) or a failed evaluation
         return None
-    return np.array([refit.params_[n] for n in refit.names_])
+    return np.concatenate([[refit.params_[n] for n in refit.names_], refit.uncertainty_.sigma])
 
 
-def refits(fit: Identification, executor: Any = None) -> tuple[np.ndarray, int]:
-    """The fit's ``bootstrap`` refits (rows in ``names_`` order, failures dropped) and the failures."""
+def refits(fit: Identification, executor: Any = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """The ``bootstrap`` refits: estimates and standard errors (rows, ``names_`` order), and the failures."""
     options = fit.variant(start=dict(fit.params_), multistart=0, bootstrap=0, intervals="linear", verbose=False)
     generated = str(fit.model_.generated)
     jobs = [(options, replicate(fit, b), generated) for b in range(fit.bootstrap)]
     out = run_jobs(_refit, jobs, executor)
-    rows = [r for r in out if r is not None]
-    return (np.vstack(rows) if rows else np.zeros((0, len(fit.names_)))), len(out) - len(rows)
+    n = len(fit.names_)
+    rows = np.vstack([r for r in out if r is not None]) if any(r is not None for r in out) else np.zeros((0, 2 * n))
+    return rows[:, :n], rows[:, n:], len(out) - rows.shape[0]
 
 
-def bc_interval(estimate: float, samples: np.ndarray, z: float = Z95) -> tuple[float, float]:
-    """The bias-corrected percentile interval of ``samples`` about ``estimate`` (module docstring)."""
-    samples = np.sort(samples[np.isfinite(samples)])
-    n = samples.size
-    below = (np.sum(samples < estimate) + 0.5 * np.sum(samples == estimate)) / n
-    below = min(max(below, 0.5 / n), 1 - 0.5 / n)  # a finite z0 when every refit lies on one side
-    z0 = norm.ppf(below)
-    lo_q, hi_q = norm.cdf(2 * z0 - z), norm.cdf(2 * z0 + z)
-    return float(np.quantile(samples, lo_q)), float(np.quantile(samples, hi_q))
+def linear_sigma(fit: Identification) -> np.ndarray:
+    """The fit's standard errors as its refits compute them (the default linear covariance)."""
+    groups, rates = blocks(fit.setups_)
+    l1 = fit.objective == "l1"
+    cov = gaussian_covariance(fit.jacobian_, fit.residuals(), fit.problem_.weights, groups, rates, l1)
+    return np.sqrt(np.maximum(np.diag(cov), 0.0))
+
+
+def tail_ranks(t: np.ndarray, alpha: float) -> tuple[float, float]:
+    """The order statistics of rank k = floor((n + 1) alpha) from either end of sorted ``t`` (k >= 1).
+
+    Why not ``np.quantile``: a new draw falls between the k-th smallest and the k-th largest of n
+    with probability (n + 1 - 2k) / (n + 1), so rank (n + 1) alpha is the one that holds 1 - 2 alpha.
+    Linear interpolation at alpha n sits one rank inward for n = 40, where it holds 0.90, not 0.95.
+    """
+    n = t.size
+    k = max(1, math.floor((n + 1) * alpha))
+    return float(t[k - 1]), float(t[n - k])
+
+
+def t_interval(
+    estimate: float,
+    se: float,
+    samples: np.ndarray,
+    ses: np.ndarray,
+    bounds: tuple[float, float],
+    z: float = Z95,
+) -> tuple[float, float]:
+    """The studentized bootstrap interval about ``estimate`` (module docstring), inside ``bounds``."""
+    lo_b, hi_b = bounds
+    log = lo_b > 0
+    keep = np.isfinite(samples) & np.isfinite(ses) & (ses > 0)
+    samples, ses = samples[keep], ses[keep]
+    if samples.size < 2 or not (math.isfinite(se) and se > 0):
+        return float(lo_b), float(hi_b)
+    if log:
+        u, se_u, u_b, se_b = math.log(estimate), se / estimate, np.log(samples), ses / samples
+    else:
+        u, se_u, u_b, se_b = estimate, se, samples, ses
+    q_lo, q_hi = tail_ranks(np.sort((u_b - u) / se_b), norm.cdf(-z))
+    ends = np.array([u - q_hi * se_u, u - q_lo * se_u])
+    ends = np.exp(ends) if log else ends
+    return float(np.clip(ends[0], lo_b, hi_b)), float(np.clip(ends[1], lo_b, hi_b))
 
 
 def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
     """The fit's uncertainty with bootstrap intervals for every free parameter (kind "bootstrap")."""
     unc = fit.uncertainty_
-    samples, failed = refits(fit, executor)
+    samples, ses, failed = refits(fit, executor)
     ci, kind = dict(unc.ci95), dict(unc.kind)
     warnings = list(unc.warnings)
     if samples.shape[0] >= MIN_REPLICATES:
-        for k, name in enumerate(fit.names_):
-            ci[name] = bc_interval(fit.params_[name], samples[:, k])
+        se = linear_sigma(fit)
+        bounds = zip(fit.problem_.lower * fit.problem_.scale, fit.problem_.upper * fit.problem_.scale)
+        for k, (name, bound) in enumerate(zip(fit.names_, bounds)):
+            ci[name] = t_interval(fit.params_[name], float(se[k]), samples[:, k], ses[:, k], bound)
             kind[name] = "bootstrap"
     else:
         warnings.append(
@@ -134,4 +172,13 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
     return dataclasses.replace(unc, ci95=ci, kind=kind, warnings=warnings, bootstrap=record)
 
 
-__all__ = ["METHOD", "MIN_REPLICATES", "apply_bootstrap", "bc_interval", "refits", "replicate"]
+__all__ = [
+    "METHOD",
+    "MIN_REPLICATES",
+    "apply_bootstrap",
+    "linear_sigma",
+    "refits",
+    "replicate",
+    "t_interval",
+    "tail_ranks",
+]
