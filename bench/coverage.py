@@ -7,8 +7,10 @@ and new camera noise, is synthesized with ``make_dataset`` and fitted with
 intervals containing the truth and their mean width, for three intervals of the same
 fit: "legacy" (the default linear form, uncertainty.gaussian_covariance: r in the score, pi/2,
 Bartlett over 0.25 s), "linear" (the calibrated sandwich, uncertainty.sandwich) and the
-chosen intervals ("auto": profiles where the linear ones fail their checks). Markdown on
-stdout, everything in a JSON file.
+chosen intervals ("auto": profiles where the linear ones fail their checks; "profile": all;
+"bootstrap": the studentized bootstrap). With profiles, "legacy" and "linear" are those at
+the optimum the profiles restarted the fit to (intervals.settle). Markdown on stdout,
+everything in a JSON file.
 """
 
 from __future__ import annotations
@@ -158,6 +160,7 @@ def _record(index: int, truth: dict, fit, seconds: float) -> dict:
         "fit_seconds": fit.solve_seconds_,
         "profile_seconds": cost.seconds if cost else 0.0,
         "profile_refits": cost.refits if cost else 0,
+        "restarts": fit.restarts_,
         "error_percent": fit.error_percent_,
         "noise_floor_percent": fit.noise_floor_percent_,
         "intervals": {

@@ -63,15 +63,21 @@ def settle(fit: Identification, info: dict[str, Bounds], solved: _Solved) -> Non
     profile point, at most RESTARTS times; ``fit.restarts_`` counts them.
     """
     fit.restarts_ = 0
+    first = solved.objective
     while True:
         fit.params_ = {n: float(v) for n, v in zip(fit.problem_.names, solved.theta * fit.problem_.scale)}
         fit.objective_value_ = solved.objective
         lower = assign(fit, info, solved.speed_jacobian)
         if lower is None or fit.restarts_ >= RESTARTS:
-            return
+            break
         again = fit._solve_one(fit.problem_, lower, f"restart {fit.restarts_ + 1} from a profile")
         if not (again.success and again.objective < solved.objective):
-            return
+            break
         fit.restarts_ += 1
         fit.status_, fit.iterations_ = again.status, fit.iterations_ + again.iterations
         solved = again
+    if fit.restarts_:
+        fit.uncertainty_.warnings.append(
+            f"the fit restarted {fit.restarts_} time(s) from a profile point below its first optimum "
+            f"(objective {first:.6g} -> {solved.objective:.6g}): its start led into a shallower valley"
+        )

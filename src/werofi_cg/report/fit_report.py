@@ -72,6 +72,7 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
             "steps_s": {s.name: s.step for s in fit.setups_ + fit.validate_setups_},
             "step_error_m": {k: float(f"{v:.3g}") for k, v in fit.step_errors_.items()},
             "multistart": fit.multistart,
+            "restarts": fit.restarts_,  # from a profile point below the first optimum (identify/intervals.py)
             "noise_bias": fit.noise_bias,
         },
     }
