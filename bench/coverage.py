@@ -71,15 +71,12 @@ def draw_set(
 
 
 def legacy_interval(fit, name: str) -> tuple[float, float]:
-    """The default linear interval (uncertainty.gaussian_covariance) of a fit made with other intervals."""
+    """The default linear interval (uncertainty.default_covariance) of a fit made with other intervals."""
     from werofi_cg.identify.fit import free_bounds
-    from werofi_cg.identify.uncertainty import assess, blocks, gaussian_covariance
+    from werofi_cg.identify.uncertainty import assess, default_covariance
 
-    groups, rates = blocks(fit.setups_)
-    l1 = fit.objective == "l1"
-    cov = gaussian_covariance(fit.jacobian_, fit.residuals(), fit.problem_.weights, groups, rates, l1)
     info = free_bounds(fit.model_, fit.names_, fit.fix, fit.bounds, fit.start)
-    return assess(fit.names_, fit.params_, info, cov).ci95[name]
+    return assess(fit.names_, fit.params_, info, default_covariance(fit)).ci95[name]
 
 
 def one_set(args: tuple) -> dict:

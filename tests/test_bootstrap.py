@@ -78,6 +78,8 @@ def test_bootstrap_and_multistart_are_the_same_on_two_processes_as_serial(small)
     assert parallel.uncertainty_.ci95 == serial.uncertainty_.ci95
     unc = serial.uncertainty_
     assert set(unc.kind.values()) == {"bootstrap"} and unc.bootstrap["replicates"] == MIN_REPLICATES
+    # 20 refits: the tails are the extremes, which hold 19/21, and the fit says so.
+    assert any("hold 0.905" in w for w in unc.warnings), unc.warnings
     for name in serial.names_:  # the estimate inside; same order of size as the linear interval
         lo, hi = unc.ci95[name]
         lin = unc.linear_ci95[name]

@@ -76,6 +76,15 @@ def test_profile_intervals_say_their_kind_and_contain_the_estimate(small):
     assert set(linear.uncertainty_.kind.values()) == {"linear"} and linear.profile_cost_ is None
 
 
+def test_the_profile_of_a_single_free_parameter_is_its_objective(small):
+    # No other parameter to refit: the profile is S itself, and its interval holds the estimate.
+    fix = {n: TRUTH[n] for n in TRUTH if n != "K_s"}
+    fit = Identification(fix=fix, intervals="profile", verbose=False).fit(small)
+    lo, hi = fit.uncertainty_.ci95["K_s"]
+    assert fit.uncertainty_.kind["K_s"] == "profile" and lo < fit.params_["K_s"] < hi
+    assert fit.profile_cost_.unconverged == 0
+
+
 def test_coverage_of_forty_sets_is_at_least_080_with_an_effect_parameter_freed():
     # Lateral added mass hidden at a truth drawn in [0.2, 1] and freed with c_m, c_d3, K_s.
     from bench.coverage import one_set, summarise

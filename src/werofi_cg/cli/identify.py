@@ -186,7 +186,8 @@ def build_parser() -> Parser:
         default="linear",
         help="95%% intervals: linear (default, the sandwich covariance); auto: the calibrated L1 sandwich and "
         "profile-likelihood intervals where a linear one fails its checks; profile: profiles for all "
-        "(fit.json says which kind each is). With all eight free use profile: linear under-covers K_s there",
+        "(fit.json says which kind each is; a profile below the optimum restarts the fit, so the estimate can "
+        "move). With all eight free use profile: linear under-covers K_s there",
     )
     ap.add_argument(
         "--no-noise-bias",

@@ -45,7 +45,7 @@ from scipy.stats import norm
 
 from werofi_cg.identify.repeated import run_jobs
 from werofi_cg.identify.runs import position_noise, speed_noise
-from werofi_cg.identify.uncertainty import Uncertainty, blocks, gaussian_covariance
+from werofi_cg.identify.uncertainty import Uncertainty, default_covariance
 from werofi_cg.measurements.dataset import Dataset
 
 Identification = Any  # identify.fit.Identification: not imported, fit.py imports this module
@@ -99,10 +99,7 @@ def refits(fit: Identification, executor: Any = None) -> tuple[np.ndarray, np.nd
 
 def linear_sigma(fit: Identification) -> np.ndarray:
     """The fit's standard errors as its refits compute them (the default linear covariance)."""
-    groups, rates = blocks(fit.setups_)
-    l1 = fit.objective == "l1"
-    cov = gaussian_covariance(fit.jacobian_, fit.residuals(), fit.problem_.weights, groups, rates, l1)
-    return np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return np.sqrt(np.maximum(np.diag(default_covariance(fit)), 0.0))
 
 
 def tail_ranks(t: np.ndarray, alpha: float) -> tuple[float, float]:
@@ -152,8 +149,18 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
         se = linear_sigma(fit)
         bounds = zip(fit.problem_.lower * fit.problem_.scale, fit.problem_.upper * fit.problem_.scale)
         for k, (name, bound) in enumerate(zip(fit.names_, bounds)):
+            usable = int(np.sum(np.isfinite(samples[:, k]) & np.isfinite(ses[:, k]) & (ses[:, k] > 0)))
+            if usable < MIN_REPLICATES or not (math.isfinite(se[k]) and se[k] > 0):
+                warnings.append(f"bootstrap: {name} has {usable} refits with a standard error; it stays linear")
+                continue
             ci[name] = t_interval(fit.params_[name], float(se[k]), samples[:, k], ses[:, k], bound)
             kind[name] = "bootstrap"
+        if samples.shape[0] + 1 < 1 / norm.cdf(-Z95):  # rank (N + 1) 0.025 < 1: the tails are the extremes
+            n = samples.shape[0]
+            warnings.append(
+                f"bootstrap: with {n} refits the tails are their extremes, which hold {(n - 1) / (n + 1):.3f}, "
+                "not 0.95: use N >= 39 (100 recommended)"
+            )
     else:
         warnings.append(
             f"bootstrap: only {samples.shape[0]} of {fit.bootstrap} refits converged; the intervals stay linear"

@@ -100,8 +100,9 @@ class Identification:
     intervals : "linear" (uncertainty.gaussian_covariance), "auto" (the calibrated sandwich,
         uncertainty.sandwich, and profile intervals, profile.py, for the parameters whose linear
         interval fails its checks) or "profile" (profiles for all). Profiles cost constrained
-        refits; "linear" stays the default (coverage: README, Uncertainty). bootstrap : parametric
-        bootstrap refits (bootstrap.py) for every interval when > 0.
+        refits, and a profile below the optimum restarts the fit there (intervals.settle), so these
+        modes can move the estimate; "linear" stays the default (coverage: README, Uncertainty).
+    bootstrap : parametric bootstrap refits (bootstrap.py) for every interval when > 0.
 
     Fitted attributes: ``names_``, ``params_``, ``objective_value_``, ``problem_`` (the
     :class:`Problem`), ``jacobian_`` (d r / d lambda at the optimum), ``uncertainty_``,

@@ -7,6 +7,7 @@ runs, and a profile that finds a lower objective than the fit's changes the fit 
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -29,19 +30,18 @@ def assign(fit: Identification, info: dict[str, Bounds], last_jacobian: np.ndarr
     """
     from werofi_cg.identify.profile import Profiler, apply_profiles
     from werofi_cg.identify.runs import speed_noise
-    from werofi_cg.identify.uncertainty import assess, blocks, gaussian_covariance, sandwich
+    from werofi_cg.identify.uncertainty import assess, blocks, default_covariance, sandwich
 
     prob = fit.problem_
     th = prob.theta(fit.params_)
     jac = last_jacobian if last_jacobian is not None else np.asarray(prob.speed_jacobian(th)[0])
     fit.jacobian_ = jac / prob.scale
-    res = fit.residuals()
-    groups, rates = blocks(fit.setups_)
     fit.profile_cost_ = None
     if fit.intervals == "linear" or fit.objective == "lsq-position":
-        cov = gaussian_covariance(fit.jacobian_, res, prob.weights, groups, rates, fit.objective == "l1")
-        fit.uncertainty_ = assess(fit.names_, fit.params_, info, cov)
+        fit.uncertainty_ = assess(fit.names_, fit.params_, info, default_covariance(fit))
         return None
+    res = fit.residuals()
+    groups, rates = blocks(fit.setups_)
     noise = np.concatenate([speed_noise(s) for s in fit.setups_])
     c = prob.weights / prob.weights.sum()  # the speed residuals' c (prob.c is the objective's)
     parts = sandwich(jac, res, c, groups, rates, fit.objective == "l1", noise, fit.setups_)
@@ -64,13 +64,21 @@ def settle(fit: Identification, info: dict[str, Bounds], solved: _Solved) -> Non
     """
     fit.restarts_ = 0
     first = solved.objective
+    spent = None  # the profile cost of the rounds before the last
     while True:
         fit.params_ = {n: float(v) for n, v in zip(fit.problem_.names, solved.theta * fit.problem_.scale)}
         fit.objective_value_ = solved.objective
         lower = assign(fit, info, solved.speed_jacobian)
+        if spent is not None:  # profile_cost_ counts every round, not only the last
+            cost = fit.profile_cost_
+            cost.refits, cost.simulations = cost.refits + spent.refits, cost.simulations + spent.simulations
+            cost.seconds, cost.unconverged = cost.seconds + spent.seconds, cost.unconverged + spent.unconverged
+        spent = fit.profile_cost_
         if lower is None or fit.restarts_ >= RESTARTS:
             break
+        t0 = time.perf_counter()
         again = fit._solve_one(fit.problem_, lower, f"restart {fit.restarts_ + 1} from a profile")
+        fit.solve_seconds_ += time.perf_counter() - t0
         if not (again.success and again.objective < solved.objective):
             break
         fit.restarts_ += 1

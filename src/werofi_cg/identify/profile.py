@@ -26,11 +26,12 @@ the linear valley direction, D at the linear interval's ends is not within CURVA
 
 Cost: each profile point is a constrained refit by the fit's own trust region (exact
 compiled Jacobians), warm-started from the nearest point already refitted plus the
-valley direction, and run until S_k is known to a few hundredths of D. It has to
-converge: an unconverged refit errs on one side (S_k too high), and makes the interval
-too narrow (python -m bench.coverage). An end is bracketed from the linear end by the
-quadratic extrapolation of D, then found by interpolating sqrt(D), which is linear in t
-for a quadratic profile: typically 2-4 refits per end.
+valley direction, and run until its predicted decrease is below 1e-6 of S_min and
+S_TOL / kappa (D known to 0.02 or better). It has to converge: an unconverged refit errs
+on one side (S_k too high) and makes the interval too narrow (python -m bench.coverage;
+``ProfileCost.unconverged`` counts them, and the fit warns). An end is bracketed from the
+linear end by the quadratic extrapolation of D, then found by interpolating sqrt(D),
+which is linear in t for a quadratic profile: typically 2-4 refits per end.
 
 A refit that reaches a lower objective than the fit's shows the fit stopped in a
 shallower valley; ``ProfileCost.lowest`` keeps that point, and the fit restarts from it
@@ -72,6 +73,7 @@ class ProfileCost:
     seconds: float = 0.0
     lower_objective: list[str] = field(default_factory=list)  # parameters whose profile beat S_min
     lowest: np.ndarray | None = None  # theta of the lowest objective a refit reached below S_min
+    unconverged: int = 0  # refits the trust region left short of its tolerance (their S_k errs high)
     lowest_s: float = math.inf
 
 
@@ -161,11 +163,15 @@ class Profiler:
         """S_k(value): the others refitted from ``warm`` by the trust region, theta_k held at ``value``.
 
         The objective and Jacobians are the fit's own (exact, compiled); it stops when the
-        predicted decrease falls below ``s_tol``.
+        predicted decrease falls below both ``s_tol`` and 1e-6 of S_min.
         """
         self.cost.refits += 1
         prob = self.prob
-        others = np.array([j for j in range(self.theta.size) if j != k])
+        others = np.array([j for j in range(self.theta.size) if j != k], dtype=int)
+        if others.size == 0:  # one free parameter: its profile is the objective itself
+            theta = self.theta.copy()
+            theta[k] = value
+            return _Point(value - self.theta[k], self._objective(theta), theta)
 
         def full(x: np.ndarray) -> np.ndarray:
             theta = self.theta.copy()
@@ -186,6 +192,7 @@ class Profiler:
         tol = min(1e-6, s_tol / max(self.s_min, 1e-300))
         res = trust_region.minimize(prob.kind, residuals, jacobian, x0, lo, hi, prob.c, tol=tol, max_iter=REFIT_ITER)
         s = res.objective if math.isfinite(res.objective) else math.inf
+        self.cost.unconverged += not res.success
         theta = full(res.theta)
         if s < min(self.s_min, self.cost.lowest_s):
             self.cost.lowest, self.cost.lowest_s = theta, s
@@ -257,6 +264,11 @@ def apply_profiles(unc: Uncertainty, profiler: Profiler, scale: np.ndarray, mode
         ci[name] = (float(lo * scale[k]), float(hi * scale[k]))
         kind[name], why[name] = "profile", reason
     warnings = list(unc.warnings)
+    if profiler.cost.unconverged:
+        warnings.append(
+            f"{profiler.cost.unconverged} of {profiler.cost.refits} profile refits stopped short of convergence: "
+            "the profile intervals may be too narrow"
+        )
     for name in profiler.cost.lower_objective:
         warnings.append(f"the profile of {name} reached a lower objective than the fit: the fit is not at the optimum")
     return replace(unc, ci95=ci, kind=kind, why=why, warnings=warnings)

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sps
@@ -81,7 +81,6 @@ class Sandwich:
 
     hessian: np.ndarray  # H
     score: np.ndarray  # B
-    curvature: np.ndarray  # c_j psi'_j, so that H = J^T diag(curvature) J
     covariance: np.ndarray  # H^-1 B H^-1
 
 
@@ -238,7 +237,20 @@ def sandwich(
         if model is not None:
             b = combine(model, b)
     h_inv = np.linalg.pinv(h)
-    return Sandwich(hessian=h, score=b, curvature=weights * curv, covariance=h_inv @ b @ h_inv)
+    return Sandwich(hessian=h, score=b, covariance=h_inv @ b @ h_inv)
+
+
+def default_covariance(fit: Any) -> np.ndarray:
+    """The default intervals' covariance (gaussian_covariance) of a fit at its optimum, lambda units.
+
+    ``fit`` is an identify.fit.Identification with ``jacobian_`` set (not imported: fit.py imports
+    this module through intervals.py). One place for it: the fit, the bootstrap's pivot and the
+    coverage study's "legacy" column must be the same covariance.
+    """
+    groups, rates = blocks(fit.setups_)
+    return gaussian_covariance(
+        fit.jacobian_, fit.residuals(), fit.problem_.weights, groups, rates, fit.objective == "l1"
+    )
 
 
 def gaussian_covariance(
