@@ -7,15 +7,13 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import TRUTH
 
 from werofi_cg.identify.bootstrap import METHOD, MIN_REPLICATES, replicate, t_interval, tail_ranks
 from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.runs import position_noise
-from werofi_cg.measurements.dataset import load_dataset
-from werofi_cg.measurements.synth import Spec, make_dataset
 from werofi_cg.sweep.executor import make_executor
 
-TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
 FIX = {n: v for n, v in TRUTH.items() if n not in ("c_m", "c_d3", "K_s")}
 
 
@@ -49,29 +47,22 @@ def test_studentized_interval_inverts_a_pivot_whose_spread_scales_with_the_param
     assert t_interval(1.0, 0.0, samples, s * samples, (0.01, 10.0)) == (0.01, 10.0)
 
 
-@pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    runs = [Spec("a", 1.5, heading=0.3), Spec("b", 2.5, heading=2.0)]
-    path = make_dataset(tmp_path_factory.mktemp("bs") / "set", runs, TRUTH, noise=0.001, seed=5, duration=6.0)
-    return load_dataset(path)
-
-
-def test_replicates_carry_the_tracks_noise_level_and_are_reproducible(small):
-    fit = Identification(fix=FIX, verbose=False).fit(small)
+def test_replicates_carry_the_tracks_noise_level_and_are_reproducible(two_runs):
+    fit = Identification(fix=FIX, verbose=False).fit(two_runs)
     a, b, other = replicate(fit, 0), replicate(fit, 0), replicate(fit, 1)
-    for ea, eb, eo, orig in zip(a.experiments, b.experiments, other.experiments, small.experiments):
+    for ea, eb, eo, orig in zip(a.experiments, b.experiments, other.experiments, two_runs.experiments):
         assert np.array_equal(ea.x, eb.x) and not np.array_equal(ea.x, eo.x)
         # The synth drew 1 mm; the replicate's noise is the level estimated from the measured track.
         assert position_noise(ea.t, ea.x, ea.y) == pytest.approx(0.001, rel=0.15)
         assert position_noise(orig.t, orig.x, orig.y) == pytest.approx(0.001, rel=0.15)
 
 
-def test_bootstrap_and_multistart_are_the_same_on_two_processes_as_serial(small):
-    serial = Identification(fix=FIX, bootstrap=MIN_REPLICATES, multistart=2, verbose=False).fit(small)
+def test_bootstrap_and_multistart_are_the_same_on_two_processes_as_serial(two_runs):
+    serial = Identification(fix=FIX, bootstrap=MIN_REPLICATES, multistart=2, verbose=False).fit(two_runs)
     executor = make_executor(None, 2, "spawn")
     try:
         parallel = Identification(fix=FIX, bootstrap=MIN_REPLICATES, multistart=2, verbose=False)
-        parallel.fit(small, executor=executor)
+        parallel.fit(two_runs, executor=executor)
     finally:
         executor.close()
     assert parallel.params_ == serial.params_

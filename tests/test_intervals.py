@@ -12,14 +12,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import TRUTH
 from scipy.signal import savgol_coeffs
 
 from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.uncertainty import density_at_zero, long_run_covariance, score_covariance
 from werofi_cg.measurements.dataset import load_dataset
 from werofi_cg.measurements.synth import Spec, make_dataset
-
-TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
 
 
 def _filtered_noise(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -52,16 +51,9 @@ def test_density_at_zero_of_gaussian_residuals():
     assert f0 == pytest.approx(1 / (scale * math.sqrt(2 * math.pi)), rel=0.08)
 
 
-@pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    runs = [Spec("a", 1.5, heading=0.3), Spec("b", 2.5, heading=2.0)]
-    path = make_dataset(tmp_path_factory.mktemp("iv") / "set", runs, TRUTH, noise=0.001, seed=5, duration=6.0)
-    return load_dataset(path)
-
-
-def test_profile_intervals_say_their_kind_and_contain_the_estimate(small):
+def test_profile_intervals_say_their_kind_and_contain_the_estimate(two_runs):
     fix = {n: TRUTH[n] for n in TRUTH if n not in ("c_d3", "K_s")}
-    fit = Identification(fix=fix, intervals="profile", verbose=False).fit(small)
+    fit = Identification(fix=fix, intervals="profile", verbose=False).fit(two_runs)
     unc = fit.uncertainty_
     assert set(unc.kind.values()) == {"profile"}
     assert set(unc.linear_ci95) == set(fit.names_)
@@ -72,14 +64,14 @@ def test_profile_intervals_say_their_kind_and_contain_the_estimate(small):
         lin = unc.linear_ci95[name]
         assert 0.3 < (hi - lo) / (lin[1] - lin[0]) < 3.0, name
     assert fit.profile_cost_.refits >= 4
-    linear = Identification(fix=fix, verbose=False).fit(small)
+    linear = Identification(fix=fix, verbose=False).fit(two_runs)
     assert set(linear.uncertainty_.kind.values()) == {"linear"} and linear.profile_cost_ is None
 
 
-def test_the_profile_of_a_single_free_parameter_is_its_objective(small):
+def test_the_profile_of_a_single_free_parameter_is_its_objective(two_runs):
     # No other parameter to refit: the profile is S itself, and its interval holds the estimate.
     fix = {n: TRUTH[n] for n in TRUTH if n != "K_s"}
-    fit = Identification(fix=fix, intervals="profile", verbose=False).fit(small)
+    fit = Identification(fix=fix, intervals="profile", verbose=False).fit(two_runs)
     lo, hi = fit.uncertainty_.ci95["K_s"]
     assert fit.uncertainty_.kind["K_s"] == "profile" and lo < fit.params_["K_s"] < hi
     assert fit.profile_cost_.unconverged == 0

@@ -64,9 +64,4 @@ def run_jobs(fn: Any, jobs: Sequence[tuple], executor: Any = None) -> list[Any]:
     return executor.map(fn, list(jobs))
 
 
-def new_token() -> str:
-    """A fresh token for one fit's jobs (``_problem``)."""
-    return uuid.uuid4().hex
-
-
-__all__ = ["new_token", "run_jobs", "solve_starts"]
+__all__ = ["run_jobs", "solve_starts"]

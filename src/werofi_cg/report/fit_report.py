@@ -84,7 +84,7 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
     power = getattr(fit, "servo_power_", None)
     if power is not None:  # the data have P1, P2 columns (identify/servo_loss.py)
         record["servo_loss"] = power.record
-    if getattr(unc, "bootstrap", None):  # --bootstrap N: how the "bootstrap" intervals were made
+    if unc.bootstrap:  # --bootstrap N: how the "bootstrap" intervals were made
         record["bootstrap"] = dict(unc.bootstrap)
     if model is not None:
         record["model"] = dict(model) | {"effects_in_model": list(fit.model_.effects)}
