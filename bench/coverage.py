@@ -149,7 +149,7 @@ def _record(index: int, truth: dict, fit, seconds: float) -> dict:
     """One set's row: truth, estimate, costs and every free parameter's intervals."""
     unc = fit.uncertainty_
     cost = fit.profile_cost_
-    return {
+    row = {
         "index": index,
         "truth": truth,
         "estimate": dict(fit.params_),
@@ -170,6 +170,9 @@ def _record(index: int, truth: dict, fit, seconds: float) -> dict:
             for n in fit.names_
         },
     }
+    if unc.bootstrap:  # the refits and the pivot: other bootstrap intervals, offline
+        row["bootstrap"] = dict(unc.bootstrap)
+    return row
 
 
 def summarise(results: list[dict], free: tuple[str, ...]) -> dict:

@@ -148,6 +148,17 @@ def test_a_profile_below_the_optimum_restarts_the_fit_there(eight_free):
     assert not any("lower objective" in w for w in profiled.uncertainty_.warnings)
 
 
+def test_a_profile_from_bound_to_bound_is_named_not_determined(eight_free):
+    # c_f3, the fin's axial drag, trades off against the head's (S_x3 is a tenth of S_x0): in set 0
+    # its profile never reaches the threshold, and the fit says so in words, for it and for no
+    # parameter whose interval ends inside its bounds.
+    _, _, fit = eight_free
+    bounds = zip(fit.names_, fit.problem_.lower * fit.problem_.scale, fit.problem_.upper * fit.problem_.scale)
+    spanning = {n for n, lo, hi in bounds if np.allclose(fit.uncertainty_.ci95[n], (lo, hi), rtol=1e-12)}
+    named = {w.split(" ")[0] for w in fit.uncertainty_.warnings if "is not determined by these data" in w}
+    assert "c_f3" in spanning and named == spanning, (spanning, named)
+
+
 def test_profile_ends_lie_at_one_deviance_by_an_independent_constrained_fit(eight_free):
     # Both ends of a profile interval are at D = 3.84 with one scale kappa, so an independent fit
     # (the whole solver, the parameter held at the end, the others started at the optimum) rises

@@ -145,8 +145,8 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
     samples, ses, failed = refits(fit, executor)
     ci, kind = dict(unc.ci95), dict(unc.kind)
     warnings = list(unc.warnings)
+    se = linear_sigma(fit)
     if samples.shape[0] >= MIN_REPLICATES:
-        se = linear_sigma(fit)
         bounds = zip(fit.problem_.lower * fit.problem_.scale, fit.problem_.upper * fit.problem_.scale)
         for k, (name, bound) in enumerate(zip(fit.names_, bounds)):
             usable = int(np.sum(np.isfinite(samples[:, k]) & np.isfinite(ses[:, k]) & (ses[:, k] > 0)))
@@ -175,6 +175,10 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
         "method": METHOD,
         "noise": "iid Gaussian on x, y at each run's estimated position noise (as the synth)",
         "sd": {n: float(v) for n, v in zip(fit.names_, spread)},
+        # the pivot's standard errors and the refits themselves, for a histogram or another interval
+        "pivot_se": {n: float(v) for n, v in zip(fit.names_, se)},
+        "estimates": {n: samples[:, k].tolist() for k, n in enumerate(fit.names_)},
+        "standard_errors": {n: ses[:, k].tolist() for k, n in enumerate(fit.names_)},
     }
     return dataclasses.replace(unc, ci95=ci, kind=kind, warnings=warnings, bootstrap=record)
 

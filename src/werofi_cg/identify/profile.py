@@ -256,6 +256,7 @@ class Profiler:
 def apply_profiles(unc: Uncertainty, profiler: Profiler, scale: np.ndarray, mode: IntervalMode) -> Uncertainty:
     """``unc`` with profile intervals for every parameter ``mode`` asks for ("auto": the distrusted)."""
     ci, kind, why = dict(unc.ci95), dict(unc.kind), dict(unc.why)
+    warnings = list(unc.warnings)
     for k, name in enumerate(unc.names):
         reason = "requested" if mode == "profile" else profiler.distrust(k, unc.correlation)
         if reason is None:
@@ -263,7 +264,11 @@ def apply_profiles(unc: Uncertainty, profiler: Profiler, scale: np.ndarray, mode
         lo, hi = profiler.interval(k)
         ci[name] = (float(lo * scale[k]), float(hi * scale[k]))
         kind[name], why[name] = "profile", reason
-    warnings = list(unc.warnings)
+        if lo <= profiler.prob.lower[k] and hi >= profiler.prob.upper[k]:  # end() returns the bound itself
+            warnings.append(
+                f"{name} is not determined by these data: its profile stays under the 95% threshold from "
+                "bound to bound, so its interval is the whole bound range"
+            )
     if profiler.cost.unconverged:
         warnings.append(
             f"{profiler.cost.unconverged} of {profiler.cost.refits} profile refits stopped short of convergence: "

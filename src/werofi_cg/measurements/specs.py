@@ -7,6 +7,7 @@ import re
 from dataclasses import dataclass, fields
 
 from werofi_cg.errors import UsageError
+from werofi_cg.keyvalues import key_values
 from werofi_cg.measurements.dataset import ROLES
 from werofi_cg.model import ranges
 
@@ -118,16 +119,7 @@ def parse_spec(text: str) -> Spec:
         Unknown or repeated key, missing f, a value that is not a number, a bad role.
     """
     where = f"--experiment {text!r}"
-    values: dict[str, str] = {}
-    for item in text.split(","):
-        key, sep, value = (s.strip() for s in item.partition("="))
-        if not sep or not key or not value:
-            raise UsageError(f"{where}: expected key=value pairs separated by commas, got {item.strip()!r}")
-        if key not in SPEC_KEYS:
-            raise UsageError(f"{where}: unknown key {key!r}; keys: {', '.join(SPEC_KEYS)}")
-        if key in values:
-            raise UsageError(f"{where}: key {key!r} given twice")
-        values[key] = value
+    values = key_values(text, where, lambda key: key in SPEC_KEYS, ", ".join(SPEC_KEYS))
     if "f" not in values:
         raise UsageError(f"{where}: missing f (the swing frequency in Hz), e.g. f=2")
     kw: dict[str, object] = {}

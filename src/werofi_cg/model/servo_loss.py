@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from werofi_cg.errors import UsageError
+from werofi_cg.keyvalues import key_values
 
 #: The parameters per servo, in the order of the regression's coefficients.
 NAMES = ("P0", "c_cu", "eta", "regen")
@@ -75,6 +76,11 @@ def _value(where: str, key: str, text: str) -> float:
     return v
 
 
+def _known_key(key: str) -> bool:
+    """A loss key of --servo-loss: noise, or a NAMES entry, for both servos or with _1/_2 for one."""
+    return key == "noise" or (key[:-2] if key[-2:] in ("_1", "_2") else key) in NAMES
+
+
 def parse_loss(text: str, option: str = "--servo-loss") -> tuple[ServoLoss, float]:
     """A loss model and the power noise [W] from ``key=value,...`` (e.g. ``P0=0.5,c_cu=2,eta=0.6,noise=0.02``).
 
@@ -84,18 +90,8 @@ def parse_loss(text: str, option: str = "--servo-loss") -> tuple[ServoLoss, floa
     value that is not a finite number, eta outside (0, 1], c_cu or noise below 0.
     """
     where = f"{option} {text!r}"
-    given: dict[str, float] = {}
-    for item in text.split(","):
-        key, sep, value = (s.strip() for s in item.partition("="))
-        if not sep or not key or not value:
-            raise UsageError(f"{where}: expected key=value pairs separated by commas, got {item.strip()!r}")
-        base = key[:-2] if key[-2:] in ("_1", "_2") else key
-        if base not in NAMES and key != "noise":
-            keys = ", ".join([*NAMES, "noise"])
-            raise UsageError(f"{where}: unknown key {key!r}; keys: {keys} (P0_1, P0_2, ... for one servo)")
-        if key in given:
-            raise UsageError(f"{where}: key {key!r} given twice")
-        given[key] = _value(where, key, value)
+    keys = ", ".join([*NAMES, "noise"]) + " (P0_1, P0_2, ... for one servo)"
+    given = {key: _value(where, key, value) for key, value in key_values(text, where, _known_key, keys).items()}
     noise = given.pop("noise", 0.0)
     if noise < 0:
         raise UsageError(f"{where}: noise must be >= 0 (a standard deviation in W), got {noise:g}")
