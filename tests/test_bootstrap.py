@@ -14,6 +14,8 @@ from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.runs import position_noise
 from werofi_cg.sweep.executor import make_executor
 
+MODEL_BOUNDS = {"c_m": (0.01, 10.0), "c_d3": (0.01, 10.0), "K_s": (0.01, 5.0)}  # MODEL.md Sec. 4
+
 FIX = {n: v for n, v in TRUTH.items() if n not in ("c_m", "c_d3", "K_s")}
 
 
@@ -107,6 +109,13 @@ def test_cli_bootstrap_records_its_kind_and_settings(tmp_path):
     assert set(record["interval_kind"].values()) == {"bootstrap"}
     assert record["bootstrap"]["replicates"] == 20 and record["bootstrap"]["seed"] == 3
     assert record["bootstrap"]["method"] == METHOD
+    # The record holds what the interval was made of: t_interval on it gives fit.json's interval.
+    boot = record["bootstrap"]
+    for name in record["interval_kind"]:
+        assert len(boot["estimates"][name]) == len(boot["standard_errors"][name]) == boot["converged"]
+        refits = np.array(boot["estimates"][name]), np.array(boot["standard_errors"][name])
+        again = t_interval(record["parameters"][name], boot["pivot_se"][name], *refits, MODEL_BOUNDS[name])
+        assert again == pytest.approx(tuple(record["ci95"][name]), rel=1e-12), name
 
 
 def test_every_executor_maps_in_the_items_order():
