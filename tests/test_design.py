@@ -12,6 +12,7 @@ from werofi_cg.design.criterion import (
     Block,
     Box,
     Candidate,
+    coefficient_half_widths,
     detection,
     expected_abs,
     noncentrality,
@@ -75,6 +76,22 @@ def test_a_signature_a_re_tuning_mimics_is_not_detected_and_one_it_cannot_is():
     assert lam == pytest.approx(n * 0.5 * 0.002**2 / 0.01**2, rel=0.1)
 
 
+def test_a_coefficients_half_width_is_the_least_absolute_deviation_limit():
+    # One parameter, Gaussian noise sigma, unit weights: the LAD estimator's variance is
+    # (pi/2) sigma^2 / sum J^2 (the median's efficiency). A second column that nearly repeats the
+    # first (a coefficient traded off against another) widens it by 1/sqrt(1 - rho^2).
+    rng = np.random.default_rng(3)
+    j = rng.normal(size=(400, 1))
+    sigma = np.full(400, 0.02)
+    one = Block(j, {}, np.ones(400), sigma)
+    expected = 1.959964 * math.sqrt(math.pi / 2 * 0.02**2 / float(j[:, 0] @ j[:, 0]))
+    assert coefficient_half_widths([one], [0], 1.0)[0] == pytest.approx(expected, rel=1e-5)
+    other = 0.99 * j[:, 0] + 0.01 * rng.normal(size=400)
+    two = Block(np.column_stack([j[:, 0], other]), {}, np.ones(400), sigma)
+    rho = float(np.corrcoef(j[:, 0], other)[0, 1])
+    assert coefficient_half_widths([two], [0], 1.0)[0] == pytest.approx(expected / math.sqrt(1 - rho**2), rel=0.02)
+
+
 def test_grid_stays_in_the_operating_range_and_headings_spread():
     for g in grid():
         for key, v in (("frequency", g.frequency_hz), ("amplitude", g.amplitude_m), ("bias", g.bias_rad)):
@@ -95,6 +112,7 @@ def test_help_explains_the_method():
     done = _design("--help")
     assert done.returncode == 0
     assert "T-optimal" in done.stdout and "re-tuning" in done.stdout and "servo limits" in done.stdout
+    assert "D_s-optimal" in done.stdout and "c_f3" in done.stdout  # baseline coefficients, too
 
 
 @pytest.mark.parametrize(
@@ -109,6 +127,7 @@ def test_help_explains_the_method():
         (["--max-power", "inf"], "--max-power"),
         (["--candidates", "c_n,,c_s"], "--candidates"),
         (["--candidates", "no_such_effect"], "no_such_effect"),
+        (["--candidates", "c_f3,c_n"], "mixes baseline coefficients and effects"),
         (["--fit", ""], "--fit"),
         (["--bogus"], "--bogus"),
     ],

@@ -5,7 +5,8 @@ with the truth inside its refit interval.
 Starting data: three paper-style straight runs (1, 2, 3 Hz, 8.5 cm, 15 s at 50 Hz, 1 mm noise), the
 effect at its typical value. The design suggests three runs of 15 s. fin_aoa_force goes through the
 command line (design.json as a user gets it, and an existing design.json kept without --force),
-pf_damping through the library. About a minute per effect.
+pf_damping through the library. About a minute per effect. A baseline coefficient the data leave
+open (c_f3) gets runs that determine it, verified the same way.
 """
 
 import json
@@ -19,6 +20,7 @@ from werofi_cg.design.gaits import ServoLimits
 from werofi_cg.design.plan import design
 from werofi_cg.design.record import to_json
 from werofi_cg.diagnose.refits import diagnose
+from werofi_cg.identify.fit import Identification
 from werofi_cg.measurements.dataset import load_dataset
 from werofi_cg.measurements.synth import Spec, make_dataset
 from werofi_cg.model import ranges
@@ -109,3 +111,41 @@ def test_a_second_library_effect_through_the_library(tmp_path, effect):
     record = json.loads(json.dumps(to_json(d)))  # what design.json holds
     _check_runs(record, effect)
     _verify(tmp_path, record, effect)
+
+
+def test_runs_suggested_for_a_coefficient_the_data_leave_open_determine_it(tmp_path):
+    # c_f3, the fin's axial drag, on four 10 s runs (the coverage study's kind): its profile runs from
+    # bound to bound. The runs the design suggests for it, synthesized with the same truth and added,
+    # close its profile interval around the truth, about as narrow as predicted.
+    start_specs = [
+        Spec("r0", 1.5, a=0.075, heading=0.0),
+        Spec("r1", 2.5, a=0.075, heading=2.1),
+        Spec("r2", 3.5, a=0.075, heading=4.2),
+        Spec("r3", 2.0, a=0.085, b=0.47, heading=1.0),
+    ]
+    start = load_dataset(make_dataset(tmp_path / "start", start_specs, TRUTH, noise=0.001, seed=5, duration=10.0))
+    before = Identification(intervals="profile", verbose=False).fit(start)
+    assert any(w.startswith("c_f3 is not determined") for w in before.uncertainty_.warnings)
+    record = json.loads(json.dumps(to_json(design(start, candidates=["c_f3"], budget=6, duration=30.0))))
+    assert record["kind"] == "coefficients" and set(record["now"]) == {"c_f3"}
+    widths = [record["now"]["c_f3"]["half_width"]["c_f3"]]
+    widths += [r["predictions"]["c_f3"]["half_width"]["c_f3"] for r in record["runs"]]
+    assert all(b < a for a, b in zip(widths, widths[1:])), widths  # each run adds information
+    limits = ServoLimits()
+    for run in record["runs"]:
+        for key, name in (("frequency_hz", "frequency"), ("amplitude_m", "amplitude"), ("bias_rad", "bias")):
+            assert ranges.check(name, run[key], name) is None
+        assert run["peak_torque_nm"] <= limits.torque_nm and run["peak_mechanical_power_w"] <= limits.power_w
+    new = [
+        Spec(f"d{k}", r["frequency_hz"], a=r["amplitude_m"], b=r["bias_rad"], heading=r["heading0_rad"], duration=30.0)
+        for k, r in enumerate(record["runs"], start=1)
+    ]
+    enlarged = load_dataset(
+        make_dataset(tmp_path / "enlarged", start_specs + new, TRUTH, noise=0.001, seed=5, duration=10.0)
+    )
+    after = Identification(intervals="profile", verbose=False).fit(enlarged)
+    lo, hi = after.uncertainty_.ci95["c_f3"]
+    sys.stderr.write(f"c_f3: predicted +-{widths[-1]:.3f}, profile [{lo:.3f}, {hi:.3f}], truth {TRUTH['c_f3']}\n")
+    assert not any(w.startswith("c_f3 is not determined") for w in after.uncertainty_.warnings)
+    assert lo <= TRUTH["c_f3"] <= hi and hi - lo < 0.75 * (1.0 - 0.01)
+    assert 0.4 < (hi - lo) / 2 / widths[-1] < 2.5

@@ -7,11 +7,16 @@ MODEL.md Sec. 9's operating range and the servo limits that most raises the cand
 of that unmimicable part. For each run it predicts the probability that the refit's Delta AIC test
 confirms each candidate, and the 95% interval half-width it would reach.
 
+A baseline coefficient the data leave open (``--candidates c_f3``: its profile interval is its bound
+range) gets a D_s-optimal design instead: each run added is the gait that most narrows the
+coefficients' predicted 95% intervals, every other baseline parameter refitted alongside.
+
 Writes DIR/design.json (``runs`` in the order to do them, DATA.md keys, predictions per candidate, a
 ``python -m werofi_cg.synth --experiment`` value) and DIR/design.png (predicted detection against the
-number of runs added). Candidates default to the effects this data cannot tell from a re-tuning. Planned
-runs are assumed at the data set's rate, marker and position noise. Servo power is mechanical power at
-the reel, a lower bound of the electrical power the limit is about.
+number of runs added; for coefficients, their half-width). Candidates default to the effects this
+data cannot tell from a re-tuning. Planned runs are assumed at the data set's rate, marker and
+position noise. Servo power is mechanical power at the reel, a lower bound of the electrical power
+the limit is about.
 """
 
 from __future__ import annotations
@@ -38,7 +43,12 @@ def _parser() -> Parser:
     )
     ap.add_argument("dataset", nargs="?", help="data set folder or dataset.toml (default: the bundled demo)")
     ap.add_argument("--fit", metavar="FIT.json", help="use these baseline parameters instead of fitting first")
-    ap.add_argument("--candidates", metavar="LIST", help="effects or their parameters, comma-separated, e.g. c_n,c_s")
+    ap.add_argument(
+        "--candidates",
+        metavar="LIST",
+        help="effects or their parameters, comma-separated, e.g. c_n,c_s; or baseline coefficients the data "
+        "leave open (e.g. c_f3): then the runs that would most narrow their intervals",
+    )
     ap.add_argument("--budget", type=int, default=3, metavar="N", help="runs to suggest (default 3)")
     ap.add_argument("--duration", type=float, default=30.0, metavar="S", help="duration of each run (default 30)")
     ap.add_argument("--max-torque", type=float, default=1.0, metavar="NM", help="peak torque per servo (1.0 N m)")
@@ -80,15 +90,22 @@ def _check(args: object) -> list[str] | None:
 
 
 def _check_candidates(names: list[str] | None) -> None:
+    from werofi_cg.identify.fit import BASELINE
     from werofi_cg.model.compiled import compiled
 
     model = compiled()
     known = set(model.effects) | {p for ps in model.effects.values() for p in ps}
     for n in names or []:
-        if n not in known:
+        if n not in known and n not in BASELINE:
             raise UsageError(
-                f"--candidates {n}: no effect has that name or parameter; known: {', '.join(sorted(known))}"
+                f"--candidates {n}: no effect has that name or parameter, and it is not one of the "
+                f"eight baseline coefficients; known: {', '.join(sorted(known) + list(BASELINE))}"
             )
+    if names and {*names} & {*BASELINE} and not {*names} <= {*BASELINE}:
+        raise UsageError(
+            f"--candidates {','.join(names)}: mixes baseline coefficients and effects; "
+            "design for each in a run of its own"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,12 +161,15 @@ def _fail(message: str) -> int:
 def summary(record: dict) -> list[str]:
     """The suggested runs and what each candidate would reach, one line each."""
     lines = []
-    for effect in record["candidates"]:
-        p = record["now"][effect]
-        lines.append(f"{effect}: now detection {p['detection_probability']:.2f} (predicted)")
+    coefficients = record.get("kind") == "coefficients"
+    for name in record["candidates"]:
+        p = record["now"][name]
+        now = f"+-{p['half_width'][name]:.3g}" if coefficients else f"detection {p['detection_probability']:.2f}"
+        lines.append(f"{name}: now {now} (predicted)")
     for k, r in enumerate(record["runs"], start=1):
         preds = ", ".join(
-            f"{e} {p['detection_probability']:.2f} (+-{'/'.join(f'{v:.3g}' for v in p['half_width'].values())})"
+            (f"{e} " if coefficients else f"{e} {p['detection_probability']:.2f} ")
+            + f"(+-{'/'.join(f'{v:.3g}' for v in p['half_width'].values())})"
             for e, p in r["predictions"].items()
         )
         lines.append(

@@ -20,6 +20,14 @@ from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.runs import Setup
 
 
+def baseline_columns(base: Identification, setups: list[Setup], at: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Over ``setups``, at baseline values ``at``: J0 (n, len(base.names_)) and the residual."""
+    prob = base.build(base.model_, setups)
+    jac, r0 = prob.speed_jacobian(prob.theta(at))
+    j0 = (np.asarray(jac) / prob.scale)[:, [list(prob.names).index(n) for n in base.names_]]
+    return j0, np.asarray(r0).ravel()
+
+
 def columns(
     base: Identification, setups: list[Setup], c: Candidate, at: dict[str, float]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -43,7 +43,18 @@ from scipy.stats import ncx2
 from werofi_cg.diagnose.ranking import DETECT, SIGNIFICANT_DAIC
 
 Z95 = 1.959963984540054
-__all__ = ["DETECT", "Block", "Box", "Candidate", "Prediction", "detection", "predict", "score", "target_noncentrality"]
+__all__ = [
+    "DETECT",
+    "Block",
+    "Box",
+    "Candidate",
+    "Prediction",
+    "coefficient_half_widths",
+    "detection",
+    "predict",
+    "score",
+    "target_noncentrality",
+]
 
 
 @dataclass(frozen=True)
@@ -144,19 +155,31 @@ def noncentrality(blocks: list[Block], c: Candidate, n_eff: float, box: Box | No
     return max(2 * n_eff * math.log(max(s_with, 1e-300) / max(s_noise, 1e-300)), 0.0)
 
 
-def half_widths(blocks: list[Block], c: Candidate, inflation: float) -> dict[str, float]:
-    """95% half-widths of the candidate's parameters from the LAD sandwich (module docstring)."""
-    p0 = blocks[0].j0.shape[1]
+def _sandwich_sd(blocks: list[Block], effect: str | None, inflation: float) -> np.ndarray:
+    """Standard deviations over [J0, J_E] (J0 alone for ``effect`` None) from the LAD sandwich."""
     a = b_mat = 0.0
     for b in blocks:
-        jj = np.hstack([b.j0, b.je[c.effect]])
+        jj = b.j0 if effect is None else np.hstack([b.j0, b.je[effect]])
         f0 = 1 / (math.sqrt(2 * math.pi) * np.maximum(b.sigma, 1e-300))
         a = a + jj.T @ ((b.w * 2 * f0)[:, None] * jj)
         b_mat = b_mat + jj.T @ ((b.w**2)[:, None] * jj)
     a_inv = np.linalg.pinv(a)
-    cov = inflation * a_inv @ b_mat @ a_inv
-    sd = np.sqrt(np.maximum(np.diag(cov)[p0:], 0.0))
+    return np.sqrt(np.maximum(np.diag(inflation * a_inv @ b_mat @ a_inv), 0.0))
+
+
+def half_widths(blocks: list[Block], c: Candidate, inflation: float) -> dict[str, float]:
+    """95% half-widths of the candidate's parameters from the LAD sandwich (module docstring)."""
+    sd = _sandwich_sd(blocks, c.effect, inflation)[blocks[0].j0.shape[1] :]
     return {n: float(Z95 * v) for n, v in zip(c.parameters, sd)}
+
+
+def coefficient_half_widths(blocks: list[Block], indices: list[int], inflation: float) -> np.ndarray:
+    """95% half-widths of baseline parameters ``indices`` (columns of J0), every baseline parameter free.
+
+    The D_s part for a coefficient the data leave open (design/coefficients.py): the same sandwich
+    as ``half_widths`` with no candidate column.
+    """
+    return Z95 * _sandwich_sd(blocks, None, inflation)[indices]
 
 
 def predict(blocks: list[Block], c: Candidate, n_eff: float, n_samples: int, box: Box | None = None) -> Prediction:

@@ -15,6 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from werofi_cg.design.coefficients import as_candidates
+from werofi_cg.design.coefficients import greedy as coefficient_greedy
+from werofi_cg.design.coefficients import view as coefficient_view
 from werofi_cg.design.columns import columns
 from werofi_cg.design.criterion import Block, Box, Candidate, Prediction, predict, score, target_noncentrality
 from werofi_cg.design.gaits import (
@@ -66,6 +69,7 @@ class Design:
     baseline: dict[str, float]
     alternatives: dict[str, dict[str, float]]  # per candidate: the baseline fitted with it at its typical value
     warnings: list[str] = field(default_factory=list)
+    kind: str = "effects"  # or "coefficients": baseline parameters to determine (coefficients.py)
 
 
 def resolve_candidates(model: CompiledModel, names: list[str] | None, tests: list[ScoreTest]) -> list[Candidate]:
@@ -206,6 +210,43 @@ def _suggestions(
     return runs
 
 
+def asked_coefficients(names: list[str] | None, free: list[str]) -> list[str] | None:
+    """The baseline coefficients ``names`` asks runs for, or None when it asks for effects (or nothing)."""
+    if names is None:
+        return None
+    mine = [n for n in names if n in free]
+    if not mine:
+        return None
+    if len(mine) < len(names):
+        other = next(n for n in names if n not in free)
+        raise UsageError(
+            f"--candidates {','.join(names)}: {mine[0]} is a baseline coefficient and {other} is not; "
+            "design for effects and for coefficients in separate runs"
+        )
+    return list(dict.fromkeys(mine))
+
+
+def _effect_design(
+    dataset: Dataset,
+    base: Identification,
+    cands: list[Candidate],
+    ok: list[Probe],
+    kappa: float,
+    sigma_pos: float,
+    budget: int,
+) -> tuple[dict[str, Prediction], list[tuple[int, dict[str, Prediction]]], list[str], dict[str, dict[str, float]]]:
+    """Predictions now, the greedy picks, warnings and each candidate's alternative fit (T-optimal)."""
+    views, warnings, alts = [], [], {}
+    for c in cands:
+        at, warning = alternative(dataset, base, c)
+        warnings += [warning] if warning else []
+        alts[c.effect] = at
+        measured, n_eff = _measured_block(base, c, at, kappa)
+        views.append(_View(c, measured, _planned_blocks(base, ok, c, at, sigma_pos), n_eff, _box(base, at)))
+    now = {v.candidate.effect: v.predict([]) for v in views}
+    return now, _greedy(views, len(ok), budget), warnings, alts
+
+
 def design(
     dataset: Dataset,
     fit_params: dict[str, float] | None = None,
@@ -218,12 +259,20 @@ def design(
     tol: float = DEFAULT_TOL,
     verbose: bool = False,
 ) -> Design:
-    """Suggest ``budget`` runs of ``duration`` s that best separate each candidate from a re-tuning."""
+    """Suggest ``budget`` runs of ``duration`` s that best separate each candidate from a re-tuning.
+
+    Candidates that are free baseline parameters (``c_f3``) instead get the runs that would most
+    narrow their intervals (coefficients.py); effects and coefficients are designed for apart.
+    """
     limits = limits or ServoLimits()
     base = _baseline(dataset, fit_params, verbose, step, tol)
     model = base.model_
-    tests = score_tests(base, linearize(base))
-    cands = resolve_candidates(model, candidates, tests)
+    coefficients = asked_coefficients(candidates, base.names_)
+    tests = [] if coefficients is not None else score_tests(base, linearize(base))
+    if coefficients is not None:
+        cands = as_candidates(base, coefficients)
+    else:
+        cands = resolve_candidates(model, candidates, tests)
     kappa = _kappa(base)
     params = base.full_params()
     current = model.effects.get(CURRENT, ())
@@ -238,15 +287,12 @@ def design(
     if not ok:
         raise UsageError("design: no gait of the grid is within the servo limits; raise --max-torque or --max-power")
     sigma_pos = kappa * position_noise_of(base.setups_)
-    views, warnings, alts = [], [], {}
-    for c in cands:
-        at, warning = alternative(dataset, base, c)
-        warnings += [warning] if warning else []
-        alts[c.effect] = at
-        measured, n_eff = _measured_block(base, c, at, kappa)
-        views.append(_View(c, measured, _planned_blocks(base, ok, c, at, sigma_pos), n_eff, _box(base, at)))
-    now = {v.candidate.effect: v.predict([]) for v in views}
-    picked = [(ok[g], preds) for g, preds in _greedy(views, len(ok), budget)]
+    if coefficients is not None:
+        cview = coefficient_view(base, ok, coefficients, kappa, sigma_pos)
+        now, chosen, warnings, alts = cview.predict([]), coefficient_greedy(cview, len(ok), budget), [], {}
+    else:
+        now, chosen, warnings, alts = _effect_design(dataset, base, cands, ok, kappa, sigma_pos, budget)
+    picked = [(ok[g], preds) for g, preds in chosen]
     runs = _suggestions(picked, [float(e.heading0_rad) for e in dataset.identify], heading_matters, duration)
     return Design(
         candidates=cands,
@@ -260,4 +306,5 @@ def design(
         baseline=dict(base.params_),
         alternatives=alts,
         warnings=warnings,
+        kind="effects" if coefficients is None else "coefficients",
     )

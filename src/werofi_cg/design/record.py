@@ -18,11 +18,21 @@ METHOD = (
 )
 
 
+COEFFICIENT_METHOD = (
+    "Greedy D_s-optimal design: each run added is the gait (grid over MODEL.md Sec. 9's operating range, "
+    "within the servo limits) that most reduces the sum of the log predicted 95% half-widths of the "
+    "coefficients asked for, every free baseline parameter a nuisance: the least-absolute-deviation "
+    "sandwich over the measured and the chosen runs, linearised at the baseline fit."
+)
+
+
 def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
 def _prediction(p: Prediction) -> dict[str, Any]:
+    if not math.isfinite(p.detection_probability):  # a coefficient: only its interval is predicted
+        return {"half_width": {k: _num(v) for k, v in p.half_width.items()}}
     return {
         "detection_probability": _num(p.detection_probability),
         "distinguishable": bool(p.detection_probability >= DETECT),
@@ -56,7 +66,8 @@ def to_json(d: Design, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         run["experiment"] = spec_string(f"design{k}", run)
         runs.append(run)
     return {
-        "method": METHOD,
+        "method": METHOD if d.kind == "effects" else COEFFICIENT_METHOD,
+        "kind": d.kind,  # "effects": tell candidates apart; "coefficients": narrow baseline parameters
         "candidates": {c.effect: dict(zip(c.parameters, c.typical)) for c in d.candidates},
         "runs": runs,
         "now": {e: _prediction(p) for e, p in d.now.items()},

@@ -267,7 +267,8 @@ def apply_profiles(unc: Uncertainty, profiler: Profiler, scale: np.ndarray, mode
         if lo <= profiler.prob.lower[k] and hi >= profiler.prob.upper[k]:  # end() returns the bound itself
             warnings.append(
                 f"{name} is not determined by these data: its profile stays under the 95% threshold from "
-                "bound to bound, so its interval is the whole bound range"
+                f"bound to bound, so its interval is the whole bound range (python -m werofi_cg.design DATASET "
+                f"--candidates {name} suggests runs that would determine it)"
             )
     if profiler.cost.unconverged:
         warnings.append(

@@ -1,4 +1,5 @@
-"""design.png: the predicted detection probability of each candidate against the number of runs added.
+"""design.png: the predicted detection probability of each candidate against the number of runs added
+(for baseline coefficients, their predicted 95% half-width, on a log scale).
 
 A bare matplotlib Figure with its own Agg canvas (no pyplot state), written atomically. Point 0
 is the data as it is; point k adds the first k suggested runs. The dashed line is the 0.9 a
@@ -23,20 +24,24 @@ def design_figure(record: dict[str, Any], path: Path) -> Path:
     ax = fig.subplots()
     runs = record["runs"]
     x = list(range(len(runs) + 1))
-    for effect in record["candidates"]:
-        y = [record["now"][effect]["detection_probability"]]
-        y += [r["predictions"][effect]["detection_probability"] for r in runs]
-        ax.plot(x, y, "o-", label=effect)
-    ax.axhline(0.9, color="0.5", ls="--", lw=0.8, label="distinguishable (0.9)")
+    coefficients = record.get("kind") == "coefficients"
+    for name in record["candidates"]:
+        preds = [record["now"][name]] + [r["predictions"][name] for r in runs]
+        y = [p["half_width"][name] if coefficients else p["detection_probability"] for p in preds]
+        ax.plot(x, y, "o-", label=name)
+    if coefficients:
+        ax.set_yscale("log")
+    else:
+        ax.axhline(0.9, color="0.5", ls="--", lw=0.8, label="distinguishable (0.9)")
+        ax.set_ylim(-0.02, 1.02)
     labels = ["now"] + [
         f"+{k}\n{r['frequency_hz']:g} Hz\n{100 * r['amplitude_m']:g} cm\nb {r['bias_rad']:g}"
         for k, r in enumerate(runs, start=1)
     ]
     ax.set_xticks(x, labels, fontsize=7)
-    ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel("suggested runs added, in order", fontsize=9)
-    ax.set_ylabel("predicted detection probability", fontsize=9)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.set_ylabel("predicted 95% half-width" if coefficients else "predicted detection probability", fontsize=9)
+    ax.legend(fontsize=7, loc="best" if coefficients else "lower right")
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
