@@ -49,6 +49,17 @@ FREQUENCIES = (1.5, 2.5, 3.5)
 # "rich" adds four runs to the four: slower and faster straight swims and two more turns, so that
 # the friction coefficients are seen at other speeds and body angles (drawn after everything else).
 RICH = ((1.0, 0.0), (4.0, 0.0), (3.0, -0.3), (1.5, 0.3))
+# "c_f3" adds the six 30 s runs that ``design --candidates c_f3`` suggests on the four at the test
+# TRUTH (tests/test_design_verify.py): (f, a, b), each with a drawn heading.
+DETERMINE_CF3 = (
+    (5.0, 0.09, 0.5),
+    (4.0, 0.09, 0.5),
+    (2.5, 0.09, 0.5),
+    (4.5, 0.055, 0.5),
+    (5.0, 0.09, 0.5),
+    (2.5, 0.09, 0.5),
+)
+DETERMINE_SECONDS = 30.0
 
 
 def draw_set(
@@ -67,7 +78,17 @@ def draw_set(
     if design == "rich":
         for f, b in RICH:
             runs.append((f, float(rng.uniform(0.055, 0.09)), b, float(rng.uniform(-math.pi, math.pi))))
+    if design == "c_f3":
+        for f, a, b in DETERMINE_CF3:
+            runs.append((f, a, b, float(rng.uniform(-math.pi, math.pi)), DETERMINE_SECONDS))
     return truth, runs, noise_seed
+
+
+def run_specs(runs: list[tuple]) -> list:
+    """A set's runs (draw_set) as synth Specs; a run's fifth entry, when there, is its duration."""
+    from werofi_cg.measurements.synth import Spec
+
+    return [Spec(f"r{k}", f, a=a, b=b, heading=h, duration=(d or [None])[0]) for k, (f, a, b, h, *d) in enumerate(runs)]
 
 
 def legacy_interval(fit, name: str) -> tuple[float, float]:
@@ -88,10 +109,10 @@ def one_set(args: tuple) -> dict:
     design = rest[4] if len(rest) > 4 else "four"
     from werofi_cg.identify.fit import Identification
     from werofi_cg.measurements.dataset import load_dataset
-    from werofi_cg.measurements.synth import Spec, make_dataset
+    from werofi_cg.measurements.synth import make_dataset
 
     truth, runs, noise_seed = draw_set(index, seed, free, design)
-    specs = [Spec(f"r{k}", f, a=a, b=b, heading=h) for k, (f, a, b, h) in enumerate(runs)]
+    specs = run_specs(runs)
     tmp = Path(tempfile.mkdtemp(prefix="coverage-"))
     try:
         make_dataset(tmp / "set", specs, truth, noise=0.001, seed=noise_seed, duration=duration, rate=rate, step=step)
@@ -226,7 +247,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="EFFECT",
         help="fit the baseline without EFFECT (its parameters in --free), then refit with it as diagnose does",
     )
-    ap.add_argument("--design", default="four", choices=("four", "rich"), help="four runs, or eight (RICH)")
+    ap.add_argument(
+        "--design",
+        default="four",
+        choices=("four", "rich", "c_f3"),
+        help="four runs, eight (RICH), or the four and six 30 s runs that determine c_f3 (DETERMINE_CF3)",
+    )
     ap.add_argument("--json", default="out/coverage.json")
     a = ap.parse_args(argv)
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
@@ -263,6 +289,7 @@ def main(argv: list[str] | None = None) -> int:
         "describe": f"{len(FREQUENCIES) + 1} runs of {a.duration:g} s at {a.rate:g} Hz (f = "
         f"{', '.join(f'{f:g}' for f in FREQUENCIES)} Hz and a 2 Hz turn"
         + (", and 1, 4 Hz straight, 3 Hz b=-0.3, 1.5 Hz b=0.3" if a.design == "rich" else "")
+        + (", and six 30 s runs at b = 0.5 (DETERMINE_CF3)" if a.design == "c_f3" else "")
         + f"), 1 mm noise, free: {', '.join(free)}"
         + (f", refitted with {a.refit} as diagnose does" if a.refit else "")
         + "; "

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.coverage import draw_set
+from bench.coverage import draw_set, run_specs
 
 FREE = ("c_m", "c_d3", "K_s", "c_my")
 
@@ -30,10 +30,10 @@ def one(index: int, seed: int) -> tuple[float, float]:
     from werofi_cg.identify.runs import speed_noise
     from werofi_cg.identify.uncertainty import blocks, sandwich
     from werofi_cg.measurements.dataset import load_dataset
-    from werofi_cg.measurements.synth import Spec, make_dataset
+    from werofi_cg.measurements.synth import make_dataset
 
     truth, runs, noise_seed = draw_set(index, seed, FREE)
-    specs = [Spec(f"r{k}", f, a=a, b=b, heading=h) for k, (f, a, b, h) in enumerate(runs)]
+    specs = run_specs(runs)
     tmp = Path(tempfile.mkdtemp(prefix="neff-"))
     try:
         ds = load_dataset(make_dataset(tmp / "set", specs, truth, noise=0.001, seed=noise_seed, duration=10.0))

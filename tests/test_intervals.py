@@ -18,7 +18,7 @@ from scipy.signal import savgol_coeffs
 from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.uncertainty import density_at_zero, long_run_covariance, score_covariance
 from werofi_cg.measurements.dataset import load_dataset
-from werofi_cg.measurements.synth import Spec, make_dataset
+from werofi_cg.measurements.synth import make_dataset
 
 
 def _filtered_noise(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -127,10 +127,10 @@ def test_cli_intervals_auto_records_the_kind_of_each_interval(tmp_path):
 @pytest.fixture(scope="module")
 def eight_free(tmp_path_factory):
     """Set 0 of the coverage study (python -m bench.coverage, seed 2024): all eight free, a shallower valley."""
-    from bench.coverage import BASELINE, draw_set
+    from bench.coverage import BASELINE, draw_set, run_specs
 
     truth, runs, noise_seed = draw_set(0, 2024, BASELINE)
-    specs = [Spec(f"r{k}", f, a=a, b=b, heading=h) for k, (f, a, b, h) in enumerate(runs)]
+    specs = run_specs(runs)
     root = tmp_path_factory.mktemp("eight") / "set"
     make_dataset(root, specs, truth, noise=0.001, seed=noise_seed, duration=10.0, rate=50.0, step=1 / 300)
     ds = load_dataset(root)
