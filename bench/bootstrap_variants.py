@@ -1,0 +1,136 @@
+"""Other bootstrap intervals from the refits a coverage run recorded: ``python -m bench.bootstrap_variants F.json``.
+
+Why: a bootstrap coverage run costs N refits per set (an hour for 200 sets at N = 100), and
+its refits do not depend on how an interval is made from them. ``bench.coverage --intervals
+bootstrap --json F`` keeps every set's refits (fit.json's ``bootstrap`` record), so each
+variant's coverage over the same sets costs nothing more:
+
+    studentized   the tool's (bootstrap.t_interval): t_b = (u_b - u) / se_b, rank tails
+    symmetric     |t_b| at rank (N + 1) 0.05 from the top, u +- q se
+    natural       studentized on theta itself, not on log(theta)
+    basic         t_b with the fit's se for every refit (the percentile of u_b - u)
+
+each over all N refits and over the first 40 (``--first``). u = log(theta) for a parameter with
+a positive lower bound (but in "natural"), as the tool's.
+
+``--spread SET`` checks the bootstrap's premise on one set of the study (c_m, c_d3, K_s, c_my
+free): the estimator's spread over M new data sets at the set's truth (new noise, seeds 5000 +
+m), against the spread of M bootstrap refits at the estimate from the first of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from werofi_cg.identify.bootstrap import Z95, t_interval, tail_ranks
+
+ALPHA = 0.025  # each tail
+VARIANTS = ("studentized", "symmetric", "natural", "basic")
+
+
+def interval(variant: str, est: float, se: float, x: np.ndarray, s: np.ndarray, bounds: tuple) -> tuple:
+    """The 95% interval of ``variant`` from refits ``x`` with standard errors ``s`` (module docstring)."""
+    if variant == "studentized":
+        return t_interval(est, se, x, s, bounds)
+    keep = np.isfinite(x) & np.isfinite(s) & (s > 0)
+    x, s = x[keep], s[keep]
+    lo, hi = bounds
+    log = lo > 0 and variant != "natural"
+    u, su, ub, sb = (math.log(est), se / est, np.log(x), s / x) if log else (est, se, x, s)
+    if variant == "basic":
+        sb = np.full_like(sb, su)
+    t = (ub - u) / sb
+    if variant == "symmetric":
+        k = max(1, math.floor((t.size + 1) * 2 * ALPHA))
+        q = float(np.sort(np.abs(t))[t.size - k])
+        ends = np.array([u - q * su, u + q * su])
+    else:
+        q_lo, q_hi = tail_ranks(np.sort(t), ALPHA)
+        ends = np.array([u - q_hi * su, u - q_lo * su])
+    ends = np.exp(ends) if log else ends
+    return float(np.clip(ends[0], lo, hi)), float(np.clip(ends[1], lo, hi))
+
+
+def table(path: Path, bounds: dict[str, tuple[float, float]], first: int) -> list[str]:
+    """Markdown rows: coverage / mean width per parameter, for every variant and both N."""
+    sets = [s for s in json.loads(path.read_text())["sets"] if "bootstrap" in s]
+    names = list(sets[0]["bootstrap"]["estimates"])
+    rows = [f"{len(sets)} sets; Z95 = {Z95:.4f}", "", "| variant | N | " + " | ".join(names) + " |"]
+    rows.append("|---|---|" + "---|" * len(names))
+    for variant in VARIANTS:
+        for n in (None, first):
+            cells = []
+            for name in names:
+                inside, widths = [], []
+                for s in sets:
+                    b = s["bootstrap"]
+                    x, se_b = (np.array(b[k][name][:n]) for k in ("estimates", "standard_errors"))
+                    lo, hi = interval(variant, s["estimate"][name], b["pivot_se"][name], x, se_b, bounds[name])
+                    inside.append(lo <= s["truth"][name] <= hi)
+                    widths.append(hi - lo)
+                cells.append(f"{np.mean(inside):.3f} / {np.mean(widths):.3g}")
+            size = sets[0]["bootstrap"]["converged"] if n is None else n
+            rows.append(f"| {variant} | {size} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def spread(index: int, m: int, seed: int = 2024) -> list[str]:
+    """Standard deviations: estimates over ``m`` data sets at set ``index``'s truth, and ``m`` bootstrap refits."""
+    import shutil
+    import tempfile
+
+    from bench.coverage import draw_set, run_specs
+    from werofi_cg.identify.fit import Identification
+    from werofi_cg.measurements.dataset import load_dataset
+    from werofi_cg.measurements.synth import make_dataset
+
+    free = ("c_m", "c_d3", "K_s", "c_my")
+    truth, runs, _ = draw_set(index, seed, free)
+    fix = {n: v for n, v in truth.items() if n not in free}
+    tmp = Path(tempfile.mkdtemp(prefix="spread-"))
+    estimates = []
+    try:
+        for k in range(m):
+            ds = load_dataset(
+                make_dataset(tmp / f"s{k}", run_specs(runs), truth, noise=0.001, seed=5000 + k, duration=10.0)
+            )
+            options = Identification(fix=fix, extra_free=["c_my"], step=1 / 300, verbose=False)
+            estimates.append([options.fit(ds).params_[n] for n in free])
+            if k == 0:
+                boot = options.variant(bootstrap=m).fit(ds).uncertainty_.bootstrap
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    sd = np.std(estimates, axis=0, ddof=1)
+    return [f"set {index}, {m} data sets at the truth against {m} bootstrap refits: estimator sd / bootstrap sd"] + [
+        f"  {n}: {sd[k]:.4g} / {np.std(boot['estimates'][n], ddof=1):.4g}" for k, n in enumerate(free)
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.bootstrap_variants", description=__doc__.split("\n\n")[1])
+    ap.add_argument("json", type=Path, nargs="?", help="a bench.coverage --intervals bootstrap --json output")
+    ap.add_argument("--first", type=int, default=40, help="also with the first N refits only (default 40)")
+    ap.add_argument("--spread", type=int, metavar="SET", help="the spread check on set SET (module docstring)")
+    ap.add_argument("--m", type=int, default=60, help="data sets and refits of --spread (default 60)")
+    a = ap.parse_args(argv)
+    if a.spread is not None:
+        print("\n".join(spread(a.spread, a.m)))
+        return 0
+    if a.json is None:
+        ap.error("name a coverage JSON, or --spread SET")
+    from werofi_cg.identify.fit import free_bounds
+    from werofi_cg.model.compiled import compiled
+
+    names = list(json.loads(a.json.read_text())["sets"][0]["bootstrap"]["estimates"])
+    info = free_bounds(compiled(), names, {}, {}, {})
+    print("\n".join(table(a.json, {n: (info[n].lower, info[n].upper) for n in names}, a.first)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
