@@ -269,10 +269,7 @@ def design(
     model = base.model_
     coefficients = asked_coefficients(candidates, base.names_)
     tests = [] if coefficients is not None else score_tests(base, linearize(base))
-    if coefficients is not None:
-        cands = as_candidates(base, coefficients)
-    else:
-        cands = resolve_candidates(model, candidates, tests)
+    cands = resolve_candidates(model, candidates, tests) if coefficients is None else as_candidates(base, coefficients)
     kappa = _kappa(base)
     params = base.full_params()
     current = model.effects.get(CURRENT, ())
