@@ -40,6 +40,8 @@ def interval(variant: str, est: float, se: float, x: np.ndarray, s: np.ndarray, 
     keep = np.isfinite(x) & np.isfinite(s) & (s > 0)
     x, s = x[keep], s[keep]
     lo, hi = bounds
+    if x.size < 2 or not (math.isfinite(se) and se > 0):  # as t_interval: nothing to make an interval of
+        return float(lo), float(hi)
     log = lo > 0 and variant != "natural"
     u, su, ub, sb = (math.log(est), se / est, np.log(x), s / x) if log else (est, se, x, s)
     if variant == "basic":
@@ -74,7 +76,7 @@ def table(path: Path, bounds: dict[str, tuple[float, float]], first: int) -> lis
                     inside.append(lo <= s["truth"][name] <= hi)
                     widths.append(hi - lo)
                 cells.append(f"{np.mean(inside):.3f} / {np.mean(widths):.3g}")
-            size = sets[0]["bootstrap"]["converged"] if n is None else n
+            size = sets[0]["bootstrap"]["converged"] if n is None else min(n, sets[0]["bootstrap"]["converged"])
             rows.append(f"| {variant} | {size} | " + " | ".join(cells) + " |")
     return rows
 

@@ -65,7 +65,7 @@ DETERMINE_SECONDS = 30.0
 def draw_set(
     index: int, seed: int, free: tuple[str, ...], design: str = "four"
 ) -> tuple[dict[str, float], list[tuple], int]:
-    """Truth, runs (f, a, b, heading) and noise seed of set ``index``: reproducible from ``seed``."""
+    """Truth, runs (f, a, b, heading[, duration]) and noise seed of set ``index``: reproducible from ``seed``."""
     rng = np.random.default_rng([seed, index])
     truth = {n: float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) for n, (lo, hi) in TRUTH_BOX.items()}
     runs = [(f, float(rng.uniform(0.06, 0.09)), 0.0, float(rng.uniform(-math.pi, math.pi))) for f in FREQUENCIES]

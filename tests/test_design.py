@@ -127,7 +127,7 @@ def test_help_explains_the_method():
         (["--max-power", "inf"], "--max-power"),
         (["--candidates", "c_n,,c_s"], "--candidates"),
         (["--candidates", "no_such_effect"], "no_such_effect"),
-        (["--candidates", "c_f3,c_n"], "mixes baseline coefficients and effects"),
+        (["--candidates", "c_f3,c_n"], "c_f3 is a baseline coefficient and c_n is not"),
         (["--fit", ""], "--fit"),
         (["--bogus"], "--bogus"),
     ],

@@ -101,11 +101,9 @@ def _check_candidates(names: list[str] | None) -> None:
                 f"--candidates {n}: no effect has that name or parameter, and it is not one of the "
                 f"eight baseline coefficients; known: {', '.join(sorted(known) + list(BASELINE))}"
             )
-    if names and {*names} & {*BASELINE} and not {*names} <= {*BASELINE}:
-        raise UsageError(
-            f"--candidates {','.join(names)}: mixes baseline coefficients and effects; "
-            "design for each in a run of its own"
-        )
+    from werofi_cg.design.plan import asked_coefficients
+
+    asked_coefficients(names, list(BASELINE))  # refuses effects and coefficients mixed, before any work
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -75,11 +75,12 @@ def greedy(v: CoefficientsView, n_gaits: int, budget: int) -> list[tuple[int, di
     chosen: list[int] = []
     out = []
     for _ in range(budget):
-        best, best_key, best_pred = -1, math.inf, {}
+        best, best_key, best_pred = 0, math.inf, {}  # a NaN key never wins: then the first gait, as plan._greedy
         for g in range(n_gaits):
             preds = v.predict(chosen, g)
             key = sum(math.log(max(p.half_width[n], 1e-300)) for n, p in preds.items())
-            if key < best_key:
+            key = key if math.isfinite(key) else math.inf
+            if not best_pred or key < best_key:
                 best, best_key, best_pred = g, key, preds
         chosen.append(best)
         out.append((best, best_pred))

@@ -264,11 +264,14 @@ def apply_profiles(unc: Uncertainty, profiler: Profiler, scale: np.ndarray, mode
         lo, hi = profiler.interval(k)
         ci[name] = (float(lo * scale[k]), float(hi * scale[k]))
         kind[name], why[name] = "profile", reason
-        if lo <= profiler.prob.lower[k] and hi >= profiler.prob.upper[k]:  # end() returns the bound itself
+        kappa, sd, _ = profiler.local(k)
+        profiled = math.isfinite(kappa) and sd > 0  # else end() returned the bounds without a profile
+        if profiled and lo <= profiler.prob.lower[k] and hi >= profiler.prob.upper[k]:
             warnings.append(
                 f"{name} is not determined by these data: its profile stays under the 95% threshold from "
-                f"bound to bound, so its interval is the whole bound range (python -m werofi_cg.design DATASET "
-                f"--candidates {name} suggests runs that would determine it)"
+                "bound to bound, so its interval is the whole bound range (for one of the eight baseline "
+                f"coefficients, python -m werofi_cg.design DATASET --candidates {name} suggests runs that "
+                "would determine it)"
             )
     if profiler.cost.unconverged:
         warnings.append(
