@@ -107,6 +107,7 @@ def one_set(args: tuple) -> dict:
     noise_bias = bool(rest[1]) if len(rest) > 1 else True
     refit = rest[3] if len(rest) > 3 else None  # an effect: fitted as the diagnosis's refit of it
     design = rest[4] if len(rest) > 4 else "four"
+    multistart = int(rest[5]) if len(rest) > 5 else 0
     from werofi_cg.identify.fit import Identification
     from werofi_cg.measurements.dataset import load_dataset
     from werofi_cg.measurements.synth import make_dataset
@@ -133,6 +134,7 @@ def one_set(args: tuple) -> dict:
             bootstrap=replicates,
             objective=objective,
             noise_bias=noise_bias,
+            multistart=multistart,
             verbose=False,
         ).fit(ds)
         seconds = time.perf_counter() - t0
@@ -253,6 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         choices=("four", "rich", "c_f3"),
         help="four runs, eight (RICH), or the four and six 30 s runs that determine c_f3 (DETERMINE_CF3)",
     )
+    ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts per fit (default 0)")
     ap.add_argument("--json", default="out/coverage.json")
     a = ap.parse_args(argv)
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
@@ -270,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
             a.bootstrap,
             a.refit,
             a.design,
+            a.multistart,
         )
         for i in range(a.sets)
     ]
@@ -295,6 +299,7 @@ def main(argv: list[str] | None = None) -> int:
         + "; "
         f"objective={a.objective}, intervals={a.intervals}"
         + (f" ({a.bootstrap} refits)" if a.intervals == "bootstrap" else "")
+        + (f", {a.multistart} extra starts per fit" if a.multistart else "")
         + f"; {wall:.0f} s on {a.workers} workers",
         **vars(a),
         "truth_box": TRUTH_BOX,
