@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from werofi_cg.design.columns import baseline_columns
-from werofi_cg.design.criterion import Block, Candidate, Prediction, coefficient_half_widths
+from werofi_cg.design.criterion import Block, Candidate, Prediction, add_greedily, coefficient_half_widths
 from werofi_cg.design.gaits import Probe, row_norm
 from werofi_cg.diagnose.ranking import effective_samples
 from werofi_cg.identify.fit import Identification
@@ -70,18 +70,12 @@ def view(base: Identification, ok: list[Probe], names: list[str], kappa: float, 
     return CoefficientsView(names, indices, measured, planned, effective_samples(r, groups, rates))
 
 
+def _log_widths(preds: dict[str, Prediction]) -> float:
+    """Minus the sum of log half-widths: what the greedy maximises (a NaN width never wins)."""
+    key = -sum(math.log(max(p.half_width[n], 1e-300)) for n, p in preds.items())
+    return key if math.isfinite(key) else -math.inf
+
+
 def greedy(v: CoefficientsView, n_gaits: int, budget: int) -> list[tuple[int, dict[str, Prediction]]]:
     """Add ``budget`` runs one at a time, each the gait with the smallest sum of log half-widths."""
-    chosen: list[int] = []
-    out = []
-    for _ in range(budget):
-        best, best_key, best_pred = 0, math.inf, {}  # a NaN key never wins: then the first gait, as plan._greedy
-        for g in range(n_gaits):
-            preds = v.predict(chosen, g)
-            key = sum(math.log(max(p.half_width[n], 1e-300)) for n, p in preds.items())
-            key = key if math.isfinite(key) else math.inf
-            if not best_pred or key < best_key:
-                best, best_key, best_pred = g, key, preds
-        chosen.append(best)
-        out.append((best, best_pred))
-    return out
+    return add_greedily(v.predict, n_gaits, budget, _log_widths)

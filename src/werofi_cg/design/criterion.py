@@ -33,7 +33,9 @@ B = (n / n_eff) sum w^2 J J^T, times 1.96.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq, lsq_linear
@@ -49,6 +51,7 @@ __all__ = [
     "Box",
     "Candidate",
     "Prediction",
+    "add_greedily",
     "coefficient_half_widths",
     "detection",
     "predict",
@@ -186,6 +189,28 @@ def predict(blocks: list[Block], c: Candidate, n_eff: float, n_samples: int, box
     """Noncentrality, detection probability and half-widths of candidate ``c`` on ``blocks``."""
     lr = noncentrality(blocks, c, n_eff, box)
     return Prediction(lr, detection(lr, c.k), half_widths(blocks, c, n_samples / max(n_eff, 1.0)))
+
+
+def add_greedily(
+    predict: Callable[[list[int], int], dict[str, Prediction]],
+    n_gaits: int,
+    budget: int,
+    key: Callable[[dict[str, Prediction]], Any],
+) -> list[tuple[int, dict[str, Prediction]]]:
+    """Add ``budget`` gaits one at a time, each the one whose predictions (with those chosen) have the
+    largest ``key``; ties keep the first gait. The one greedy loop of both designs (plan.py, coefficients.py)."""
+    chosen: list[int] = []
+    out = []
+    for _ in range(budget):
+        best, best_key, best_pred = 0, None, {}
+        for g in range(n_gaits):
+            preds = predict(chosen, g)
+            k = key(preds)
+            if best_key is None or k > best_key:
+                best, best_key, best_pred = g, k, preds
+        chosen.append(best)
+        out.append((best, best_pred))
+    return out
 
 
 def score(predictions: list[Prediction], targets: list[float]) -> tuple[float, float]:

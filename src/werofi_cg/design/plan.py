@@ -19,7 +19,16 @@ from werofi_cg.design.coefficients import as_candidates
 from werofi_cg.design.coefficients import greedy as coefficient_greedy
 from werofi_cg.design.coefficients import view as coefficient_view
 from werofi_cg.design.columns import columns
-from werofi_cg.design.criterion import Block, Box, Candidate, Prediction, predict, score, target_noncentrality
+from werofi_cg.design.criterion import (
+    Block,
+    Box,
+    Candidate,
+    Prediction,
+    add_greedily,
+    predict,
+    score,
+    target_noncentrality,
+)
 from werofi_cg.design.gaits import (
     HEADINGS,
     Gait,
@@ -182,18 +191,11 @@ class _View:
 def _greedy(views: list[_View], n_gaits: int, budget: int) -> list[tuple[int, dict[str, Prediction]]]:
     """Add ``budget`` runs one at a time, each the gait with the best capped T-criterion."""
     targets = [target_noncentrality(v.candidate.k) for v in views]
-    chosen: list[int] = []
-    out = []
-    for _ in range(budget):
-        best, best_key, best_pred = -1, None, {}
-        for g in range(n_gaits):
-            preds = {v.candidate.effect: v.predict(chosen, g) for v in views}
-            key = score(list(preds.values()), targets)
-            if best_key is None or key > best_key:
-                best, best_key, best_pred = g, key, preds
-        chosen.append(best)
-        out.append((best, best_pred))
-    return out
+
+    def predict(chosen: list[int], g: int) -> dict[str, Prediction]:
+        return {v.candidate.effect: v.predict(chosen, g) for v in views}
+
+    return add_greedily(predict, n_gaits, budget, lambda preds: score(list(preds.values()), targets))
 
 
 def _suggestions(
