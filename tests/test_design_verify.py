@@ -145,7 +145,8 @@ def test_runs_suggested_for_a_coefficient_the_data_leave_open_determine_it(tmp_p
     )
     after = Identification(intervals="profile", verbose=False).fit(enlarged)
     lo, hi = after.uncertainty_.ci95["c_f3"]
-    sys.stderr.write(f"c_f3: predicted +-{widths[-1]:.3f}, profile [{lo:.3f}, {hi:.3f}], truth {TRUTH['c_f3']}\n")
+    predicted = ", ".join(f"{w:.3g}" for w in widths)
+    sys.stderr.write(f"c_f3: predicted +-{predicted} (now, then per run), profile [{lo:.3f}, {hi:.3f}]\n")
     assert not any(w.startswith("c_f3 is not determined") for w in after.uncertainty_.warnings)
     assert lo <= TRUTH["c_f3"] <= hi and hi - lo < 0.75 * (1.0 - 0.01)
     assert 0.4 < (hi - lo) / 2 / widths[-1] < 2.5
