@@ -256,9 +256,16 @@ def main(argv: list[str] | None = None) -> int:
         help="four runs, eight (RICH), or the four and six 30 s runs that determine c_f3 (DETERMINE_CF3)",
     )
     ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts per fit (default 0)")
-    ap.add_argument("--json", default="out/coverage.json")
+    ap.add_argument("--json", default="out/coverage.json", help="everything, rewritten after every round of sets")
+    ap.add_argument(
+        "--resume",
+        metavar="JSON",
+        help="an earlier run's --json with the same settings: its sets are kept and only the missing ones run",
+    )
     a = ap.parse_args(argv)
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
+    earlier, earlier_wall = _resumed(a, ap) if a.resume else ([], 0.0)
+    done = {r["index"] for r in earlier}
     jobs = [
         (
             i,
@@ -276,19 +283,48 @@ def main(argv: list[str] | None = None) -> int:
             a.multistart,
         )
         for i in range(a.sets)
+        if i not in done
     ]
     t0 = time.perf_counter()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     executor = make_executor(None, a.workers, "spawn")  # the sweep's executor (identify's start method)
-    results = []
+    results = [r for r in earlier if r["index"] < a.sets]
     try:
-        for k in range(0, len(jobs), 2 * a.workers):  # in rounds, for the progress line
+        for k in range(0, len(jobs), 2 * a.workers):  # in rounds: a progress line, and a file an interruption keeps
             results += executor.map(one_set, jobs[k : k + 2 * a.workers])
             sys.stderr.write(f"\r  {len(results)}/{a.sets} sets ({time.perf_counter() - t0:.0f} s)")
+            _write(a, free, results, earlier_wall + time.perf_counter() - t0)
     finally:
         executor.close()
     sys.stderr.write("\n")
-    wall = time.perf_counter() - t0
+    text = _write(a, free, results, earlier_wall + time.perf_counter() - t0)
+    sys.stdout.write(text)
+    return 0
+
+
+# The settings a resumed run must share with the one it resumes (everything that changes a set's result).
+SAME = ("seed", "free", "duration", "rate", "step", "intervals", "bootstrap", "objective", "noise_bias", "refit")
+SAME_OR_DEFAULT = {"design": "four", "multistart": 0}  # older files lack these
+
+
+def _resumed(a: argparse.Namespace, ap: argparse.ArgumentParser) -> tuple[list[dict], float]:
+    """The sets of ``--resume`` and its wall time; an error (exit 2) if it was run with other settings."""
+    try:
+        old = json.loads(Path(a.resume).read_text())
+        settings, sets = old["settings"], old["sets"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        ap.error(f"--resume {a.resume}: not a bench.coverage --json file ({exc})")
+    mine = vars(a)
+    differ = [k for k in SAME if settings.get(k) != mine[k]]
+    differ += [k for k, d in SAME_OR_DEFAULT.items() if settings.get(k, d) != mine[k]]
+    if differ:
+        got = ", ".join(f"--{k.replace('_', '-')} {settings.get(k, SAME_OR_DEFAULT.get(k))}" for k in differ)
+        ap.error(f"--resume {a.resume}: it was run with {got}; give the same options to resume it")
+    return [r for r in sets if "error" not in r], float(settings.get("wall_seconds", 0.0))
+
+
+def _write(a: argparse.Namespace, free: tuple[str, ...], results: list[dict], wall: float) -> str:
+    """The JSON file (replaced whole, never half-written) and the markdown table of the sets so far."""
     settings = {
         "describe": f"{len(FREQUENCIES) + 1} runs of {a.duration:g} s at {a.rate:g} Hz (f = "
         f"{', '.join(f'{f:g}' for f in FREQUENCIES)} Hz and a 2 Hz turn"
@@ -305,12 +341,14 @@ def main(argv: list[str] | None = None) -> int:
         "truth_box": TRUTH_BOX,
         "wall_seconds": wall,
     }
+    results = sorted(results, key=lambda r: r["index"])
     summary = summarise(results, free)
-    text = markdown(summary, settings)
-    sys.stdout.write(text)
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps({"settings": settings, "summary": summary, "sets": results}, indent=1))
-    return 0
+    out = Path(a.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    part = out.with_name(out.name + ".part")
+    part.write_text(json.dumps({"settings": settings, "summary": summary, "sets": results}, indent=1))
+    part.replace(out)
+    return markdown(summary, settings)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ as camera noise biases it (``Identification.noise_bias``, the default); without 
 estimate is biased and c_m covers about 0.68.
 """
 
+import json
 import math
 
 import numpy as np
@@ -173,3 +174,20 @@ def test_profile_ends_lie_at_one_deviance_by_an_independent_constrained_fit(eigh
             rises.append(held.objective_value_ - fit.objective_value_)
         assert min(rises) > 0, (name, rises)
         assert 0.75 < rises[0] / rises[1] < 1.33, (name, fit.uncertainty_.ci95[name], rises)
+
+
+def test_a_resumed_coverage_study_keeps_its_sets_and_runs_only_the_missing_ones(tmp_path, capsys):
+    # A long study interrupted (or extended from 40 sets to 200) must not redo or alter what it has.
+    from bench.coverage import main
+
+    common = ["--workers", "1", "--free", "c_m,K_s", "--duration", "3", "--intervals", "linear"]
+    first, second = tmp_path / "first.json", tmp_path / "second.json"
+    assert main(common + ["--sets", "1", "--json", str(first)]) == 0
+    assert main(common + ["--sets", "2", "--json", str(second), "--resume", str(first)]) == 0
+    a, b = json.loads(first.read_text()), json.loads(second.read_text())
+    assert [r["index"] for r in b["sets"]] == [0, 1] and b["sets"][0] == a["sets"][0]
+    assert b["summary"]["sets"] == 2
+    with pytest.raises(SystemExit) as stop:
+        main(["--free", "c_m", "--sets", "2", "--json", str(tmp_path / "x.json"), "--resume", str(first)])
+    assert stop.value.code == 2 and "--free c_m,K_s" in capsys.readouterr().err
+    assert not (tmp_path / "x.json").exists()
