@@ -14,8 +14,11 @@ each over all N refits and over the first 40 (``--first``). u = log(theta) for a
 a positive lower bound (but in "natural"), as the tool's.
 
 ``--spread SET`` checks the bootstrap's premise on one set of the study (c_m, c_d3, K_s, c_my
-free): the estimator's spread over M new data sets at the set's truth (new noise, seeds 5000 +
-m), against the spread of M bootstrap refits at the estimate from the first of them.
+free): the estimator's spread and mean linear standard error over M new data sets at the set's
+truth (new noise, seeds 5000 + m), over M data sets made the same way at the estimate from the
+first of them (seeds 6000 + m), and over M bootstrap refits at that estimate. The bootstrap
+stands in for the estimator at the truth only if the first two agree; the last two agreeing
+says its replicates are drawn right.
 """
 
 from __future__ import annotations
@@ -82,7 +85,7 @@ def table(path: Path, bounds: dict[str, tuple[float, float]], first: int) -> lis
 
 
 def spread(index: int, m: int, seed: int = 2024) -> list[str]:
-    """Standard deviations: estimates over ``m`` data sets at set ``index``'s truth, and ``m`` bootstrap refits."""
+    """The estimator at set ``index``'s truth, at one estimate, and the bootstrap there (module docstring)."""
     import shutil
     import tempfile
 
@@ -94,23 +97,41 @@ def spread(index: int, m: int, seed: int = 2024) -> list[str]:
     free = ("c_m", "c_d3", "K_s", "c_my")
     truth, runs, _ = draw_set(index, seed, free)
     fix = {n: v for n, v in truth.items() if n not in free}
+    options = Identification(fix=fix, extra_free=["c_my"], step=1 / 300, verbose=False)
     tmp = Path(tempfile.mkdtemp(prefix="spread-"))
-    estimates = []
-    try:
+
+    def fits(at: dict, first_seed: int) -> list:
+        out = []
         for k in range(m):
-            ds = load_dataset(
-                make_dataset(tmp / f"s{k}", run_specs(runs), truth, noise=0.001, seed=5000 + k, duration=10.0)
-            )
-            options = Identification(fix=fix, extra_free=["c_my"], step=1 / 300, verbose=False)
-            estimates.append([options.fit(ds).params_[n] for n in free])
-            if k == 0:
-                boot = options.variant(bootstrap=m).fit(ds).uncertainty_.bootstrap
+            specs, name = run_specs(runs), tmp / f"s{first_seed + k}"
+            path = make_dataset(name, specs, at, noise=0.001, seed=first_seed + k, duration=10.0, step=1 / 300)
+            out.append(options.variant().fit(load_dataset(path)))
+        return out
+
+    try:
+        at_truth = fits(truth, 5000)
+        estimate = {**truth, **{n: at_truth[0].params_[n] for n in free}}
+        at_estimate = fits(estimate, 6000)
+        first = load_dataset(tmp / "s5000")
+        boot = options.variant(bootstrap=m).fit(first).uncertainty_.bootstrap
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    sd = np.std(estimates, axis=0, ddof=1)
-    return [f"set {index}, {m} data sets at the truth against {m} bootstrap refits: estimator sd / bootstrap sd"] + [
-        f"  {n}: {sd[k]:.4g} / {np.std(boot['estimates'][n], ddof=1):.4g}" for k, n in enumerate(free)
+    lines = [
+        f"set {index}: sd of the estimates / mean linear standard error, over {m} data sets at the truth, {m} at the"
+        f" estimate from the first of them, and {m} bootstrap refits at that estimate",
+        "| parameter | truth | at the truth | estimate | at the estimate | bootstrap |",
+        "|---|---|---|---|---|---|",
     ]
+    boot_se = boot["standard_errors"]
+    for n in free:
+        cells = []
+        for group in (at_truth, at_estimate):
+            x = [f.params_[n] for f in group]
+            se = [f.uncertainty_.sigma[f.names_.index(n)] for f in group]
+            cells.append(f"{np.std(x, ddof=1):.4g} / {np.mean(se):.4g}")
+        cells.append(f"{np.std(boot['estimates'][n], ddof=1):.4g} / {np.mean(boot_se[n]):.4g}")
+        lines.append(f"| {n} | {truth[n]:.4g} | {cells[0]} | {estimate[n]:.4g} | {cells[1]} | {cells[2]} |")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
