@@ -11,7 +11,8 @@ variant's coverage over the same sets costs nothing more:
     basic         t_b with the fit's se for every refit (the percentile of u_b - u)
 
 each over all N refits and over the first 40 (``--first``). u = log(theta) for a parameter with
-a positive lower bound (but in "natural"), as the tool's.
+a positive lower bound (but in "natural"), as the tool's. A second table compares the pivot
+at the truths with the refits' copy of it (``pivots``).
 
 ``--spread SET`` checks the bootstrap's premise on one set of the study (c_m, c_d3, K_s, c_my
 free): the estimator's spread and mean linear standard error over M new data sets at the set's
@@ -84,6 +85,37 @@ def table(path: Path, bounds: dict[str, tuple[float, float]], first: int) -> lis
     return rows
 
 
+def pivots(path: Path, bounds: dict[str, tuple[float, float]]) -> list[str]:
+    """Markdown rows: the studentized pivot at the truths against the bootstrap's at the estimates.
+
+    Per set, z = (u - u_truth) / se is the pivot the interval must hold, and t_b the refits' copy
+    of it; a bootstrap that stands in for the estimator gives sd(z) over the sets equal to the
+    mean over the sets of sd(t_b), and PIT = the share of t_b below z uniform on [0, 1].
+    """
+    sets = [s for s in json.loads(path.read_text())["sets"] if "bootstrap" in s]
+    names = list(sets[0]["bootstrap"]["estimates"])
+    rows = ["", "| parameter | sd of z at the truths | mean sd of t_b | PIT in tenths |", "|---|---|---|---|"]
+    for name in names:
+        log = bounds[name][0] > 0
+        z, sd_t, pit = [], [], []
+        for s in sets:
+            b = s["bootstrap"]
+            x, se_b = (np.array(b[k][name], dtype=float) for k in ("estimates", "standard_errors"))
+            est, se, truth = s["estimate"][name], b["pivot_se"][name], s["truth"][name]
+            keep = np.isfinite(x) & np.isfinite(se_b) & (se_b > 0) & ((x > 0) if log else True)
+            x, se_b = x[keep], se_b[keep]
+            if x.size < 2 or not se > 0:
+                continue
+            u, su, ub, sb = (math.log(est), se / est, np.log(x), se_b / x) if log else (est, se, x, se_b)
+            t = (ub - u) / sb
+            z.append((u - (math.log(truth) if log else truth)) / su)
+            sd_t.append(np.std(t, ddof=1))
+            pit.append(np.mean(t <= z[-1]))
+        counts = np.histogram(pit, bins=10, range=(0.0, 1.0))[0]
+        rows.append(f"| {name} | {np.std(z, ddof=1):.3f} | {np.mean(sd_t):.3f} | {' '.join(map(str, counts))} |")
+    return rows
+
+
 def spread(index: int, m: int, seed: int = 2024) -> list[str]:
     """The estimator at set ``index``'s truth, at one estimate, and the bootstrap there (module docstring)."""
     import shutil
@@ -151,7 +183,8 @@ def main(argv: list[str] | None = None) -> int:
 
     names = list(json.loads(a.json.read_text())["sets"][0]["bootstrap"]["estimates"])
     info = free_bounds(compiled(), names, {}, {}, {})
-    print("\n".join(table(a.json, {n: (info[n].lower, info[n].upper) for n in names}, a.first)))
+    bounds = {n: (info[n].lower, info[n].upper) for n in names}
+    print("\n".join(table(a.json, bounds, a.first) + pivots(a.json, bounds)))
     return 0
 
 
