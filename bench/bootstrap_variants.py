@@ -146,24 +146,29 @@ def spread(index: int, m: int, seed: int = 2024) -> list[str]:
         at_estimate = fits(estimate, 6000)
         first = load_dataset(tmp / "s5000")
         boot = options.variant(bootstrap=m).fit(first).uncertainty_.bootstrap
+        fits_ = (at_truth, at_estimate)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     lines = [
-        f"set {index}: sd of the estimates / mean linear standard error, over {m} data sets at the truth, {m} at the"
-        f" estimate from the first of them, and {m} bootstrap refits at that estimate",
+        f"set {index}, over {m} data sets at the truth, {m} at the estimate from the first of them, and {m}"
+        " bootstrap refits at that estimate: sd of the estimates / their mean linear standard error;"
+        " sd of the pivot (u - u_centre) / se_u (log scale but for c_my, as the tool's)",
         "| parameter | truth | at the truth | estimate | at the estimate | bootstrap |",
         "|---|---|---|---|---|---|",
     ]
-    boot_se = boot["standard_errors"]
     for n in free:
-        cells = []
-        for group in (at_truth, at_estimate):
-            x = [f.params_[n] for f in group]
-            se = [f.uncertainty_.sigma[f.names_.index(n)] for f in group]
-            cells.append(f"{np.std(x, ddof=1):.4g} / {np.mean(se):.4g}")
-        cells.append(f"{np.std(boot['estimates'][n], ddof=1):.4g} / {np.mean(boot_se[n]):.4g}")
+        groups = [([f.params_[n] for f in g], [f.uncertainty_.sigma[f.names_.index(n)] for f in g]) for g in fits_]
+        groups.append((boot["estimates"][n], boot["standard_errors"][n]))
+        centres = (truth[n], estimate[n], estimate[n])
+        cells = [_spread_cell(np.array(x), np.array(se), c, n != "c_my") for (x, se), c in zip(groups, centres)]
         lines.append(f"| {n} | {truth[n]:.4g} | {cells[0]} | {estimate[n]:.4g} | {cells[1]} | {cells[2]} |")
     return lines
+
+
+def _spread_cell(x: np.ndarray, se: np.ndarray, centre: float, log: bool) -> str:
+    """'sd / mean se; pivot sd' of estimates ``x`` about ``centre``."""
+    t = (np.log(x) - math.log(centre)) / (se / x) if log else (x - centre) / se
+    return f"{np.std(x, ddof=1):.4g} / {np.mean(se):.4g}; {np.std(t, ddof=1):.3f}"
 
 
 def main(argv: list[str] | None = None) -> int:
