@@ -134,6 +134,11 @@ def test_cli_writes_fit_json_and_never_overwrites(clean, tmp_path):
         "correlation",
     }
     assert {e["name"] for e in record["experiments"]} == {"f1.50", "f2.25", "f3.00", "turn"}
+    # All eight free: the default linear intervals say which of them auto would replace, and why.
+    distrusted = record.get("why_not_linear", {})
+    assert set(distrusted) <= set(record["parameters"]) and set(record["interval_kind"].values()) == {"linear"}
+    named = [w for w in record["warnings"] if w.startswith("the linear intervals of ")]
+    assert distrusted and len(named) == 1 and all(n in named[0] for n in distrusted)
     assert (out / "errors.png").stat().st_size > 1000 and (out / "experiment_turn.png").exists()
     before = (out / "fit.json").read_bytes()
     again = run(str(clean.root), "--out", str(out), "--quiet")

@@ -149,6 +149,12 @@ def test_a_profile_below_the_optimum_restarts_the_fit_there(eight_free):
     assert not any("lower objective" in w for w in profiled.uncertainty_.warnings)
 
 
+def test_with_all_eight_free_the_linear_fit_distrusts_its_intervals(eight_free):
+    # K_s's linear interval under-covers with all eight free (0.84, README); the default fit must say so.
+    _, linear, _ = eight_free
+    assert {"K_s", "c_d3"} <= set(linear.uncertainty_.why) <= set(linear.names_)
+
+
 def test_a_profile_from_bound_to_bound_is_named_not_determined(eight_free):
     # c_f3, the fin's axial drag, trades off against the head's (S_x3 is a tenth of S_x0): in set 0
     # its profile never reaches the threshold, and the fit says so in words, for it and for no
@@ -191,3 +197,20 @@ def test_a_resumed_coverage_study_keeps_its_sets_and_runs_only_the_missing_ones(
         main(["--free", "c_m", "--sets", "2", "--json", str(tmp_path / "x.json"), "--resume", str(first)])
     assert stop.value.code == 2 and "--free c_m,K_s" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+def test_a_linear_fit_names_the_intervals_auto_would_profile(two_runs):
+    # The default intervals stay linear for cost; the checks auto applies cost two objective values
+    # each, so a linear fit says which of its intervals the data do not support, and they are the
+    # ones auto profiles (same data, same optimum: auto does not restart here).
+    fix = {n: TRUTH[n] for n in TRUTH if n not in ("c_m", "c_d3", "K_s")}
+    linear = Identification(fix=fix, verbose=False).fit(two_runs)
+    auto = Identification(fix=fix, intervals="auto", verbose=False).fit(two_runs)
+    assert auto.restarts_ == 0
+    profiled = {n for n, k in auto.uncertainty_.kind.items() if k == "profile"}
+    assert profiled and set(linear.uncertainty_.why) == profiled
+    assert linear.uncertainty_.why == auto.uncertainty_.why
+    named = [w for w in linear.uncertainty_.warnings if w.startswith("the linear intervals of ")]
+    assert len(named) == 1 and all(n in named[0] for n in profiled)
+    unchecked = Identification(fix=fix, check_linear=False, verbose=False).fit(two_runs)
+    assert unchecked.uncertainty_.why == {} and unchecked.uncertainty_.ci95 == linear.uncertainty_.ci95

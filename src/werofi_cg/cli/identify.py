@@ -184,7 +184,8 @@ def build_parser() -> Parser:
         "--intervals",
         choices=("linear", "auto", "profile"),
         default="linear",
-        help="95%% intervals: linear (default, the sandwich covariance); auto: the calibrated L1 sandwich and "
+        help="95%% intervals: linear (default, the sandwich covariance; fit.json's why_not_linear names those that "
+        "fail the checks auto applies); auto: the calibrated L1 sandwich and "
         "profile-likelihood intervals where a linear one fails its checks; profile: profiles for all "
         "(fit.json says which kind each is; a profile below the optimum restarts the fit, so the estimate can "
         "move). With all eight free use profile: linear under-covers K_s there",

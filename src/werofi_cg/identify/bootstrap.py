@@ -88,7 +88,9 @@ def _refit(job: tuple) -> np.ndarray | None:
 
 def refits(fit: Identification, executor: Any = None) -> tuple[np.ndarray, np.ndarray, int]:
     """The ``bootstrap`` refits: estimates and standard errors (rows, ``names_`` order), and the failures."""
-    options = fit.variant(start=dict(fit.params_), multistart=0, bootstrap=0, intervals="linear", verbose=False)
+    options = fit.variant(
+        start=dict(fit.params_), multistart=0, bootstrap=0, intervals="linear", check_linear=False, verbose=False
+    )
     generated = str(fit.model_.generated)
     jobs = [(options, replicate(fit, b), generated) for b in range(fit.bootstrap)]
     out = run_jobs(_refit, jobs, executor)

@@ -131,6 +131,7 @@ class Identification:
     ipopt_print: int = 0  # Ipopt's print level (5: its own iteration table)
     ipopt_options: dict[str, object] = field(default_factory=dict)  # raw Ipopt options by name
     intervals: IntervalMode = "linear"  # "auto": profiles where linear ones fail; "profile": all
+    check_linear: bool = True  # "linear": say which intervals "auto" would profile (intervals.distrusted)
     # Compare the measured speed with the simulated one as the camera's noise biases it (runs.Setup):
     # without, the estimate itself is biased (c_m about 11% low) and no interval covers its truth.
     noise_bias: bool = True

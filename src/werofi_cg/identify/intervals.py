@@ -37,7 +37,7 @@ def assign(fit: Identification, info: dict[str, Bounds], last_jacobian: np.ndarr
     jac = last_jacobian if last_jacobian is not None else np.asarray(prob.speed_jacobian(th)[0])
     fit.jacobian_ = jac / prob.scale
     fit.profile_cost_ = None
-    if fit.intervals == "linear" or fit.objective == "lsq-position":
+    if fit.objective == "lsq-position" or (fit.intervals == "linear" and not fit.check_linear):
         fit.uncertainty_ = assess(fit.names_, fit.params_, info, default_covariance(fit))
         return None
     res = fit.residuals()
@@ -45,13 +45,41 @@ def assign(fit: Identification, info: dict[str, Bounds], last_jacobian: np.ndarr
     noise = np.concatenate([speed_noise(s) for s in fit.setups_])
     c = prob.weights / prob.weights.sum()  # the speed residuals' c (prob.c is the objective's)
     parts = sandwich(jac, res, c, groups, rates, fit.objective == "l1", noise, fit.setups_)
-    cov = parts.covariance * np.outer(prob.scale, prob.scale)
-    fit.uncertainty_ = assess(fit.names_, fit.params_, info, cov)
-    at_bound = np.array([n in fit.uncertainty_.at_bound for n in fit.names_])
+    calibrated = assess(fit.names_, fit.params_, info, parts.covariance * np.outer(prob.scale, prob.scale))
+    at_bound = np.array([n in calibrated.at_bound for n in fit.names_])
     profiler = Profiler(prob, th, parts.hessian, parts.score, at_bound)
-    fit.uncertainty_ = apply_profiles(fit.uncertainty_, profiler, prob.scale, fit.intervals)
+    if fit.intervals == "linear":
+        linear = assess(fit.names_, fit.params_, info, default_covariance(fit))
+        fit.uncertainty_ = distrusted(linear, profiler, calibrated)
+        return None
+    fit.uncertainty_ = apply_profiles(calibrated, profiler, prob.scale, fit.intervals)
     fit.profile_cost_ = profiler.cost
     return profiler.cost.lowest
+
+
+def distrusted(unc: Any, profiler: Any, calibrated: Any) -> Any:
+    """``unc`` with ``why`` and one warning naming each linear interval that ``auto`` would profile.
+
+    Why: the default intervals are linear for cost, and with many parameters free some of them
+    miss their truth far more often than 5% (K_s with all eight free: README, Uncertainty). The
+    checks cost two objective values per parameter, not a profile, so the fit can say which
+    of its linear intervals the data do not support.
+    """
+    from dataclasses import replace
+
+    why = {}
+    for k, name in enumerate(unc.names):
+        reason = profiler.distrust(k, calibrated.correlation)
+        if reason is not None:
+            why[name] = reason
+    if not why:
+        return unc
+    warning = (
+        f"the linear intervals of {', '.join(why)} rest on a linearisation these data do not support "
+        "(why_not_linear in fit.json says why for each); --intervals auto replaces them by profile-likelihood "
+        "intervals (README: Uncertainty)"
+    )
+    return replace(unc, why=why, warnings=[*unc.warnings, warning])
 
 
 def settle(fit: Identification, info: dict[str, Bounds], solved: _Solved) -> None:

@@ -77,7 +77,7 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
         },
     }
     record["warnings"] = [*warnings, *fit.step_warnings_, *record["warnings"]]
-    if unc.kind:  # --intervals auto/profile: which method made each interval, and why
+    if unc.kind or unc.why:  # which method made each interval, and why a linear one was not (to be) trusted
         record["interval_kind"] = {n: unc.kind.get(n, "linear") for n in fit.names_}
         record["linear_ci95"] = {n: list(unc.linear_ci95[n]) for n in fit.names_ if n in unc.linear_ci95}
         record["why_not_linear"] = dict(unc.why)
