@@ -107,6 +107,8 @@ def test_cli_bootstrap_records_its_kind_and_settings(tmp_path):
     subprocess.run(cmd, check=True, capture_output=True)
     record = json.loads((fit / "fit.json").read_text())
     assert set(record["interval_kind"].values()) == {"bootstrap"}
+    # No linear interval is reported, so none is named as distrusted (intervals.distrusted).
+    assert not record["why_not_linear"] and not any(w.startswith("the linear intervals of") for w in record["warnings"])
     assert record["bootstrap"]["replicates"] == 20 and record["bootstrap"]["seed"] == 3
     assert record["bootstrap"]["method"] == METHOD
     # The record holds what the interval was made of: t_interval on it gives fit.json's interval.

@@ -37,7 +37,9 @@ def assign(fit: Identification, info: dict[str, Bounds], last_jacobian: np.ndarr
     jac = last_jacobian if last_jacobian is not None else np.asarray(prob.speed_jacobian(th)[0])
     fit.jacobian_ = jac / prob.scale
     fit.profile_cost_ = None
-    if fit.objective == "lsq-position" or (fit.intervals == "linear" and not fit.check_linear):
+    # With --bootstrap the linear intervals are replaced (bootstrap.py): nothing to distrust.
+    unchecked = fit.intervals == "linear" and (not fit.check_linear or fit.bootstrap > 0)
+    if fit.objective == "lsq-position" or unchecked:
         fit.uncertainty_ = assess(fit.names_, fit.params_, info, default_covariance(fit))
         return None
     res = fit.residuals()
