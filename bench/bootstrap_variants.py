@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from werofi_cg.identify.bootstrap import Z95, t_interval, tail_ranks
+from werofi_cg.identify.bootstrap import Z95, on_pivot_scale, t_interval, tail_ranks, usable
 
 ALPHA = 0.025  # each tail
 VARIANTS = ("studentized", "symmetric", "natural", "basic")
@@ -41,13 +41,13 @@ def interval(variant: str, est: float, se: float, x: np.ndarray, s: np.ndarray, 
     """The 95% interval of ``variant`` from refits ``x`` with standard errors ``s`` (module docstring)."""
     if variant == "studentized":
         return t_interval(est, se, x, s, bounds)
-    keep = np.isfinite(x) & np.isfinite(s) & (s > 0)
+    keep = usable(x, s)
     x, s = x[keep], s[keep]
     lo, hi = bounds
     if x.size < 2 or not (math.isfinite(se) and se > 0):  # as t_interval: nothing to make an interval of
         return float(lo), float(hi)
     log = lo > 0 and variant != "natural"
-    u, su, ub, sb = (math.log(est), se / est, np.log(x), s / x) if log else (est, se, x, s)
+    u, su, ub, sb = on_pivot_scale(est, se, x, s, log)
     if variant == "basic":
         sb = np.full_like(sb, su)
     t = (ub - u) / sb
@@ -62,10 +62,9 @@ def interval(variant: str, est: float, se: float, x: np.ndarray, s: np.ndarray, 
     return float(np.clip(ends[0], lo, hi)), float(np.clip(ends[1], lo, hi))
 
 
-def table(path: Path, bounds: dict[str, tuple[float, float]], first: int) -> list[str]:
+def table(sets: list[dict], bounds: dict[str, tuple[float, float]], first: int) -> list[str]:
     """Markdown rows: coverage / mean width per parameter, for every variant and both N."""
-    sets = [s for s in json.loads(path.read_text())["sets"] if "bootstrap" in s]
-    names = list(sets[0]["bootstrap"]["estimates"])
+    names = list(bounds)
     rows = [f"{len(sets)} sets; Z95 = {Z95:.4f}", "", "| variant | N | " + " | ".join(names) + " |"]
     rows.append("|---|---|" + "---|" * len(names))
     for variant in VARIANTS:
@@ -85,28 +84,26 @@ def table(path: Path, bounds: dict[str, tuple[float, float]], first: int) -> lis
     return rows
 
 
-def pivots(path: Path, bounds: dict[str, tuple[float, float]]) -> list[str]:
+def pivots(sets: list[dict], bounds: dict[str, tuple[float, float]]) -> list[str]:
     """Markdown rows: the studentized pivot at the truths against the bootstrap's at the estimates.
 
     Per set, z = (u - u_truth) / se is the pivot the interval must hold, and t_b the refits' copy
     of it; a bootstrap that stands in for the estimator gives sd(z) over the sets equal to the
     mean over the sets of sd(t_b), and PIT = the share of t_b below z uniform on [0, 1].
     """
-    sets = [s for s in json.loads(path.read_text())["sets"] if "bootstrap" in s]
-    names = list(sets[0]["bootstrap"]["estimates"])
     rows = ["", "| parameter | sd of z at the truths | mean sd of t_b | PIT in tenths |", "|---|---|---|---|"]
-    for name in names:
+    for name in bounds:
         log = bounds[name][0] > 0
         z, sd_t, pit = [], [], []
         for s in sets:
             b = s["bootstrap"]
             x, se_b = (np.array(b[k][name], dtype=float) for k in ("estimates", "standard_errors"))
             est, se, truth = s["estimate"][name], b["pivot_se"][name], s["truth"][name]
-            keep = np.isfinite(x) & np.isfinite(se_b) & (se_b > 0) & ((x > 0) if log else True)
+            keep = usable(x, se_b) & ((x > 0) if log else True)
             x, se_b = x[keep], se_b[keep]
             if x.size < 2 or not se > 0:
                 continue
-            u, su, ub, sb = (math.log(est), se / est, np.log(x), se_b / x) if log else (est, se, x, se_b)
+            u, su, ub, sb = on_pivot_scale(est, se, x, se_b, log)
             t = (ub - u) / sb
             z.append((u - (math.log(truth) if log else truth)) / su)
             sd_t.append(np.std(t, ddof=1))
@@ -146,7 +143,6 @@ def spread(index: int, m: int, seed: int = 2024) -> list[str]:
         at_estimate = fits(estimate, 6000)
         first = load_dataset(tmp / "s5000")
         boot = options.variant(bootstrap=m).fit(first).uncertainty_.bootstrap
-        fits_ = (at_truth, at_estimate)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     lines = [
@@ -157,7 +153,10 @@ def spread(index: int, m: int, seed: int = 2024) -> list[str]:
         "|---|---|---|---|---|---|",
     ]
     for n in free:
-        groups = [([f.params_[n] for f in g], [f.uncertainty_.sigma[f.names_.index(n)] for f in g]) for g in fits_]
+        groups = [
+            ([f.params_[n] for f in g], [f.uncertainty_.sigma[f.names_.index(n)] for f in g])
+            for g in (at_truth, at_estimate)
+        ]
         groups.append((boot["estimates"][n], boot["standard_errors"][n]))
         centres = (truth[n], estimate[n], estimate[n])
         cells = [_spread_cell(np.array(x), np.array(se), c, n != "c_my") for (x, se), c in zip(groups, centres)]
@@ -186,10 +185,11 @@ def main(argv: list[str] | None = None) -> int:
     from werofi_cg.identify.fit import free_bounds
     from werofi_cg.model.compiled import compiled
 
-    names = list(json.loads(a.json.read_text())["sets"][0]["bootstrap"]["estimates"])
+    sets = [s for s in json.loads(a.json.read_text())["sets"] if "bootstrap" in s]
+    names = list(sets[0]["bootstrap"]["estimates"])
     info = free_bounds(compiled(), names, {}, {}, {})
     bounds = {n: (info[n].lower, info[n].upper) for n in names}
-    print("\n".join(table(a.json, bounds, a.first) + pivots(a.json, bounds)))
+    print("\n".join(table(sets, bounds, a.first) + pivots(sets, bounds)))
     return 0
 
 

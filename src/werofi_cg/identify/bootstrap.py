@@ -116,6 +116,20 @@ def tail_ranks(t: np.ndarray, alpha: float) -> tuple[float, float]:
     return float(t[k - 1]), float(t[n - k])
 
 
+def usable(samples: np.ndarray, ses: np.ndarray) -> np.ndarray:
+    """The refits a pivot can use: a finite estimate with a finite positive standard error."""
+    return np.isfinite(samples) & np.isfinite(ses) & (ses > 0)
+
+
+def on_pivot_scale(
+    estimate: float, se: float, samples: np.ndarray, ses: np.ndarray, log: bool
+) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """Estimate, its standard error, the refits and theirs on u = log(theta) (``log``) or theta itself."""
+    if log:
+        return math.log(estimate), se / estimate, np.log(samples), ses / samples
+    return estimate, se, samples, ses
+
+
 def t_interval(
     estimate: float,
     se: float,
@@ -127,14 +141,11 @@ def t_interval(
     """The studentized bootstrap interval about ``estimate`` (module docstring), inside ``bounds``."""
     lo_b, hi_b = bounds
     log = lo_b > 0
-    keep = np.isfinite(samples) & np.isfinite(ses) & (ses > 0)
+    keep = usable(samples, ses)
     samples, ses = samples[keep], ses[keep]
     if samples.size < 2 or not (math.isfinite(se) and se > 0):
         return float(lo_b), float(hi_b)
-    if log:
-        u, se_u, u_b, se_b = math.log(estimate), se / estimate, np.log(samples), ses / samples
-    else:
-        u, se_u, u_b, se_b = estimate, se, samples, ses
+    u, se_u, u_b, se_b = on_pivot_scale(estimate, se, samples, ses, log)
     q_lo, q_hi = tail_ranks(np.sort((u_b - u) / se_b), norm.cdf(-z))
     ends = np.array([u - q_hi * se_u, u - q_lo * se_u])
     ends = np.exp(ends) if log else ends
@@ -190,8 +201,10 @@ __all__ = [
     "MIN_REPLICATES",
     "apply_bootstrap",
     "linear_sigma",
+    "on_pivot_scale",
     "refits",
     "replicate",
     "t_interval",
     "tail_ranks",
+    "usable",
 ]
