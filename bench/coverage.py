@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from werofi_cg.identify.starts import METHOD as STARTS_METHOD
 from werofi_cg.sweep.executor import make_executor
 
 BASELINE = ("c_m", "c_f0", "c_f12", "c_f3", "c_d0", "c_d12", "c_d3", "K_s")
@@ -255,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
         choices=("four", "rich", "c_f3"),
         help="four runs, eight (RICH), or the four and six 30 s runs that determine c_f3 (DETERMINE_CF3)",
     )
-    ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts per fit (default 0)")
+    ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra starts per fit (identify's screen)")
     ap.add_argument("--json", default="out/coverage.json", help="everything, rewritten after every round of sets")
     ap.add_argument(
         "--resume",
@@ -304,7 +305,8 @@ def main(argv: list[str] | None = None) -> int:
 
 # The settings a resumed run must share with the one it resumes (everything that changes a set's result).
 SAME = ("seed", "free", "duration", "rate", "step", "intervals", "bootstrap", "objective", "noise_bias", "refit")
-SAME_OR_DEFAULT = {"design": "four", "multistart": 0}  # older files lack these
+# Older files lack these; "starts" is the multistart's method (identify/starts.py), random before the screen.
+SAME_OR_DEFAULT = {"design": "four", "multistart": 0, "starts": "random"}
 
 
 def _resumed(a: argparse.Namespace, ap: argparse.ArgumentParser) -> tuple[list[dict], float]:
@@ -314,12 +316,15 @@ def _resumed(a: argparse.Namespace, ap: argparse.ArgumentParser) -> tuple[list[d
         settings, sets = old["settings"], old["sets"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         ap.error(f"--resume {a.resume}: not a bench.coverage --json file ({exc})")
-    mine = vars(a)
+    mine = vars(a) | {"starts": STARTS_METHOD}
     differ = [k for k in SAME if settings.get(k) != mine[k]]
     differ += [k for k, d in SAME_OR_DEFAULT.items() if settings.get(k, d) != mine[k]]
     if differ:
-        got = ", ".join(f"--{k.replace('_', '-')} {settings.get(k, SAME_OR_DEFAULT.get(k))}" for k in differ)
-        ap.error(f"--resume {a.resume}: it was run with {got}; give the same options to resume it")
+        got = ", ".join(
+            f"{'--' + k.replace('_', '-') if k in vars(a) else k} {settings.get(k, SAME_OR_DEFAULT.get(k))}"
+            for k in differ
+        )
+        ap.error(f"--resume {a.resume}: it was run with {got}; give the same options (and code) to resume it")
     return [r for r in sets if "error" not in r], float(settings.get("wall_seconds", 0.0))
 
 
@@ -338,6 +343,7 @@ def _write(a: argparse.Namespace, free: tuple[str, ...], results: list[dict], wa
         + (f", {a.multistart} extra starts per fit" if a.multistart else "")
         + f"; {wall:.0f} s on {a.workers} workers",
         **vars(a),
+        "starts": STARTS_METHOD,
         "truth_box": TRUTH_BOX,
         "wall_seconds": wall,
     }

@@ -197,6 +197,12 @@ def test_a_resumed_coverage_study_keeps_its_sets_and_runs_only_the_missing_ones(
         main(["--free", "c_m", "--sets", "2", "--json", str(tmp_path / "x.json"), "--resume", str(first)])
     assert stop.value.code == 2 and "--free c_m,K_s" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+    # A study made before the multistart's screen (no "starts" recorded) is another estimator's.
+    old = tmp_path / "random.json"
+    old.write_text(json.dumps(a | {"settings": {k: v for k, v in a["settings"].items() if k != "starts"}}))
+    with pytest.raises(SystemExit) as stop:
+        main(common + ["--sets", "2", "--json", str(tmp_path / "y.json"), "--resume", str(old)])
+    assert stop.value.code == 2 and "starts random" in capsys.readouterr().err
 
 
 def test_a_linear_fit_names_the_intervals_auto_would_profile(two_runs):

@@ -160,8 +160,15 @@ def build_parser() -> Parser:
         help="trust-region: Gauss-Newton with exact LP/least-squares steps, one simulation Jacobian "
         "per step (default); ipopt: the whole NLP by Ipopt (slower, a cross-check)",
     )
-    ap.add_argument("--multistart", type=int, default=0, metavar="N", help="extra random starts (default 0)")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the random starts and of the bootstrap's noise")
+    ap.add_argument(
+        "--multistart",
+        type=int,
+        default=0,
+        metavar="N",
+        help="N extra starts: the lowest of max(64, 16 N) Sobol points screened over the bounds, log-uniform "
+        "(one simulation each); the lowest optimum is kept (default 0)",
+    )
+    ap.add_argument("--seed", type=int, default=0, help="seed of the multistart's screen and of the bootstrap's noise")
     ap.add_argument(
         "--bootstrap",
         type=int,

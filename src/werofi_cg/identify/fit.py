@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from werofi_cg.errors import UsageError
-from werofi_cg.identify import intervals, ipopt, trust_region
+from werofi_cg.identify import intervals, ipopt, starts, trust_region
 from werofi_cg.identify.bootstrap import apply_bootstrap
 from werofi_cg.identify.bounds import Bounds, free_bounds
 from werofi_cg.identify.ipopt import IpoptSettings
@@ -95,7 +95,7 @@ class Identification:
     step, step_tol : a fixed RK4 step [s] for every experiment; without one (default), each
         experiment's step keeps its marker within ``step_tol`` m (runs.tolerance_step), measured
         at the start and pinned in ``experiment_steps`` (by name), which variants inherit.
-    multistart : extra random starts (seeded).
+    multistart : extra starts, the lowest of a seeded Sobol screen of the bounds (starts.py).
     solver, hessian : "trust-region" or "ipopt"; Ipopt's Hessian (ipopt.py).
     intervals : "linear" (uncertainty.gaussian_covariance), "auto" (the calibrated sandwich,
         uncertainty.sandwich, and profile intervals, profile.py, for the parameters whose linear
@@ -108,7 +108,9 @@ class Identification:
     :class:`Problem`), ``jacobian_`` (d r / d lambda at the optimum), ``uncertainty_``,
     ``experiments_``, ``error_percent_``, ``noise_floor_percent_``, ``setups_``,
     ``profile_cost_`` (profile.ProfileCost, or None for linear intervals), ``restarts_`` (restarts
-    from a profile point below the fit's objective, intervals.settle).
+    from a profile point below the fit's objective, intervals.settle), ``screened_`` (points the
+    multistart's screen evaluated), ``best_start_`` (the start whose optimum was kept: 0 the given
+    one, k the k-th extra).
     ``uncertainty_.kind[name]`` says which kind each interval is.
     """
 
@@ -252,17 +254,12 @@ class Identification:
         model = model or compiled()
         self.check(model)
         prob = self._prepare(dataset, model)
-        starts = [prob.theta0]
-        rng = np.random.default_rng(self.seed)
-        for _ in range(self.multistart):
-            lo, hi = prob.lower, prob.upper
-            lo_log, hi_log = np.log(np.maximum(lo, 1e-6 * hi)), np.log(hi)
-            starts.append(np.exp(rng.uniform(lo_log, hi_log)))
-        best = None
         t0 = time.perf_counter()
-        for solved in solve_starts(self, prob, starts, dataset, executor):
+        extra, self.screened_ = starts.screened(prob, self.multistart, self.seed)
+        best, self.best_start_ = None, 0
+        for k, solved in enumerate(solve_starts(self, prob, [prob.theta0, *extra], dataset, executor)):
             if best is None or (solved.success and (not best.success or solved.objective < best.objective)):
-                best = solved
+                best, self.best_start_ = solved, k
         self.solve_seconds_ = time.perf_counter() - t0
         self.status_ = best.status
         self.iterations_ = best.iterations
