@@ -78,3 +78,21 @@ def test_a_point_whose_simulation_is_not_finite_is_never_a_start():
     taken, _ = screened(_problem(residuals), 3, seed=0)
     assert all(t[0] >= 1.0 for t in taken)
     assert screened(_problem(residuals), 0, seed=0) == ([], 0)
+
+
+def test_the_screen_gets_a_fit_out_of_the_valley_its_start_is_stuck_in(two_runs):
+    # Started at a soft fin spring (K_s = 0.05), the fit stays there, 38% above the optimum the
+    # default start reaches. Four screened starts find that optimum, whatever the seed.
+    from conftest import TRUTH
+
+    from werofi_cg.identify.fit import Identification
+
+    fix = {n: v for n, v in TRUTH.items() if n not in ("c_m", "c_d3", "K_s")}
+    best = Identification(fix=fix, verbose=False).fit(two_runs).objective_value_
+    stuck = Identification(fix=fix, start={"K_s": 0.05}, verbose=False)
+    assert stuck.variant().fit(two_runs).objective_value_ > 1.2 * best
+    for seed in range(4):
+        fit = stuck.variant(multistart=4, seed=seed).fit(two_runs)
+        assert fit.objective_value_ == pytest.approx(best, rel=1e-6)
+        assert fit.best_start_ >= 1 and fit.screened_ == 64
+        assert fit.params_["K_s"] == pytest.approx(TRUTH["K_s"], rel=0.1)
