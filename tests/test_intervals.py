@@ -220,3 +220,29 @@ def test_a_linear_fit_names_the_intervals_auto_would_profile(two_runs):
     assert len(named) == 1 and all(n in named[0] for n in profiled)
     unchecked = Identification(fix=fix, check_linear=False, verbose=False).fit(two_runs)
     assert unchecked.uncertainty_.why == {} and unchecked.uncertainty_.ci95 == linear.uncertainty_.ci95
+
+
+def test_two_coverage_studies_are_compared_on_the_sets_both_ran(tmp_path, capsys):
+    from bench.coverage_pair import main
+
+    def study(path, misses, design="c_f3"):
+        sets = []
+        for i, miss in enumerate(misses):
+            hit = {"chosen": [0.5, 2.0]}
+            gone = {"chosen": [3.0, 4.0]}
+            intervals = {n: gone if n in miss else hit for n in ("a", "b")}
+            sets.append({"index": i, "truth": {"a": 1.0, "b": 1.0}, "intervals": intervals})
+        settings = {"seed": 2024, "free": "a,b", "design": design, "duration": 10.0}
+        path.write_text(json.dumps({"settings": settings, "sets": sets}))
+        return str(path)
+
+    old = study(tmp_path / "old.json", [(), ("a", "b"), ("a",), ()])
+    new = study(tmp_path / "new.json", [(), (), ("b",)])  # cut short: three sets
+    assert main([old, new, "--many", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "3 sets in common" in out
+    assert "| first | 0.333 | 0.667 |" in out and "| second | 1.000 | 0.667 |" in out
+    assert "first: 1 sets miss 2 or more: 1" in out and "second: 0 sets miss 2 or more: -" in out
+    with pytest.raises(SystemExit) as stop:
+        main([old, study(tmp_path / "four.json", [()], design="four")])
+    assert stop.value.code == 2 and "design four against c_f3" in capsys.readouterr().err

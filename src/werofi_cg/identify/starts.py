@@ -10,7 +10,8 @@ missed the truth's valley in 12 of 200 coverage sets (README, Uncertainty).
 Screening instead: SCREEN_PER_START * N (at least SCREEN_MIN, rounded up to a power of
 two) scrambled Sobol points cover the box of the free parameters, log-uniform where the
 lower bound is positive and uniform otherwise. Each costs one simulation of every run
-(no Jacobian), a few percent of one local fit. The N points with the lowest objective,
+and no Jacobian: on the 220 s of the coverage study's c_f3 design the 64 points of four
+starts take 5-7 s, about one local fit from a good start (2-10 s). The N points with the lowest objective,
 skipping any closer than MIN_SEPARATION (in the unit cube) to one already taken, start
 the N extra local fits; the fit keeps the lowest optimum. This is the filter step of
 scatter search / MATLAB's GlobalSearch, without its merit-function bookkeeping.

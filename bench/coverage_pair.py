@@ -1,0 +1,74 @@
+"""Two coverage studies (bench.coverage --json) compared on the sets both ran.
+
+Why: a change to the fit (its starts, its intervals) is judged on the same truths and the
+same noise, not on two samples of sets. A study cut short is compared on its sets only,
+and the sets where one study misses many parameters at once, a sign that its fit stopped
+in another valley, are listed for each.
+
+    python -m bench.coverage_pair OLD.json NEW.json [--many 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _inside(record: dict, name: str) -> bool:
+    lo, hi = record["intervals"][name]["chosen"]
+    return lo <= record["truth"][name] <= hi
+
+
+def _sets(path: str, ap: argparse.ArgumentParser) -> tuple[dict[int, dict], dict]:
+    try:
+        data = json.loads(Path(path).read_text())
+        return {r["index"]: r for r in data["sets"] if "error" not in r}, data["settings"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        ap.error(f"{path}: not a bench.coverage --json file ({exc})")
+
+
+def compare(old: dict[int, dict], new: dict[int, dict], many: int) -> str:
+    """The markdown table of both studies' coverage on their common sets, and each one's sets that miss ``many``."""
+    common = sorted(old.keys() & new.keys())
+    if not common:
+        return "no set in common\n"
+    names = list(old[common[0]]["intervals"])
+    lines = [
+        f"{len(common)} sets in common (indices {common[0]}-{common[-1]})",
+        "",
+        "| study | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for label, study in (("first", old), ("second", new)):
+        cov = [sum(_inside(study[i], n) for i in common) / len(common) for n in names]
+        lines.append(f"| {label} | " + " | ".join(f"{c:.3f}" for c in cov) + " |")
+    lines.append("")
+    for label, study in (("first", old), ("second", new)):
+        bad = [i for i in common if sum(not _inside(study[i], n) for n in names) >= many]
+        lines.append(f"{label}: {len(bad)} sets miss {many} or more: {', '.join(map(str, bad)) or '-'}")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.coverage_pair", description=__doc__.split("\n\n")[0])
+    ap.add_argument("first", help="a bench.coverage --json file")
+    ap.add_argument("second", help="another, with the same --seed, --free and --design")
+    ap.add_argument("--many", type=int, default=5, help="list the sets that miss this many parameters (default 5)")
+    a = ap.parse_args(argv)
+    (old, s_old), (new, s_new) = _sets(a.first, ap), _sets(a.second, ap)
+    defaults = {"design": "four"}  # older files lack it
+    differ = [
+        f"{k} {s_new.get(k, defaults.get(k))} against {s_old.get(k, defaults.get(k))}"
+        for k in ("seed", "free", "design", "duration")
+        if s_old.get(k, defaults.get(k)) != s_new.get(k, defaults.get(k))
+    ]
+    if differ:
+        ap.error(f"{a.second}: not the sets of {a.first} ({'; '.join(differ)})")
+    sys.stdout.write(compare(old, new, a.many))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
