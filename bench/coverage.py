@@ -199,6 +199,12 @@ def _record(index: int, truth: dict, fit, seconds: float) -> dict:
     return row
 
 
+def covers(record: dict, name: str, which: str = "chosen") -> bool:
+    """Whether set ``record``'s interval ``which`` of ``name`` contains its truth."""
+    lo, hi = record["intervals"][name][which]
+    return lo <= record["truth"][name] <= hi
+
+
 def summarise(results: list[dict], free: tuple[str, ...]) -> dict:
     """Coverage and mean width per parameter and interval."""
     ok = [r for r in results if "error" not in r]
@@ -206,7 +212,7 @@ def summarise(results: list[dict], free: tuple[str, ...]) -> dict:
     for n in free:
         row = {}
         for which in ("legacy", "linear", "chosen"):
-            inside = [r["intervals"][n][which][0] <= r["truth"][n] <= r["intervals"][n][which][1] for r in ok]
+            inside = [covers(r, n, which) for r in ok]
             widths = [r["intervals"][n][which][1] - r["intervals"][n][which][0] for r in ok]
             row[which] = {"coverage": float(np.mean(inside)), "mean_width": float(np.mean(widths))}
         row["profiled_share"] = float(np.mean([r["intervals"][n]["kind"] == "profile" for r in ok]))
@@ -319,6 +325,8 @@ def _resumed(a: argparse.Namespace, ap: argparse.ArgumentParser) -> tuple[list[d
     mine = vars(a) | {"starts": STARTS_METHOD}
     differ = [k for k in SAME if settings.get(k) != mine[k]]
     differ += [k for k, d in SAME_OR_DEFAULT.items() if settings.get(k, d) != mine[k]]
+    if not a.multistart and "starts" in differ:  # no extra start, so their method changes nothing
+        differ.remove("starts")
     if differ:
         got = ", ".join(
             f"{'--' + k.replace('_', '-') if k in vars(a) else k} {settings.get(k, SAME_OR_DEFAULT.get(k))}"

@@ -15,38 +15,44 @@ import json
 import sys
 from pathlib import Path
 
+from bench.coverage import SAME_OR_DEFAULT, covers
 
-def _inside(record: dict, name: str) -> bool:
-    lo, hi = record["intervals"][name]["chosen"]
-    return lo <= record["truth"][name] <= hi
+# What makes a set: its truths, runs and noise (bench.coverage.draw_set, one_set).
+SET_DEFINING = ("seed", "free", "design", "duration", "rate", "step")
 
 
-def _sets(path: str, ap: argparse.ArgumentParser) -> tuple[dict[int, dict], dict]:
+def _sets(path: str, ap: argparse.ArgumentParser) -> tuple[dict[int, dict], list[int], dict]:
+    """A study's fitted sets by index, the indices of its failed fits, its settings."""
     try:
         data = json.loads(Path(path).read_text())
-        return {r["index"]: r for r in data["sets"] if "error" not in r}, data["settings"]
+        sets, settings = data["sets"], data["settings"]
+        return {r["index"]: r for r in sets if "error" not in r}, [r["index"] for r in sets if "error" in r], settings
     except (OSError, ValueError, KeyError, TypeError) as exc:
         ap.error(f"{path}: not a bench.coverage --json file ({exc})")
 
 
-def compare(old: dict[int, dict], new: dict[int, dict], many: int) -> str:
+def compare(old: dict[int, dict], new: dict[int, dict], many: int, failed: tuple[list[int], list[int]]) -> str:
     """The markdown table of both studies' coverage on their common sets, and each one's sets that miss ``many``."""
+    lines = [
+        f"{label}: {len(f)} failed fits{': ' + ', '.join(map(str, f)) if f else ''}"
+        for label, f in zip(("first", "second"), failed)
+    ]
     common = sorted(old.keys() & new.keys())
     if not common:
-        return "no set in common\n"
+        return "\n".join([*lines, "no set in common"]) + "\n"
     names = list(old[common[0]]["intervals"])
-    lines = [
-        f"{len(common)} sets in common (indices {common[0]}-{common[-1]})",
+    lines += [
+        f"{len(common)} sets in common (indices {common[0]}-{common[-1]}), both fitted",
         "",
         "| study | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
     ]
     for label, study in (("first", old), ("second", new)):
-        cov = [sum(_inside(study[i], n) for i in common) / len(common) for n in names]
+        cov = [sum(covers(study[i], n) for i in common) / len(common) for n in names]
         lines.append(f"| {label} | " + " | ".join(f"{c:.3f}" for c in cov) + " |")
     lines.append("")
     for label, study in (("first", old), ("second", new)):
-        bad = [i for i in common if sum(not _inside(study[i], n) for n in names) >= many]
+        bad = [i for i in common if sum(not covers(study[i], n) for n in names) >= many]
         lines.append(f"{label}: {len(bad)} sets miss {many} or more: {', '.join(map(str, bad)) or '-'}")
     return "\n".join(lines) + "\n"
 
@@ -57,16 +63,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("second", help="another, with the same --seed, --free and --design")
     ap.add_argument("--many", type=int, default=5, help="list the sets that miss this many parameters (default 5)")
     a = ap.parse_args(argv)
-    (old, s_old), (new, s_new) = _sets(a.first, ap), _sets(a.second, ap)
-    defaults = {"design": "four"}  # older files lack it
+    (old, f_old, s_old), (new, f_new, s_new) = _sets(a.first, ap), _sets(a.second, ap)
     differ = [
-        f"{k} {s_new.get(k, defaults.get(k))} against {s_old.get(k, defaults.get(k))}"
-        for k in ("seed", "free", "design", "duration")
-        if s_old.get(k, defaults.get(k)) != s_new.get(k, defaults.get(k))
+        f"{k} {s_new.get(k, SAME_OR_DEFAULT.get(k))} against {s_old.get(k, SAME_OR_DEFAULT.get(k))}"
+        for k in SET_DEFINING
+        if s_old.get(k, SAME_OR_DEFAULT.get(k)) != s_new.get(k, SAME_OR_DEFAULT.get(k))
     ]
     if differ:
         ap.error(f"{a.second}: not the sets of {a.first} ({'; '.join(differ)})")
-    sys.stdout.write(compare(old, new, a.many))
+    sys.stdout.write(compare(old, new, a.many, (f_old, f_new)))
     return 0
 
 

@@ -197,12 +197,17 @@ def test_a_resumed_coverage_study_keeps_its_sets_and_runs_only_the_missing_ones(
         main(["--free", "c_m", "--sets", "2", "--json", str(tmp_path / "x.json"), "--resume", str(first)])
     assert stop.value.code == 2 and "--free c_m,K_s" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
-    # A study made before the multistart's screen (no "starts" recorded) is another estimator's.
+    # A study from before the multistart's screen (no "starts" recorded) resumes without extra
+    # starts; with them it is another estimator's and is refused.
+    before = {k: v for k, v in a["settings"].items() if k != "starts"}
     old = tmp_path / "random.json"
-    old.write_text(json.dumps(a | {"settings": {k: v for k, v in a["settings"].items() if k != "starts"}}))
+    old.write_text(json.dumps(a | {"settings": before}))
+    assert main(common + ["--sets", "1", "--json", str(tmp_path / "same.json"), "--resume", str(old)]) == 0
+    old.write_text(json.dumps(a | {"settings": before | {"multistart": 2}}))
     with pytest.raises(SystemExit) as stop:
-        main(common + ["--sets", "2", "--json", str(tmp_path / "y.json"), "--resume", str(old)])
+        main(common + ["--multistart", "2", "--sets", "2", "--json", str(tmp_path / "y.json"), "--resume", str(old)])
     assert stop.value.code == 2 and "starts random" in capsys.readouterr().err
+    assert not (tmp_path / "y.json").exists()
 
 
 def test_a_linear_fit_names_the_intervals_auto_would_profile(two_runs):
@@ -232,7 +237,7 @@ def test_two_coverage_studies_are_compared_on_the_sets_both_ran(tmp_path, capsys
             gone = {"chosen": [3.0, 4.0]}
             intervals = {n: gone if n in miss else hit for n in ("a", "b")}
             sets.append({"index": i, "truth": {"a": 1.0, "b": 1.0}, "intervals": intervals})
-        settings = {"seed": 2024, "free": "a,b", "design": design, "duration": 10.0}
+        settings = {"seed": 2024, "free": "a,b", "design": design, "duration": 10.0, "rate": 50.0, "step": 0.01}
         path.write_text(json.dumps({"settings": settings, "sets": sets}))
         return str(path)
 
@@ -240,7 +245,7 @@ def test_two_coverage_studies_are_compared_on_the_sets_both_ran(tmp_path, capsys
     new = study(tmp_path / "new.json", [(), (), ("b",)])  # cut short: three sets
     assert main([old, new, "--many", "2"]) == 0
     out = capsys.readouterr().out
-    assert "3 sets in common" in out
+    assert "3 sets in common" in out and "first: 0 failed fits" in out
     assert "| first | 0.333 | 0.667 |" in out and "| second | 1.000 | 0.667 |" in out
     assert "first: 1 sets miss 2 or more: 1" in out and "second: 0 sets miss 2 or more: -" in out
     with pytest.raises(SystemExit) as stop:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
+from werofi_cg.errors import UsageError
 from werofi_cg.identify.starts import MIN_SEPARATION, screen_size, screened, to_box
 
 
@@ -76,16 +77,26 @@ def test_a_point_whose_simulation_is_not_finite_is_never_a_start():
         return np.array([np.nan, 0.0]) if theta[0] < 1.0 else np.log(theta)
 
     taken, _ = screened(_problem(residuals), 3, seed=0)
-    assert all(t[0] >= 1.0 for t in taken)
+    assert len(taken) == 3 and all(t[0] >= 1.0 for t in taken)
     assert screened(_problem(residuals), 0, seed=0) == ([], 0)
+    # Nowhere finite: no extra start at all, rather than starts the fit cannot begin from.
+    assert screened(_problem(lambda theta: np.array([np.inf, 0.0])), 3, seed=0) == ([], 64)
+
+
+def test_a_screen_over_an_infinite_bound_is_refused():
+    prob = _problem(np.log)
+    prob.upper = np.array([10.0, np.inf])
+    with pytest.raises(UsageError, match=r"--multistart: b has an infinite bound"):
+        screened(prob, 2, seed=0)
 
 
 def test_the_screen_gets_a_fit_out_of_the_valley_its_start_is_stuck_in(two_runs):
     # Started at a soft fin spring (K_s = 0.05), the fit stays there, 38% above the optimum the
-    # default start reaches. Four screened starts find that optimum, whatever the seed.
+    # default start reaches. Four screened starts find that optimum, for each of four seeds.
     from conftest import TRUTH
 
     from werofi_cg.identify.fit import Identification
+    from werofi_cg.report.fit_report import fit_record
 
     fix = {n: v for n, v in TRUTH.items() if n not in ("c_m", "c_d3", "K_s")}
     best = Identification(fix=fix, verbose=False).fit(two_runs).objective_value_
@@ -96,3 +107,6 @@ def test_the_screen_gets_a_fit_out_of_the_valley_its_start_is_stuck_in(two_runs)
         assert fit.objective_value_ == pytest.approx(best, rel=1e-6)
         assert fit.best_start_ >= 1 and fit.screened_ == 64
         assert fit.params_["K_s"] == pytest.approx(TRUTH["K_s"], rel=0.1)
+    solver = fit_record(fit)["solver"]
+    assert solver["screened_points"] == 64 and solver["best_start"] == fit.best_start_ >= 1
+    assert fit_record(stuck.variant().fit(two_runs))["solver"]["screened_points"] == 0

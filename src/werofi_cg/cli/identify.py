@@ -165,8 +165,9 @@ def build_parser() -> Parser:
         type=int,
         default=0,
         metavar="N",
-        help="N extra starts: the lowest of max(64, 16 N) Sobol points screened over the bounds, log-uniform "
-        "(one simulation each); the lowest optimum is kept (default 0)",
+        help="N extra starts: the lowest of max(64, 16 N) (rounded up to a power of two) Sobol points screened "
+        "over the bounds, log-uniform where the lower bound is positive (one simulation each); the lowest "
+        "optimum is kept (default 0)",
     )
     ap.add_argument("--seed", type=int, default=0, help="seed of the multistart's screen and of the bootstrap's noise")
     ap.add_argument(
@@ -236,6 +237,10 @@ def main(argv: list[str] | None = None) -> int:
     out = check_folder(args.out)
     free, fix, start = parse_names(args.free), parse_sets(args.fix, "--fix"), parse_sets(args.start, "--start")
     bounds = parse_bounds(args.bounds)
+    if args.multistart:
+        from werofi_cg.identify.options import check_screen_box
+
+        check_screen_box((name, lo, hi) for name, (lo, hi) in bounds.items())
     # The heavy imports (casadi, the compiled model) after the cheap checks and inside run().
     from werofi_cg.identify.fit import FitError, Identification
     from werofi_cg.measurements.dataset import load_dataset

@@ -96,6 +96,7 @@ class Identification:
         experiment's step keeps its marker within ``step_tol`` m (runs.tolerance_step), measured
         at the start and pinned in ``experiment_steps`` (by name), which variants inherit.
     multistart : extra starts, the lowest of a seeded Sobol screen of the bounds (starts.py).
+    seed : seeds the multistart's screen and the bootstrap's noise.
     solver, hessian : "trust-region" or "ipopt"; Ipopt's Hessian (ipopt.py).
     intervals : "linear" (uncertainty.gaussian_covariance), "auto" (the calibrated sandwich,
         uncertainty.sandwich, and profile intervals, profile.py, for the parameters whose linear
@@ -291,6 +292,7 @@ class Identification:
             n: float(min(max(params.get(n, info[n].start), info[n].lower), info[n].upper)) for n in self.names_
         }
         self.status_, self.iterations_, self.solve_seconds_ = "given", 0, 0.0
+        self.screened_, self.best_start_ = 0, 0
         r = self.residuals()
         self.objective_value_ = float(np.sum(prob.weights * np.abs(r)) / prob.weights.sum())
         self.restarts_ = 0

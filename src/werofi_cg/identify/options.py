@@ -1,7 +1,9 @@
-"""The identification's string options, each a ``Literal`` checked in one place."""
+"""The identification's options checked in one place: the string ones (each a ``Literal``), the screen's box."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
 from typing import Literal, get_args
 
 from werofi_cg.errors import UsageError
@@ -20,3 +22,13 @@ def check_choice(option: str, value: object, choices: tuple[str, ...]) -> str:
     if value not in choices:
         raise UsageError(f"{option} {value!r}: expected one of {', '.join(choices)}")
     return str(value)
+
+
+def check_screen_box(bounds: Iterable[tuple[str, float, float]]) -> None:
+    """A UsageError unless every (name, lower, upper) is finite: ``--multistart`` screens that box (starts.py)."""
+    unbounded = [name for name, lo, hi in bounds if not math.isfinite(hi - lo)]
+    if unbounded:
+        raise UsageError(
+            f"--multistart: {', '.join(unbounded)} has an infinite bound and the screen needs a box; "
+            "give finite --bounds NAME=LO:HI"
+        )

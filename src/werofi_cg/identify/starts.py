@@ -4,17 +4,22 @@ Why not random starts: with all eight parameters free on varied runs, Eq. 22 has
 valleys nearly as deep as each other (the fin spring K_s below or above the fin's
 resonance, added mass traded against drag), and a local fit ends in the valley of its
 start. Random starts over the bounds mostly land far out, where a local fit either
-stalls (200 iterations, a minute or more) or falls into a shallow valley; four of them
-missed the truth's valley in 12 of 200 coverage sets (README, Uncertainty).
+stalls (200 iterations, a minute or more) or falls into a shallow valley. With four of
+them, 12 of 200 coverage sets missed five or more of the eight parameters at once, and in
+each of the 12 a fit started at the truth ended lower than the best of the five starts
+(README, Uncertainty).
 
 Screening instead: SCREEN_PER_START * N (at least SCREEN_MIN, rounded up to a power of
 two) scrambled Sobol points cover the box of the free parameters, log-uniform where the
 lower bound is positive and uniform otherwise. Each costs one simulation of every run
 and no Jacobian: on the 220 s of the coverage study's c_f3 design the 64 points of four
-starts take 5-7 s, about one local fit from a good start (2-10 s). The N points with the lowest objective,
-skipping any closer than MIN_SEPARATION (in the unit cube) to one already taken, start
-the N extra local fits; the fit keeps the lowest optimum. This is the filter step of
-scatter search / MATLAB's GlobalSearch, without its merit-function bookkeeping.
+starts take 5-7 s, about one local fit from a good start (2-10 s). The screen runs in
+the fitting process (the local fits go to the executor). The N points with the lowest
+objective, skipping any closer than MIN_SEPARATION (in the unit cube) to one already
+taken and then filling up with the next lowest, start the N extra local fits; a point
+whose simulation is not finite never does, so there may be fewer. The fit keeps the
+lowest optimum. This is the filter step of scatter search / MATLAB's GlobalSearch,
+without its merit-function bookkeeping.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from werofi_cg.identify import trust_region
+from werofi_cg.identify.options import check_screen_box
 from werofi_cg.identify.problem import Problem
 
 METHOD = "sobol-screen"  # recorded by bench.coverage: a study resumed with other starts is refused
@@ -51,31 +57,25 @@ def to_box(u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
 def objective(prob: Problem, theta: np.ndarray) -> float:
     """Eq. 22's objective (or the least-squares one) at ``theta``; inf where the simulation is not finite."""
     r = np.asarray(prob.objective_residuals(theta), dtype=float).ravel()
-    if not np.all(np.isfinite(r)):
-        return float("inf")
-    return trust_region.objective(prob.kind, prob.c, r)
+    return trust_region.finite_objective(prob.kind, prob.c, r)
 
 
 def screened(prob: Problem, n: int, seed: int) -> tuple[list[np.ndarray], int]:
-    """``n`` extra starts (theta) from the screen (module docstring), and how many points it evaluated."""
+    """Up to ``n`` extra starts (theta) from the screen (module docstring), and how many points it evaluated."""
     if n <= 0:
         return [], 0
+    check_screen_box(zip(prob.names, prob.lower, prob.upper))
     m = screen_size(n)
     u = qmc.Sobol(len(prob.names), scramble=True, seed=seed).random_base2(m.bit_length() - 1)
     points = to_box(u, prob.lower, prob.upper)
     values = np.array([objective(prob, p) for p in points])
+    order = [int(k) for k in np.argsort(values, kind="stable") if np.isfinite(values[k])]
     taken: list[int] = []
-    for k in np.argsort(values, kind="stable"):
-        if len(taken) == n:
-            break
-        if all(np.linalg.norm(u[k] - u[j]) >= MIN_SEPARATION for j in taken):
-            taken.append(int(k))
-    for k in np.argsort(values, kind="stable"):  # too few far apart: fill with the next lowest
-        if len(taken) == n:
-            break
-        if k not in taken:
-            taken.append(int(k))
+    for k in order:
+        if len(taken) < n and all(np.linalg.norm(u[k] - u[j]) >= MIN_SEPARATION for j in taken):
+            taken.append(k)
+    taken += [k for k in order if k not in taken][: n - len(taken)]  # too few far apart: the next lowest
     return [points[k] for k in taken], m
 
 
-__all__ = ["METHOD", "screen_size", "screened"]
+__all__ = ["METHOD", "MIN_SEPARATION", "objective", "screen_size", "screened", "to_box"]

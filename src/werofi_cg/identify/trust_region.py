@@ -103,6 +103,12 @@ def objective(kind: Kind, c: np.ndarray, r: np.ndarray) -> float:
     return float(np.sum(c * np.abs(r))) if kind == "l1" else float(np.sum(c * r * r))
 
 
+def finite_objective(kind: Kind, c: np.ndarray, r: np.ndarray, jac: np.ndarray | None = None) -> float:
+    """The objective, or inf where the residuals (or the Jacobian given) are not finite: a failed simulation."""
+    ok = np.all(np.isfinite(r)) and (jac is None or np.all(np.isfinite(jac)))
+    return objective(kind, c, r) if ok else np.inf
+
+
 def _fold(jac: np.ndarray, r: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
     """The samples whose linearised residual may change sign inside the box, and how near a kink each is.
 
@@ -272,8 +278,7 @@ def minimize(
     def trial(point: np.ndarray, with_jacobian: bool) -> tuple[float, np.ndarray | None, np.ndarray]:
         """F at ``point``; with its Jacobian when asked (one sensitivity pass gives both)."""
         jac_new, r_new = jacobian(point) if with_jacobian else (None, residuals(point))
-        ok = np.all(np.isfinite(r_new)) and (jac_new is None or np.all(np.isfinite(jac_new)))
-        return (objective(kind, c, r_new) if ok else np.inf), jac_new, r_new
+        return finite_objective(kind, c, r_new, jac_new), jac_new, r_new
 
     theta = np.clip(np.asarray(theta0, dtype=float), lb, ub)
     jac, r = jacobian(theta)

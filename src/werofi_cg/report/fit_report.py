@@ -72,8 +72,8 @@ def fit_record(fit: Any, model: dict[str, object] | None = None, warnings: tuple
             "steps_s": {s.name: s.step for s in fit.setups_ + fit.validate_setups_},
             "step_error_m": {k: float(f"{v:.3g}") for k, v in fit.step_errors_.items()},
             "multistart": fit.multistart,
-            "screened_points": getattr(fit, "screened_", 0),  # the multistart's screen (identify/starts.py)
-            "best_start": getattr(fit, "best_start_", 0),  # 0: the given start; k: the k-th extra one
+            "screened_points": fit.screened_,  # the multistart's screen (identify/starts.py)
+            "best_start": fit.best_start_,  # 0: the given start; k: the k-th extra one
             "restarts": fit.restarts_,  # from a profile point below the first optimum (identify/intervals.py)
             "noise_bias": fit.noise_bias,
         },
