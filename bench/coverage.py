@@ -182,6 +182,8 @@ def _record(index: int, truth: dict, fit, seconds: float) -> dict:
         "profile_seconds": cost.seconds if cost else 0.0,
         "profile_refits": cost.refits if cost else 0,
         "restarts": fit.restarts_,
+        "best_start": fit.best_start_,
+        "objective": fit.objective_value_,  # bench.coverage_pair: which study's fit went deeper
         "error_percent": fit.error_percent_,
         "noise_floor_percent": fit.noise_floor_percent_,
         "intervals": {

@@ -19,6 +19,7 @@ from bench.coverage import SAME_OR_DEFAULT, covers
 
 # What makes a set: its truths, runs and noise (bench.coverage.draw_set, one_set).
 SET_DEFINING = ("seed", "free", "design", "duration", "rate", "step")
+OBJECTIVE_TIE = 1e-5  # relative: two fits of one set in the same valley agree closer than this
 
 
 def _sets(path: str, ap: argparse.ArgumentParser) -> tuple[dict[int, dict], list[int], dict]:
@@ -54,6 +55,14 @@ def compare(old: dict[int, dict], new: dict[int, dict], many: int, failed: tuple
     for label, study in (("first", old), ("second", new)):
         bad = [i for i in common if sum(not covers(study[i], n) for n in names) >= many]
         lines.append(f"{label}: {len(bad)} sets miss {many} or more: {', '.join(map(str, bad)) or '-'}")
+    both = [i for i in common if "objective" in old[i] and "objective" in new[i]]  # recorded since the screen
+    if both:
+        ratio = {i: new[i]["objective"] / old[i]["objective"] - 1 for i in both}
+        deeper = [f"{i} ({ratio[i]:+.2%})" for i in both if ratio[i] < -OBJECTIVE_TIE]
+        shallower = [f"{i} ({ratio[i]:+.2%})" for i in both if ratio[i] > OBJECTIVE_TIE]
+        lines.append(f"objective, second against first, over {len(both)} sets:")
+        lines.append(f"  lower in {len(deeper)}: {', '.join(deeper) or '-'}")
+        lines.append(f"  higher in {len(shallower)}: {', '.join(shallower) or '-'}")
     return "\n".join(lines) + "\n"
 
 

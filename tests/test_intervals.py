@@ -10,6 +10,7 @@ estimate is biased and c_m covers about 0.68.
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -236,18 +237,22 @@ def test_two_coverage_studies_are_compared_on_the_sets_both_ran(tmp_path, capsys
             hit = {"chosen": [0.5, 2.0]}
             gone = {"chosen": [3.0, 4.0]}
             intervals = {n: gone if n in miss else hit for n in ("a", "b")}
-            sets.append({"index": i, "truth": {"a": 1.0, "b": 1.0}, "intervals": intervals})
+            sets.append({"index": i, "truth": {"a": 1.0, "b": 1.0}, "intervals": intervals, "objective": 1.0 + 0.1 * i})
         settings = {"seed": 2024, "free": "a,b", "design": design, "duration": 10.0, "rate": 50.0, "step": 0.01}
         path.write_text(json.dumps({"settings": settings, "sets": sets}))
         return str(path)
 
     old = study(tmp_path / "old.json", [(), ("a", "b"), ("a",), ()])
     new = study(tmp_path / "new.json", [(), (), ("b",)])  # cut short: three sets
+    fitted = json.loads(Path(new).read_text())
+    fitted["sets"][1]["objective"] = 1.0  # set 1 fitted deeper (1.0 against 1.1), set 2 tied
+    Path(new).write_text(json.dumps(fitted))
     assert main([old, new, "--many", "2"]) == 0
     out = capsys.readouterr().out
     assert "3 sets in common" in out and "first: 0 failed fits" in out
     assert "| first | 0.333 | 0.667 |" in out and "| second | 1.000 | 0.667 |" in out
     assert "first: 1 sets miss 2 or more: 1" in out and "second: 0 sets miss 2 or more: -" in out
+    assert "lower in 1: 1 (-9.09%)" in out and "higher in 0: -" in out
     with pytest.raises(SystemExit) as stop:
         main([old, study(tmp_path / "four.json", [()], design="four")])
     assert stop.value.code == 2 and "design four against c_f3" in capsys.readouterr().err
