@@ -5,7 +5,7 @@ same noise, not on two samples of sets. A study cut short is compared on its set
 and the sets where one study misses many parameters at once, a sign that its fit stopped
 in another valley, are listed for each.
 
-    python -m bench.coverage_pair OLD.json NEW.json [--many 5]
+    python -m bench.coverage_pair OLD.json NEW.json [--many 5] [--evaluate]
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 from bench.coverage import SAME_OR_DEFAULT, covers
@@ -66,11 +67,55 @@ def compare(old: dict[int, dict], new: dict[int, dict], many: int, failed: tuple
     return "\n".join(lines) + "\n"
 
 
+def evaluate_objectives(study: dict[int, dict], settings: dict) -> None:
+    """Each set's objective at its estimate, for a study from before ``objective`` was recorded.
+
+    The set's data are made again (bench.coverage.draw_set, same noise seed) and the model is
+    evaluated once at the recorded estimate, with the study's step, objective and noise model.
+    """
+    from bench.coverage import BASELINE, draw_set, run_specs
+    from werofi_cg.identify.fit import Identification
+    from werofi_cg.measurements.dataset import load_dataset
+    from werofi_cg.measurements.synth import make_dataset
+
+    free = tuple(settings["free"].split(","))
+    design = settings.get("design", SAME_OR_DEFAULT["design"])
+    for index, record in study.items():
+        if "objective" in record:
+            continue
+        truth, runs, noise_seed = draw_set(index, settings["seed"], free, design)
+        with tempfile.TemporaryDirectory(prefix="coverage-pair-") as tmp:
+            path = make_dataset(
+                Path(tmp) / "set",
+                run_specs(runs),
+                truth,
+                noise=0.001,
+                seed=noise_seed,
+                duration=settings["duration"],
+                rate=settings["rate"],
+                step=settings["step"],
+            )
+            fit = Identification(
+                fix={n: v for n, v in truth.items() if n not in free},
+                extra_free=[n for n in free if n not in BASELINE],
+                step=settings["step"],
+                objective=settings["objective"],
+                noise_bias=settings["noise_bias"],
+                verbose=False,
+            )
+            record["objective"] = fit.evaluate(load_dataset(path), record["estimate"]).objective_value_
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.coverage_pair", description=__doc__.split("\n\n")[0])
     ap.add_argument("first", help="a bench.coverage --json file")
     ap.add_argument("second", help="another, with the same --seed, --free and --design")
     ap.add_argument("--many", type=int, default=5, help="list the sets that miss this many parameters (default 5)")
+    ap.add_argument(
+        "--evaluate",
+        action="store_true",
+        help="recompute the objective at each estimate where a study lacks it (one simulation per set)",
+    )
     a = ap.parse_args(argv)
     (old, f_old, s_old), (new, f_new, s_new) = _sets(a.first, ap), _sets(a.second, ap)
     differ = [
@@ -80,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     ]
     if differ:
         ap.error(f"{a.second}: not the sets of {a.first} ({'; '.join(differ)})")
+    if a.evaluate:
+        common = old.keys() & new.keys()
+        evaluate_objectives({i: old[i] for i in common}, s_old)
+        evaluate_objectives({i: new[i] for i in common}, s_new)
     sys.stdout.write(compare(old, new, a.many, (f_old, f_new)))
     return 0
 

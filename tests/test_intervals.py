@@ -256,3 +256,21 @@ def test_two_coverage_studies_are_compared_on_the_sets_both_ran(tmp_path, capsys
     with pytest.raises(SystemExit) as stop:
         main([old, study(tmp_path / "four.json", [()], design="four")])
     assert stop.value.code == 2 and "design four against c_f3" in capsys.readouterr().err
+
+
+def test_an_objective_recomputed_for_an_old_study_is_the_one_the_fit_recorded(tmp_path, capsys):
+    # Studies from before "objective" was recorded are compared by making each set's data again
+    # and evaluating the model at its estimate: that must reproduce the fit's own objective.
+    from bench.coverage import main as coverage
+    from bench.coverage_pair import evaluate_objectives
+
+    study = tmp_path / "study.json"
+    args = ["--workers", "1", "--free", "c_m,K_s", "--duration", "3", "--intervals", "linear", "--sets", "2"]
+    assert coverage(args + ["--json", str(study)]) == 0
+    data = json.loads(study.read_text())
+    recorded = {r["index"]: r.pop("objective") for r in data["sets"]}
+    sets = {r["index"]: r for r in data["sets"]}
+    evaluate_objectives(sets, data["settings"])
+    for i, value in recorded.items():
+        assert sets[i]["objective"] == pytest.approx(value, rel=1e-9)
+    assert recorded[0] != pytest.approx(recorded[1], rel=1e-3)  # two sets, two data sets
