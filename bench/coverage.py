@@ -272,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         help="an earlier run's --json with the same settings: its sets are kept and only the missing ones run",
     )
     a = ap.parse_args(argv)
+    if a.refit and a.multistart:  # the diagnosis's refits start from the baseline, never from a screen
+        ap.error("--multistart: not with --refit, whose refits start from the baseline fit as diagnose's do")
     free = tuple(n.strip() for n in a.free.split(",") if n.strip())
     earlier, earlier_wall = _resumed(a, ap) if a.resume else ([], 0.0)
     done = {r["index"] for r in earlier}

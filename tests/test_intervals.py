@@ -209,6 +209,9 @@ def test_a_resumed_coverage_study_keeps_its_sets_and_runs_only_the_missing_ones(
         main(common + ["--multistart", "2", "--sets", "2", "--json", str(tmp_path / "y.json"), "--resume", str(old)])
     assert stop.value.code == 2 and "starts random" in capsys.readouterr().err
     assert not (tmp_path / "y.json").exists()
+    with pytest.raises(SystemExit) as stop:  # the diagnosis's refits would ignore the extra starts
+        main(common + ["--refit", "lateral_added_mass", "--multistart", "2", "--json", str(tmp_path / "z.json")])
+    assert stop.value.code == 2 and "not with --refit" in capsys.readouterr().err
 
 
 def test_a_linear_fit_names_the_intervals_auto_would_profile(two_runs):
