@@ -5,14 +5,16 @@ its refits do not depend on how an interval is made from them. ``bench.coverage 
 bootstrap --json F`` keeps every set's refits (fit.json's ``bootstrap`` record), so each
 variant's coverage over the same sets costs nothing more:
 
-    studentized   the tool's (bootstrap.t_interval): t_b = (u_b - u) / se_b, rank tails
-    symmetric     |t_b| at rank (N + 1) 0.05 from the top, u +- q se
-    natural       studentized on theta itself, not on log(theta)
-    basic         t_b with the fit's se for every refit (the percentile of u_b - u)
+    studentized   the tool's (bootstrap.t_interval): t_b = (u_b - u) / se_b, rank tails, on
+                  the variance-stabilised scale u = h(theta) the refits give
+    log           studentized on u = log(theta) (the tool's before the stabilised scale)
+    symmetric     |t_b| on log(theta) at rank (N + 1) 0.05 from the top, u +- q se
+    natural       studentized on theta itself
+    basic         t_b on log(theta) with the fit's se for every refit (the percentile of u_b - u)
 
-each over all N refits and over the first 40 (``--first``). u = log(theta) for a parameter with
-a positive lower bound (but in "natural"), as the tool's. A second table compares the pivot
-at the truths with the refits' copy of it (``pivots``).
+each over all N refits and over the first 40 (``--first``), for a parameter with a positive
+lower bound (theta itself otherwise). A second table compares the pivot at the truths with
+the refits' copy of it on the tool's scale (``pivots``).
 
 ``--spread SET`` checks the bootstrap's premise on one set of the study (c_m, c_d3, K_s, c_my
 free): the estimator's spread and mean linear standard error over M new data sets at the set's
@@ -31,10 +33,18 @@ from pathlib import Path
 
 import numpy as np
 
-from werofi_cg.identify.bootstrap import Z95, on_pivot_scale, t_interval, tail_ranks, usable
+from werofi_cg.identify.bootstrap import (
+    Z95,
+    from_pivot_scale,
+    on_pivot_scale,
+    stabilising_power,
+    t_interval,
+    tail_ranks,
+    usable,
+)
 
 ALPHA = 0.025  # each tail
-VARIANTS = ("studentized", "symmetric", "natural", "basic")
+VARIANTS = ("studentized", "log", "symmetric", "natural", "basic")
 
 
 def interval(variant: str, est: float, se: float, x: np.ndarray, s: np.ndarray, bounds: tuple) -> tuple:
@@ -46,8 +56,8 @@ def interval(variant: str, est: float, se: float, x: np.ndarray, s: np.ndarray, 
     lo, hi = bounds
     if x.size < 2 or not (math.isfinite(se) and se > 0):  # as t_interval: nothing to make an interval of
         return float(lo), float(hi)
-    log = lo > 0 and variant != "natural"
-    u, su, ub, sb = on_pivot_scale(est, se, x, s, log)
+    power = 1.0 if lo > 0 and variant != "natural" else None
+    u, su, ub, sb = on_pivot_scale(est, se, x, s, power)
     if variant == "basic":
         sb = np.full_like(sb, su)
     t = (ub - u) / sb
@@ -58,7 +68,7 @@ def interval(variant: str, est: float, se: float, x: np.ndarray, s: np.ndarray, 
     else:
         q_lo, q_hi = tail_ranks(np.sort(t), ALPHA)
         ends = np.array([u - q_hi * su, u - q_lo * su])
-    ends = np.exp(ends) if log else ends
+    ends = from_pivot_scale(ends, power)
     return float(np.clip(ends[0], lo, hi)), float(np.clip(ends[1], lo, hi))
 
 
@@ -93,19 +103,20 @@ def pivots(sets: list[dict], bounds: dict[str, tuple[float, float]]) -> list[str
     """
     rows = ["", "| parameter | sd of z at the truths | mean sd of t_b | PIT in tenths |", "|---|---|---|---|"]
     for name in bounds:
-        log = bounds[name][0] > 0
+        positive = bounds[name][0] > 0
         z, sd_t, pit = [], [], []
         for s in sets:
             b = s["bootstrap"]
             x, se_b = (np.array(b[k][name], dtype=float) for k in ("estimates", "standard_errors"))
             est, se, truth = s["estimate"][name], b["pivot_se"][name], s["truth"][name]
-            keep = usable(x, se_b) & ((x > 0) if log else True)
+            keep = usable(x, se_b) & ((x > 0) if positive else True)
             x, se_b = x[keep], se_b[keep]
             if x.size < 2 or not se > 0:
                 continue
-            u, su, ub, sb = on_pivot_scale(est, se, x, se_b, log)
+            power = stabilising_power(x, se_b) if positive else None  # the tool's scale (t_interval)
+            u, su, ub, sb = on_pivot_scale(est, se, x, se_b, power)
             t = (ub - u) / sb
-            z.append((u - (math.log(truth) if log else truth)) / su)
+            z.append((u - on_pivot_scale(truth, se, x, se_b, power)[0]) / su)
             sd_t.append(np.std(t, ddof=1))
             pit.append(np.mean(t <= z[-1]))
         counts = np.histogram(pit, bins=10, range=(0.0, 1.0))[0]

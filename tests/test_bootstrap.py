@@ -9,7 +9,17 @@ import numpy as np
 import pytest
 from conftest import TRUTH
 
-from werofi_cg.identify.bootstrap import METHOD, MIN_REPLICATES, replicate, t_interval, tail_ranks
+from werofi_cg.identify.bootstrap import (
+    METHOD,
+    MIN_REPLICATES,
+    POWER_RANGE,
+    from_pivot_scale,
+    on_pivot_scale,
+    replicate,
+    stabilising_power,
+    t_interval,
+    tail_ranks,
+)
 from werofi_cg.identify.fit import Identification
 from werofi_cg.identify.runs import position_noise
 from werofi_cg.sweep.executor import make_executor
@@ -47,6 +57,29 @@ def test_studentized_interval_inverts_a_pivot_whose_spread_scales_with_the_param
     assert np.mean(hits) == pytest.approx(39 / 41, abs=0.006)
     # No usable standard error: the interval says nothing, the bounds.
     assert t_interval(1.0, 0.0, samples, s * samples, (0.01, 10.0)) == (0.01, 10.0)
+
+
+def test_the_interval_is_exact_on_the_scale_where_the_refits_spread_is_constant():
+    # An estimator with se ~ theta^0.5 (counts, say): sqrt(theta_hat) = sqrt(theta) + b + s e.
+    # Its refits' own standard errors, 2 s sqrt(theta_b), give k = 0.5; on h = 2 sqrt(theta) the
+    # pivot is exact: sqrt(theta) in sqrt(theta_hat) - b -+ 1.96 s. On log(theta) it is not.
+    rng = np.random.default_rng(5)
+    est, s, b = 2.0, 0.3, 0.1
+    root = math.sqrt(est) + b + s * rng.normal(0.0, 1.0, 200_000)
+    samples, ses = root**2, 2 * s * root
+    assert stabilising_power(samples, ses) == pytest.approx(0.5, abs=1e-9)
+    lo, hi = t_interval(est, 2 * s * math.sqrt(est), samples, ses, (0.01, 10.0))
+    assert math.sqrt(lo) == pytest.approx(math.sqrt(est) - b - 1.96 * s, abs=0.004)
+    assert math.sqrt(hi) == pytest.approx(math.sqrt(est) - b + 1.96 * s, abs=0.004)
+    u, su, ub, sb = on_pivot_scale(est, 2 * s * math.sqrt(est), samples, ses, 1.0)  # the log scale
+    q_lo, q_hi = tail_ranks(np.sort((ub - u) / sb), 0.025)
+    log_hi = math.exp(u - q_lo * su)
+    assert abs(math.sqrt(log_hi) - (math.sqrt(est) - b + 1.96 * s)) > 0.02
+    # The power is read off the refits within POWER_RANGE, and 1 (log) when they cannot tell.
+    assert stabilising_power(samples, ses * samples**3) == POWER_RANGE[1]
+    assert stabilising_power(np.full(50, 2.0), np.full(50, 0.1)) == 1.0
+    assert from_pivot_scale(np.array([-1.0]), 0.5)[0] == 0.0  # past h's range: the lower bound's side
+    assert from_pivot_scale(np.array([1.0]), 1.5)[0] == math.inf
 
 
 def test_replicates_carry_the_tracks_noise_level_and_are_reproducible(two_runs):

@@ -13,18 +13,25 @@ any executor. Resampling whole experiments instead is degenerate with 4-10 unlik
 
 Interval: the studentized bootstrap (bootstrap-t). Each refit b gives its estimate and its
 own linear standard error (uncertainty.gaussian_covariance, the default intervals'); on
-u = log(theta) for a parameter with a positive lower bound (theta itself otherwise),
+the variance-stabilised scale u = h(theta) for a parameter with a positive lower bound
+(theta itself otherwise),
 
     t_b = (u_b - u) / se_b,      [u - q_t(0.975) se,  u - q_t(0.025) se],
 
-with u and se the fit's, mapped back and clipped to the bounds. Why this one: the
+with u and se the fit's, mapped back and clipped to the bounds. h makes the standard error
+constant: the refits' own (theta_b, se_b) give se ~ theta^k by a log-log fit
+(``stabilising_power``), and h = theta^(1-k) / (1-k), log theta at k = 1, with
+se_u = se theta^-k. That is Tibshirani's (1988) variance-stabilised bootstrap-t, with the
+variance function read off the refits' standard errors instead of a nested bootstrap.
+Why not log always: over the coverage study's sets the refits give k about 0.3 for c_m
+and c_d3 and 1.9 for K_s, not 1 (README, Uncertainty). Why the t pivot: the
 estimator's spread changes with the parameters (a c_m fitted low comes with a smaller
 spread than the truth's), and a percentile interval drawn at the estimate inherits the
 estimate's spread, not the truth's. That made the bias-corrected percentile interval
 cover 0.70-0.85 (README). The t pivot divides each refit's error by that refit's own
 standard error, so what carries over from the estimate to the truth is the pivot's
-distribution, which depends on the parameters far less; the log scale makes the spread
-of a positive coefficient nearly proportional to its size, as it is here.
+distribution, which depends on the parameters far less, and less still on a scale where
+the spread does not change with the parameter.
 - percentile / bias-corrected percentile: the estimate's spread (above);
 - basic (2 estimate - quantiles): reflects refits piled on a bound to the wrong side of it.
 The quantiles of t are its order statistics of rank (N + 1) 0.025 from either end
@@ -52,7 +59,9 @@ Identification = Any  # identify.fit.Identification: not imported, fit.py import
 
 MIN_REPLICATES = 20
 Z95 = 1.959963984540054
-METHOD = "studentized (bootstrap-t; log scale for positive parameters)"
+METHOD = "studentized (bootstrap-t; variance-stabilised scale for positive parameters)"
+# se ~ theta^k outside this: a slope the refits cannot support (1: log, 0: theta itself, 2: 1/theta).
+POWER_RANGE = (0.0, 2.0)
 
 
 def replicate(fit: Identification, index: int) -> Dataset:
@@ -121,13 +130,41 @@ def usable(samples: np.ndarray, ses: np.ndarray) -> np.ndarray:
     return np.isfinite(samples) & np.isfinite(ses) & (ses > 0)
 
 
+def stabilising_power(samples: np.ndarray, ses: np.ndarray) -> float:
+    """k of se(theta) ~ theta^k over the refits (log-log least squares), clipped to POWER_RANGE; 1 if undetermined."""
+    keep = (samples > 0) & (ses > 0)
+    x, y = np.log(samples[keep]), np.log(ses[keep])
+    if x.size < 3 or np.ptp(x) < 1e-9:
+        return 1.0
+    k = float(np.polyfit(x, y, 1)[0])
+    return float(np.clip(k, *POWER_RANGE)) if math.isfinite(k) else 1.0
+
+
+def _h(theta: np.ndarray | float, power: float) -> np.ndarray:
+    """The scale u = h(theta) on which se(theta) ~ theta^power is constant: log, or theta^(1-k) / (1-k)."""
+    theta = np.asarray(theta, dtype=float)
+    return np.log(theta) if abs(power - 1.0) < 1e-9 else theta ** (1.0 - power) / (1.0 - power)
+
+
+def from_pivot_scale(u: np.ndarray, power: float | None) -> np.ndarray:
+    """theta of u = h(theta); past the end of h's range, 0 or inf (the caller clips to the bounds)."""
+    u = np.asarray(u, dtype=float)
+    if power is None:
+        return u
+    if abs(power - 1.0) < 1e-9:
+        return np.exp(u)
+    z = (1.0 - power) * u
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(z > 0, np.abs(z) ** (1.0 / (1.0 - power)), 0.0 if power < 1.0 else np.inf)
+
+
 def on_pivot_scale(
-    estimate: float, se: float, samples: np.ndarray, ses: np.ndarray, log: bool
+    estimate: float, se: float, samples: np.ndarray, ses: np.ndarray, power: float | None
 ) -> tuple[float, float, np.ndarray, np.ndarray]:
-    """Estimate, its standard error, the refits and theirs on u = log(theta) (``log``) or theta itself."""
-    if log:
-        return math.log(estimate), se / estimate, np.log(samples), ses / samples
-    return estimate, se, samples, ses
+    """Estimate, its standard error, the refits and theirs on u = h(theta) (``power``; 1: log) or theta (None)."""
+    if power is None:
+        return estimate, se, samples, ses
+    return float(_h(estimate, power)), se * estimate**-power, _h(samples, power), ses * samples**-power
 
 
 def t_interval(
@@ -140,15 +177,14 @@ def t_interval(
 ) -> tuple[float, float]:
     """The studentized bootstrap interval about ``estimate`` (module docstring), inside ``bounds``."""
     lo_b, hi_b = bounds
-    log = lo_b > 0
-    keep = usable(samples, ses)
+    keep = usable(samples, ses) & ((samples > 0) if lo_b > 0 else True)
     samples, ses = samples[keep], ses[keep]
     if samples.size < 2 or not (math.isfinite(se) and se > 0):
         return float(lo_b), float(hi_b)
-    u, se_u, u_b, se_b = on_pivot_scale(estimate, se, samples, ses, log)
+    power = stabilising_power(samples, ses) if lo_b > 0 else None
+    u, se_u, u_b, se_b = on_pivot_scale(estimate, se, samples, ses, power)
     q_lo, q_hi = tail_ranks(np.sort((u_b - u) / se_b), norm.cdf(-z))
-    ends = np.array([u - q_hi * se_u, u - q_lo * se_u])
-    ends = np.exp(ends) if log else ends
+    ends = from_pivot_scale(np.array([u - q_hi * se_u, u - q_lo * se_u]), power)
     return float(np.clip(ends[0], lo_b, hi_b)), float(np.clip(ends[1], lo_b, hi_b))
 
 
@@ -198,12 +234,15 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
 
 __all__ = [
     "METHOD",
+    "POWER_RANGE",
     "MIN_REPLICATES",
     "apply_bootstrap",
+    "from_pivot_scale",
     "linear_sigma",
     "on_pivot_scale",
     "refits",
     "replicate",
+    "stabilising_power",
     "t_interval",
     "tail_ranks",
     "usable",
