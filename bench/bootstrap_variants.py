@@ -109,7 +109,7 @@ def pivots(sets: list[dict], bounds: dict[str, tuple[float, float]]) -> list[str
             b = s["bootstrap"]
             x, se_b = (np.array(b[k][name], dtype=float) for k in ("estimates", "standard_errors"))
             est, se, truth = s["estimate"][name], b["pivot_se"][name], s["truth"][name]
-            keep = usable(x, se_b) & ((x > 0) if positive else True)
+            keep = usable(x, se_b, positive)
             x, se_b = x[keep], se_b[keep]
             if x.size < 2 or not se > 0:
                 continue

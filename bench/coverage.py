@@ -101,6 +101,20 @@ def legacy_interval(fit, name: str) -> tuple[float, float]:
     return assess(fit.names_, fit.params_, info, default_covariance(fit)).ci95[name]
 
 
+def make_set(
+    folder: Path, index: int, seed: int, free: tuple[str, ...], design: str, duration: float, rate: float, step: float
+) -> tuple[dict[str, float], object]:
+    """Set ``index``'s truth and its data set, synthesized into ``folder`` (the same noise every time)."""
+    from werofi_cg.measurements.dataset import load_dataset
+    from werofi_cg.measurements.synth import make_dataset
+
+    truth, runs, noise_seed = draw_set(index, seed, free, design)
+    path = make_dataset(
+        folder / "set", run_specs(runs), truth, noise=0.001, seed=noise_seed, duration=duration, rate=rate, step=step
+    )
+    return truth, load_dataset(path)
+
+
 def one_set(args: tuple) -> dict:
     """Synthesize and fit one set; the three intervals of every free parameter."""
     index, seed, free, duration, rate, step, intervals, *rest = args
@@ -110,15 +124,10 @@ def one_set(args: tuple) -> dict:
     design = rest[4] if len(rest) > 4 else "four"
     multistart = int(rest[5]) if len(rest) > 5 else 0
     from werofi_cg.identify.fit import Identification
-    from werofi_cg.measurements.dataset import load_dataset
-    from werofi_cg.measurements.synth import make_dataset
 
-    truth, runs, noise_seed = draw_set(index, seed, free, design)
-    specs = run_specs(runs)
     tmp = Path(tempfile.mkdtemp(prefix="coverage-"))
     try:
-        make_dataset(tmp / "set", specs, truth, noise=0.001, seed=noise_seed, duration=duration, rate=rate, step=step)
-        ds = load_dataset(tmp / "set")
+        truth, ds = make_set(tmp, index, seed, free, design, duration, rate, step)
         t0 = time.perf_counter()
         fix = {n: v for n, v in truth.items() if n not in free}
         extra = [n for n in free if n not in BASELINE]

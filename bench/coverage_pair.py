@@ -73,27 +73,24 @@ def evaluate_objectives(study: dict[int, dict], settings: dict) -> None:
     The set's data are made again (bench.coverage.draw_set, same noise seed) and the model is
     evaluated once at the recorded estimate, with the study's step, objective and noise model.
     """
-    from bench.coverage import BASELINE, draw_set, run_specs
+    from bench.coverage import BASELINE, make_set
     from werofi_cg.identify.fit import Identification
-    from werofi_cg.measurements.dataset import load_dataset
-    from werofi_cg.measurements.synth import make_dataset
 
     free = tuple(settings["free"].split(","))
     design = settings.get("design", SAME_OR_DEFAULT["design"])
     for index, record in study.items():
         if "objective" in record:
             continue
-        truth, runs, noise_seed = draw_set(index, settings["seed"], free, design)
         with tempfile.TemporaryDirectory(prefix="coverage-pair-") as tmp:
-            path = make_dataset(
-                Path(tmp) / "set",
-                run_specs(runs),
-                truth,
-                noise=0.001,
-                seed=noise_seed,
-                duration=settings["duration"],
-                rate=settings["rate"],
-                step=settings["step"],
+            truth, data = make_set(
+                Path(tmp),
+                index,
+                settings["seed"],
+                free,
+                design,
+                settings["duration"],
+                settings["rate"],
+                settings["step"],
             )
             fit = Identification(
                 fix={n: v for n, v in truth.items() if n not in free},
@@ -103,7 +100,7 @@ def evaluate_objectives(study: dict[int, dict], settings: dict) -> None:
                 noise_bias=settings["noise_bias"],
                 verbose=False,
             )
-            record["objective"] = fit.evaluate(load_dataset(path), record["estimate"]).objective_value_
+            record["objective"] = fit.evaluate(data, record["estimate"]).objective_value_
 
 
 def main(argv: list[str] | None = None) -> int:

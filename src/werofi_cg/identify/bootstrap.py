@@ -125,9 +125,10 @@ def tail_ranks(t: np.ndarray, alpha: float) -> tuple[float, float]:
     return float(t[k - 1]), float(t[n - k])
 
 
-def usable(samples: np.ndarray, ses: np.ndarray) -> np.ndarray:
-    """The refits a pivot can use: a finite estimate with a finite positive standard error."""
-    return np.isfinite(samples) & np.isfinite(ses) & (ses > 0)
+def usable(samples: np.ndarray, ses: np.ndarray, positive: bool = False) -> np.ndarray:
+    """The refits a pivot can use: a finite estimate (above 0 if ``positive``) with a finite positive standard error."""
+    keep = np.isfinite(samples) & np.isfinite(ses) & (ses > 0)
+    return keep & (samples > 0) if positive else keep
 
 
 def stabilising_power(samples: np.ndarray, ses: np.ndarray) -> float:
@@ -177,7 +178,7 @@ def t_interval(
 ) -> tuple[float, float]:
     """The studentized bootstrap interval about ``estimate`` (module docstring), inside ``bounds``."""
     lo_b, hi_b = bounds
-    keep = usable(samples, ses) & ((samples > 0) if lo_b > 0 else True)
+    keep = usable(samples, ses, positive=lo_b > 0)
     samples, ses = samples[keep], ses[keep]
     if samples.size < 2 or not (math.isfinite(se) and se > 0):
         return float(lo_b), float(hi_b)
@@ -198,9 +199,9 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
     if samples.shape[0] >= MIN_REPLICATES:
         bounds = zip(fit.problem_.lower * fit.problem_.scale, fit.problem_.upper * fit.problem_.scale)
         for k, (name, bound) in enumerate(zip(fit.names_, bounds)):
-            usable = int(np.sum(np.isfinite(samples[:, k]) & np.isfinite(ses[:, k]) & (ses[:, k] > 0)))
-            if usable < MIN_REPLICATES or not (math.isfinite(se[k]) and se[k] > 0):
-                warnings.append(f"bootstrap: {name} has {usable} refits with a standard error; it stays linear")
+            n_usable = int(np.sum(usable(samples[:, k], ses[:, k])))
+            if n_usable < MIN_REPLICATES or not (math.isfinite(se[k]) and se[k] > 0):
+                warnings.append(f"bootstrap: {name} has {n_usable} refits with a standard error; it stays linear")
                 continue
             ci[name] = t_interval(fit.params_[name], float(se[k]), samples[:, k], ses[:, k], bound)
             kind[name] = "bootstrap"
