@@ -101,10 +101,14 @@ def pivots(sets: list[dict], bounds: dict[str, tuple[float, float]]) -> list[str
     of it; a bootstrap that stands in for the estimator gives sd(z) over the sets equal to the
     mean over the sets of sd(t_b), and PIT = the share of t_b below z uniform on [0, 1].
     """
-    rows = ["", "| parameter | sd of z at the truths | mean sd of t_b | PIT in tenths |", "|---|---|---|---|"]
+    rows = [
+        "",
+        "| parameter | sd of z at the truths | mean sd of t_b | PIT in tenths | median k of se ~ theta^k |",
+        "|---|---|---|---|---|",
+    ]
     for name in bounds:
         positive = bounds[name][0] > 0
-        z, sd_t, pit = [], [], []
+        z, sd_t, pit, powers = [], [], [], []
         for s in sets:
             b = s["bootstrap"]
             x, se_b = (np.array(b[k][name], dtype=float) for k in ("estimates", "standard_errors"))
@@ -114,13 +118,15 @@ def pivots(sets: list[dict], bounds: dict[str, tuple[float, float]]) -> list[str
             if x.size < 2 or not se > 0:
                 continue
             power = stabilising_power(x, se_b) if positive else None  # the tool's scale (t_interval)
+            powers.append(power)
             u, su, ub, sb = on_pivot_scale(est, se, x, se_b, power)
             t = (ub - u) / sb
             z.append((u - on_pivot_scale(truth, se, x, se_b, power)[0]) / su)
             sd_t.append(np.std(t, ddof=1))
             pit.append(np.mean(t <= z[-1]))
         counts = np.histogram(pit, bins=10, range=(0.0, 1.0))[0]
-        rows.append(f"| {name} | {np.std(z, ddof=1):.3f} | {np.mean(sd_t):.3f} | {' '.join(map(str, counts))} |")
+        k = f"{np.median(powers):.2f}" if positive else "-"
+        rows.append(f"| {name} | {np.std(z, ddof=1):.3f} | {np.mean(sd_t):.3f} | {' '.join(map(str, counts))} | {k} |")
     return rows
 
 
