@@ -55,8 +55,10 @@ def turning_radius(
     k = int(math.floor(t_fine[-1] / period + 1e-9))
     if k < 1:
         return None
-    i_theta = model.state_index("Theta")
-    t_a, t_b = (k - 1) * period, k * period
-    dtheta = np.interp(t_b, t_fine, states[:, i_theta]) - np.interp(t_a, t_fine, states[:, i_theta])
-    yaw = dtheta / period
-    return u / abs(yaw) if yaw != 0 else math.inf
+    return radius_over_cycle(t_fine, states[:, model.state_index("Theta")], u, (k - 1) * period, period)
+
+
+def radius_over_cycle(t: np.ndarray, theta: np.ndarray, u: float, start: float, period: float) -> float:
+    """U over the mean yaw rate of the cycle [start, start + period]; inf where the heading does not change."""
+    dtheta = float(np.interp(start + period, t, theta) - np.interp(start, t, theta))
+    return u / abs(dtheta / period) if dtheta != 0 else math.inf

@@ -28,7 +28,7 @@ import numpy as np
 
 from werofi_cg.model import ranges, servo
 from werofi_cg.model.compiled import CompiledModel, compiled
-from werofi_cg.model.measures import SETTLE_TOL, cycle_means
+from werofi_cg.model.measures import SETTLE_TOL, cycle_means, radius_over_cycle
 from werofi_cg.model.simulation import experiment_params, initial_state, integrate
 from werofi_cg.sweep.grid import Gait
 
@@ -169,7 +169,8 @@ def run_gait(gait: Gait, settings: GaitSettings, model: CompiledModel | None = N
     u = float(means[k])
     change = float(abs(means[k] - means[k - 1]) / abs(means[k])) if k >= 1 else math.inf
     period = 1.0 / f
-    radius = _turning_radius(model, t, states, u, k, period) if gait.bias != 0 else math.inf
+    theta = states[:, model.state_index("Theta")]
+    radius = radius_over_cycle(t, theta, u, k * period, period) if gait.bias != 0 else math.inf
     steady = (t >= (k - 1) * period - 1e-12) & (t <= (k + 1) * period + 1e-12) if k >= 1 else t >= 0
     servo = servo_columns(model, states[steady], p, t[steady], f)
     return Row(
@@ -185,13 +186,6 @@ def run_gait(gait: Gait, settings: GaitSettings, model: CompiledModel | None = N
         duration=(k + 1) * period,
         change=change,
     )
-
-
-def _turning_radius(model: CompiledModel, t: np.ndarray, states: np.ndarray, u: float, k: int, period: float) -> float:
-    """U over the mean yaw rate of cycle k (as simulate does for its last cycle)."""
-    theta = states[:, model.state_index("Theta")]
-    dtheta = float(np.interp((k + 1) * period, t, theta) - np.interp(k * period, t, theta))
-    return u / abs(dtheta / period) if dtheta != 0 else math.inf
 
 
 __all__ = ["GaitSettings", "Row", "run_gait", "settled_cycle"]
