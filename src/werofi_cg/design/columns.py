@@ -17,14 +17,19 @@ import numpy as np
 
 from werofi_cg.design.criterion import Candidate
 from werofi_cg.identify.fit import Identification
+from werofi_cg.identify.problem import Problem
 from werofi_cg.identify.runs import Setup
 
 
 def baseline_columns(base: Identification, setups: list[Setup], at: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """Over ``setups``, at baseline values ``at``: J0 (n, len(base.names_)) and the residual."""
-    prob = base.build(base.model_, setups)
+    return _at(base.build(base.model_, setups), base.names_, at)
+
+
+def _at(prob: Problem, names: list[str], at: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The speed Jacobian's columns of ``names`` (unscaled) and the residual, at ``at``."""
     jac, r0 = prob.speed_jacobian(prob.theta(at))
-    j0 = (np.asarray(jac) / prob.scale)[:, [list(prob.names).index(n) for n in base.names_]]
+    j0 = (np.asarray(jac) / prob.scale)[:, [list(prob.names).index(n) for n in names]]
     return j0, np.asarray(r0).ravel()
 
 
@@ -35,10 +40,7 @@ def columns(
     candidate's secant columns (n, k) and the residual with the candidate at its typical value."""
     probe = base.variant([p for p in c.parameters if p not in base.names_], verbose=False)
     prob = probe.build(base.model_, setups)
-    names = list(prob.names)
-    jac, r0 = prob.speed_jacobian(prob.theta(at))
-    j0 = (np.asarray(jac) / prob.scale)[:, [names.index(n) for n in base.names_]]
-    r0 = np.asarray(r0).ravel()
+    j0, r0 = _at(prob, base.names_, at)
     cols = []
     for p, typical in zip(c.parameters, c.typical):
         if typical == 0.0:
