@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import TRUTH
 
+from werofi_cg.identify import bootstrap
 from werofi_cg.identify.bootstrap import (
     METHOD,
     MIN_REPLICATES,
@@ -111,6 +112,26 @@ def test_bootstrap_and_multistart_are_the_same_on_two_processes_as_serial(two_ru
         lin = unc.linear_ci95[name]
         assert lo <= serial.params_[name] <= hi, name
         assert 0.2 < (hi - lo) / (lin[1] - lin[0]) < 5.0, name
+
+
+def test_fewer_refits_than_recommended_are_named_in_the_warnings(two_runs, monkeypatch):
+    # The 2.5% tails rest on (N + 1) 0.025 refits: the extremes below 39, a rank or two below 100.
+    fit = Identification(fix=FIX, verbose=False).fit(two_runs)
+    theta = np.array([fit.params_[n] for n in fit.names_])
+    se = bootstrap.linear_sigma(fit)
+    rng = np.random.default_rng(5)
+
+    def refits(f, executor=None):
+        samples = theta * np.exp(0.05 * rng.normal(size=(f.bootstrap, theta.size)))
+        return samples, se * samples / theta, 0
+
+    monkeypatch.setattr(bootstrap, "refits", refits)
+    for n, says in ((30, "extremes, which hold 0.935"), (60, "rests on about 1.5 of them"), (100, None)):
+        fit.bootstrap = n
+        unc = bootstrap.apply_bootstrap(fit)
+        assert set(unc.kind.values()) == {"bootstrap"}
+        named = [w for w in unc.warnings if "extremes" in w or "rests on" in w]
+        assert named == ([] if says is None else [w for w in named if says in w]) and len(named) == (says is not None)
 
 
 def test_cli_refuses_bad_bootstrap_and_idle_executor_options(tmp_path):

@@ -58,6 +58,7 @@ from werofi_cg.measurements.dataset import Dataset
 Identification = Any  # identify.fit.Identification: not imported, fit.py imports this module
 
 MIN_REPLICATES = 20
+RECOMMENDED_REPLICATES = 100  # below it the coverage study's c_d3 fell to 0.895 (N = 40; README, Uncertainty)
 Z95 = 1.959963984540054
 METHOD = "studentized (bootstrap-t; variance-stabilised scale for positive parameters)"
 # se ~ theta^k outside this: a slope the refits cannot support (1: log, 0: theta itself, 2: 1/theta).
@@ -205,11 +206,16 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
                 continue
             ci[name] = t_interval(fit.params_[name], float(se[k]), samples[:, k], ses[:, k], bound)
             kind[name] = "bootstrap"
-        if samples.shape[0] + 1 < 1 / norm.cdf(-Z95):  # rank (N + 1) 0.025 < 1: the tails are the extremes
-            n = samples.shape[0]
+        n = samples.shape[0]
+        if n + 1 < 1 / norm.cdf(-Z95):  # rank (N + 1) 0.025 < 1: the tails are the extremes
             warnings.append(
                 f"bootstrap: with {n} refits the tails are their extremes, which hold {(n - 1) / (n + 1):.3f}, "
                 "not 0.95: use N >= 39 (100 recommended)"
+            )
+        elif n < RECOMMENDED_REPLICATES:
+            warnings.append(
+                f"bootstrap: with {n} refits each 2.5% tail rests on about {(n + 1) * 0.025:.1f} of them; "
+                f"use N >= {RECOMMENDED_REPLICATES} for an interval to report"
             )
     else:
         warnings.append(
@@ -237,6 +243,7 @@ __all__ = [
     "METHOD",
     "POWER_RANGE",
     "MIN_REPLICATES",
+    "RECOMMENDED_REPLICATES",
     "apply_bootstrap",
     "from_pivot_scale",
     "linear_sigma",
