@@ -176,7 +176,7 @@ def build_parser() -> Parser:
         default=0,
         metavar="N",
         help="95%% intervals from N parametric bootstrap refits (simulate from the fit, new camera noise, refit; "
-        "studentized on the log scale; N >= 100 recommended; coverage: README, Uncertainty)",
+        "studentized on a variance-stabilised scale; N >= 100 recommended, fewer warn; coverage: README, Uncertainty)",
     )
     ap.add_argument(
         "--workers", type=int, metavar="N", help="local processes for --multistart/--bootstrap (default: all cores)"
