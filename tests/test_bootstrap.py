@@ -115,7 +115,7 @@ def test_bootstrap_and_multistart_are_the_same_on_two_processes_as_serial(two_ru
 
 
 def test_fewer_refits_than_recommended_are_named_in_the_warnings(two_runs, monkeypatch):
-    # The 2.5% tails rest on (N + 1) 0.025 refits: the extremes below 39, a rank or two below 100.
+    # The interval's ends are the refits of rank floor((N + 1) 0.025): the extremes below 79, rank 2 below 100.
     fit = Identification(fix=FIX, verbose=False).fit(two_runs)
     theta = np.array([fit.params_[n] for n in fit.names_])
     se = bootstrap.linear_sigma(fit)
@@ -126,12 +126,13 @@ def test_fewer_refits_than_recommended_are_named_in_the_warnings(two_runs, monke
         return samples, se * samples / theta, 0
 
     monkeypatch.setattr(bootstrap, "refits", refits)
-    for n, says in ((30, "extremes, which hold 0.935"), (60, "rests on about 1.5 of them"), (100, None)):
+    cases = ((38, "extremes, which hold 0.949"), (39, "of rank 1 from"), (79, "of rank 2 from"), (99, "of rank 2 from"))
+    for n, says in (*cases, (100, None)):
         fit.bootstrap = n
         unc = bootstrap.apply_bootstrap(fit)
         assert set(unc.kind.values()) == {"bootstrap"}
-        named = [w for w in unc.warnings if "extremes" in w or "rests on" in w]
-        assert named == ([] if says is None else [w for w in named if says in w]) and len(named) == (says is not None)
+        named = [w for w in unc.warnings if "extremes" in w or "ends rest on" in w]
+        assert len(named) == (says is not None) and all(says in w for w in named), (n, named)
 
 
 def test_cli_refuses_bad_bootstrap_and_idle_executor_options(tmp_path):

@@ -176,7 +176,8 @@ def build_parser() -> Parser:
         default=0,
         metavar="N",
         help="95%% intervals from N parametric bootstrap refits (simulate from the fit, new camera noise, refit; "
-        "studentized on a variance-stabilised scale; N >= 100 recommended, fewer warn; coverage: README, Uncertainty)",
+        "studentized, on a variance-stabilised scale for positive parameters; N >= 100 recommended, 20-99 warn; "
+        "coverage: README, Uncertainty)",
     )
     ap.add_argument(
         "--workers", type=int, metavar="N", help="local processes for --multistart/--bootstrap (default: all cores)"

@@ -58,7 +58,7 @@ from werofi_cg.measurements.dataset import Dataset
 Identification = Any  # identify.fit.Identification: not imported, fit.py imports this module
 
 MIN_REPLICATES = 20
-RECOMMENDED_REPLICATES = 100  # below it the coverage study's c_d3 fell to 0.895 (N = 40; README, Uncertainty)
+RECOMMENDED_REPLICATES = 100  # below it the interval's ends are refits of rank 1 or 2, and as noisy as those
 Z95 = 1.959963984540054
 METHOD = "studentized (bootstrap-t; variance-stabilised scale for positive parameters)"
 # se ~ theta^k outside this: a slope the refits cannot support (1: log, 0: theta itself, 2: 1/theta).
@@ -213,8 +213,9 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
                 "not 0.95: use N >= 39 (100 recommended)"
             )
         elif n < RECOMMENDED_REPLICATES:
+            k = max(1, math.floor((n + 1) * norm.cdf(-Z95)))  # tail_ranks' rank
             warnings.append(
-                f"bootstrap: with {n} refits each 2.5% tail rests on about {(n + 1) * 0.025:.1f} of them; "
+                f"bootstrap: with {n} refits the interval's ends rest on the refits of rank {k} from either end; "
                 f"use N >= {RECOMMENDED_REPLICATES} for an interval to report"
             )
     else:
