@@ -115,6 +115,21 @@ def make_set(
     return truth, load_dataset(path)
 
 
+def set_fit(truth: dict[str, float], free: tuple[str, ...], step: float, objective: str, noise_bias: bool, **options):
+    """The study's fit of a set (unfitted): ``free`` fitted, every other parameter held at the truth."""
+    from werofi_cg.identify.fit import Identification
+
+    return Identification(
+        fix={n: v for n, v in truth.items() if n not in free},
+        extra_free=[n for n in free if n not in BASELINE],
+        step=step,
+        objective=objective,
+        noise_bias=noise_bias,
+        verbose=False,
+        **options,
+    )
+
+
 def one_set(args: tuple) -> dict:
     """Synthesize and fit one set; the three intervals of every free parameter."""
     index, seed, free, duration, rate, step, intervals, *rest = args
@@ -123,29 +138,25 @@ def one_set(args: tuple) -> dict:
     refit = rest[3] if len(rest) > 3 else None  # an effect: fitted as the diagnosis's refit of it
     design = rest[4] if len(rest) > 4 else "four"
     multistart = int(rest[5]) if len(rest) > 5 else 0
-    from werofi_cg.identify.fit import Identification
-
     tmp = Path(tempfile.mkdtemp(prefix="coverage-"))
     try:
         truth, ds = make_set(tmp, index, seed, free, design, duration, rate, step)
         t0 = time.perf_counter()
         fix = {n: v for n, v in truth.items() if n not in free}
-        extra = [n for n in free if n not in BASELINE]
         replicates = int(rest[2]) if len(rest) > 2 and intervals == "bootstrap" else 0
         if refit is not None:  # the diagnosis's path: a baseline without the effect, then refits.refit_with
             fit = _refit(ds, fix, refit, step, intervals, replicates, objective, noise_bias)
             seconds = time.perf_counter() - t0
             return _record(index, truth, fit, seconds)
-        fit = Identification(
-            fix=fix,
-            extra_free=extra,
-            step=step,
+        fit = set_fit(
+            truth,
+            free,
+            step,
+            objective,
+            noise_bias,
             intervals="linear" if intervals == "bootstrap" else intervals,
             bootstrap=replicates,
-            objective=objective,
-            noise_bias=noise_bias,
             multistart=multistart,
-            verbose=False,
         ).fit(ds)
         seconds = time.perf_counter() - t0
     except Exception as exc:  # a failed fit is reported, never silently dropped

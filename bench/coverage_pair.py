@@ -73,8 +73,7 @@ def evaluate_objectives(study: dict[int, dict], settings: dict) -> None:
     The set's data are made again (bench.coverage.draw_set, same noise seed) and the model is
     evaluated once at the recorded estimate, with the study's step, objective and noise model.
     """
-    from bench.coverage import BASELINE, make_set
-    from werofi_cg.identify.fit import Identification
+    from bench.coverage import make_set, set_fit
 
     free = tuple(settings["free"].split(","))
     design = settings.get("design", SAME_OR_DEFAULT["design"])
@@ -92,14 +91,7 @@ def evaluate_objectives(study: dict[int, dict], settings: dict) -> None:
                 settings["rate"],
                 settings["step"],
             )
-            fit = Identification(
-                fix={n: v for n, v in truth.items() if n not in free},
-                extra_free=[n for n in free if n not in BASELINE],
-                step=settings["step"],
-                objective=settings["objective"],
-                noise_bias=settings["noise_bias"],
-                verbose=False,
-            )
+            fit = set_fit(truth, free, settings["step"], settings["objective"], settings["noise_bias"])
             record["objective"] = fit.evaluate(data, record["estimate"]).objective_value_
 
 

@@ -122,8 +122,13 @@ def tail_ranks(t: np.ndarray, alpha: float) -> tuple[float, float]:
     Linear interpolation at alpha n sits one rank inward for n = 40, where it holds 0.90, not 0.95.
     """
     n = t.size
-    k = max(1, math.floor((n + 1) * alpha))
+    k = max(1, tail_rank(n, alpha))
     return float(t[k - 1]), float(t[n - k])
+
+
+def tail_rank(n: int, alpha: float) -> int:
+    """floor((n + 1) alpha): the rank ``tail_ranks`` takes from either end of n, where at least 1."""
+    return math.floor((n + 1) * alpha)
 
 
 def usable(samples: np.ndarray, ses: np.ndarray, positive: bool = False) -> np.ndarray:
@@ -207,15 +212,15 @@ def apply_bootstrap(fit: Identification, executor: Any = None) -> Uncertainty:
             ci[name] = t_interval(fit.params_[name], float(se[k]), samples[:, k], ses[:, k], bound)
             kind[name] = "bootstrap"
         n = samples.shape[0]
-        if n + 1 < 1 / norm.cdf(-Z95):  # rank (N + 1) 0.025 < 1: the tails are the extremes
+        rank = tail_rank(n, norm.cdf(-Z95))
+        if rank < 1:  # the tails are the extremes
             warnings.append(
                 f"bootstrap: with {n} refits the tails are their extremes, which hold {(n - 1) / (n + 1):.3f}, "
                 "not 0.95: use N >= 39 (100 recommended)"
             )
         elif n < RECOMMENDED_REPLICATES:
-            k = max(1, math.floor((n + 1) * norm.cdf(-Z95)))  # tail_ranks' rank
             warnings.append(
-                f"bootstrap: with {n} refits the interval's ends rest on the refits of rank {k} from either end; "
+                f"bootstrap: with {n} refits the interval's ends rest on the refits of rank {rank} from either end; "
                 f"use N >= {RECOMMENDED_REPLICATES} for an interval to report"
             )
     else:
@@ -253,6 +258,7 @@ __all__ = [
     "replicate",
     "stabilising_power",
     "t_interval",
+    "tail_rank",
     "tail_ranks",
     "usable",
 ]
