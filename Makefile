@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 export PYTHONHASHSEED := 0
 
-.PHONY: setup codegen build test lint demo bench clean
+.PHONY: setup codegen build test test-all lint demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,8 +27,14 @@ lint: $(STAMP)
 	$(BIN)/ruff check codegen src tests bench examples
 	$(BIN)/ruff format --check codegen src tests bench examples
 
+# Both cores (pytest-xdist); the tests marked slow (over about 20 s each) only in test-all, which CI runs.
+PYTEST := $(BIN)/python -m pytest -q -n 2 --durations=10
+
 test: build lint
-	$(BIN)/python -m pytest -q
+	$(PYTEST) -m "not slow"
+
+test-all: build lint
+	$(PYTEST)
 
 demo: build
 	$(BIN)/python -m werofi_cg.demo --out out/demo

@@ -26,6 +26,8 @@ from werofi_cg.measurements.synth import Spec, make_dataset
 from werofi_cg.model import ranges
 from werofi_cg.model.compiled import compiled
 
+pytestmark = pytest.mark.slow  # over 20 s each: `make test-all` runs them
+
 ROOT = Path(__file__).resolve().parents[1]
 TRUTH = {"c_m": 0.2, "c_f0": 0.1, "c_f12": 0.5, "c_f3": 0.6, "c_d0": 2.0, "c_d12": 6.0, "c_d3": 1.0, "K_s": 1.5}
 START = [Spec("f1.00", 1.0, heading=0.0), Spec("f2.00", 2.0, heading=2.1), Spec("f3.00", 3.0, heading=4.2)]

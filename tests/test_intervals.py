@@ -79,6 +79,7 @@ def test_the_profile_of_a_single_free_parameter_is_its_objective(two_runs):
     assert fit.profile_cost_.unconverged == 0
 
 
+@pytest.mark.slow
 def test_coverage_of_forty_sets_is_at_least_080_with_an_effect_parameter_freed():
     # Lateral added mass hidden at a truth drawn in [0.2, 1] and freed with c_m, c_d3, K_s.
     from bench.coverage import one_set, summarise
@@ -141,6 +142,7 @@ def eight_free(tmp_path_factory):
     return ds, linear, profiled
 
 
+@pytest.mark.slow
 def test_a_profile_below_the_optimum_restarts_the_fit_there(eight_free):
     # From its default start the eight-parameter fit stops in a shallower valley; a profile refit
     # finds a lower objective, and the fit restarts from it (intervals.settle).
@@ -150,12 +152,14 @@ def test_a_profile_below_the_optimum_restarts_the_fit_there(eight_free):
     assert not any("lower objective" in w for w in profiled.uncertainty_.warnings)
 
 
+@pytest.mark.slow
 def test_with_all_eight_free_the_linear_fit_distrusts_its_intervals(eight_free):
     # K_s's linear interval under-covers with all eight free (0.84, README); the default fit must say so.
     _, linear, _ = eight_free
     assert {"K_s", "c_d3"} <= set(linear.uncertainty_.why) <= set(linear.names_)
 
 
+@pytest.mark.slow
 def test_a_profile_from_bound_to_bound_is_named_not_determined(eight_free):
     # c_f3, the fin's axial drag, trades off against the head's (S_x3 is a tenth of S_x0): in set 0
     # its profile never reaches the threshold, and the fit says so in words, for it and for no
@@ -167,6 +171,7 @@ def test_a_profile_from_bound_to_bound_is_named_not_determined(eight_free):
     assert "c_f3" in spanning and named == spanning, (spanning, named)
 
 
+@pytest.mark.slow
 def test_profile_ends_lie_at_one_deviance_by_an_independent_constrained_fit(eight_free):
     # Both ends of a profile interval are at D = 3.84 with one scale kappa, so an independent fit
     # (the whole solver, the parameter held at the end, the others started at the optimum) rises

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # over 20 s each: `make test-all` runs them
+
 ROOT = Path(__file__).resolve().parents[1]
 TRUTH = ["--set", "c_m=0.2", "--set", "c_f0=0.1", "--set", "c_d0=2.0", "--set", "c_d12=6.0"]
 RUNS = ["--experiment", "f=1,duration=12", "--experiment", "f=2,heading=2,duration=12"]
@@ -32,6 +34,7 @@ def run(env, cwd, *args: str) -> subprocess.CompletedProcess:
 def tether(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("walk")
     env = {k: v for k, v in os.environ.items() if not k.startswith("WEROFI_")} | {"WEROFI_CACHE": str(tmp / "cache")}
+    run(env, tmp, "werofi_cg.build")  # the library's model too, so that no test's output depends on the order
     (tmp / "my_effects").mkdir()
     shutil.copy(ROOT / "examples" / "effects" / "tether_drag.py", tmp / "my_effects" / "tether_drag.py")
     data = tmp / "data"

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # over 20 s each: `make test-all` runs them
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
