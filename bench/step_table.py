@@ -27,6 +27,7 @@ import numpy as np
 from werofi_cg.errors import SimulationError
 from werofi_cg.model import steps as steps_module
 from werofi_cg.model.compiled import compiled
+from werofi_cg.model.fingerprint import dynamics_fingerprint
 from werofi_cg.model.simulation import experiment_params, initial_state, integrate, marker_track
 from werofi_cg.model.steps import DEFAULT_TOL, TABLE_PATH, doubling_estimate
 
@@ -130,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     out = {
         "what": "RK4 steps per unit_s that keep the marker within tol_m of a 1/2400 s run (bench/step_table.py)",
         "command": "python -m bench.step_table",
-        "c_hash": model.manifest.get("c_sha256"),
+        "dynamics": dynamics_fingerprint(model),  # the key (werofi_cg.model.fingerprint)
+        "measured_on_c_sha256": model.manifest.get("c_sha256"),
         "tol_m": DEFAULT_TOL,
         "unit_s": UNIT_S,
         "frequency_hz": list(FREQUENCY),

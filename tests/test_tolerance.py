@@ -16,6 +16,7 @@ import pytest
 import werofi_cg
 from werofi_cg.model import steps
 from werofi_cg.model.compiled import compiled
+from werofi_cg.model.fingerprint import dynamics_fingerprint
 
 TOL = steps.DEFAULT_TOL
 REFERENCE_STEP = 1 / 1200
@@ -74,7 +75,7 @@ def test_a_measured_step_holds_where_the_table_does_not_apply(params: dict[str, 
 
 def test_the_table_serves_the_library_fish_and_was_measured_on_its_generated_c() -> None:
     table = json.loads(steps.TABLE_PATH.read_text())
-    assert table["c_hash"] == compiled().manifest["c_sha256"], "generated C changed: run python -m bench.step_table"
+    assert table["dynamics"] == dynamics_fingerprint(compiled()), "the dynamics changed: run python -m bench.step_table"
     assert table["worst_doubling_accepted_error_over_tol"] <= 1.0  # step doubling never accepted a step over tol
     assert table["check"]["worst_table_error_over_tol"] <= 1.0  # nor did either step on random gaits
     assert table["check"]["worst_measured_error_over_tol"] <= 1.0
@@ -141,3 +142,21 @@ def test_bad_tolerance_options_are_one_line_and_exit_2(args: list[str], tmp_path
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and ("--tol" in done.stderr or "--step" in done.stderr)
     assert not (tmp_path / "never_written").exists()
+
+
+def test_the_table_key_follows_the_dynamics_not_the_c() -> None:
+    """The fingerprint changes with the physics (another default c_m) and not with a copy of the same model."""
+    model = compiled()
+
+    class OtherPhysics:
+        def __init__(self, c_m: float) -> None:
+            self.param_names, self.state_names = model.param_names, model.state_names
+            self.simulate_steps = model.simulate_steps
+            self._c_m = c_m
+
+        def params(self, **values: float) -> np.ndarray:
+            return model.params(**({"c_m": self._c_m} | values))
+
+    same = dynamics_fingerprint.__wrapped__(OtherPhysics(model.param_info["c_m"].default))
+    assert same == dynamics_fingerprint(model)
+    assert dynamics_fingerprint.__wrapped__(OtherPhysics(0.5)) != same

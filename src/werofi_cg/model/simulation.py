@@ -19,6 +19,7 @@ from werofi_cg.errors import SimulationError, UsageError
 from werofi_cg.model import ranges, steps
 from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel, compiled
+from werofi_cg.model.fingerprint import dynamics_fingerprint
 from werofi_cg.model.measures import SteadySpeed, steady_speed, turning_radius
 from werofi_cg.model.servo import ServoMeasures, evaluate, servo_measures
 
@@ -211,7 +212,7 @@ def swim_step(
     xi = x0[i_xi]
     # From phases (pi, pi) a swim is the mirror image of one from (0, 0) with -b, which the table holds.
     if gait is not None and (np.all(xi == 0.0) or np.all(xi == math.pi)):
-        step = steps.table_step(model.manifest.get("c_sha256"), *gait, duration, tol)
+        step = steps.table_step(dynamics_fingerprint(model), *gait, duration, tol)
         if step is not None:
             return step, "table"
 

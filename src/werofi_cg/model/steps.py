@@ -16,8 +16,9 @@ from one of two places:
   bench.step_table`` against a 1/1200 s run over a grid of frequency x amplitude x
   bias x duration. The step is the smallest of the table's cell corners around the
   gait, divided by ``SAFETY``. It costs nothing, which is what a single swim needs;
-  it is used only where it was measured (its generated C hash, gait within the grid,
-  ``tol`` the table's) and the step is measured otherwise.
+  it is used only where it was measured (a model whose dynamics at its defaults are the ones it
+  was measured on, ``fingerprint.py``; gait within the grid; ``tol`` the table's) and the step is
+  measured otherwise.
 
 Near the coarse end the error stops following h^4 (a fast fin mode sits close to
 RK4's stability limit; 1/25 s diverges at 2 Hz), which is why the ladder starts at
@@ -110,21 +111,22 @@ def measure_step(
 
 @functools.cache
 def _table() -> tuple[str, float, float, list[np.ndarray], np.ndarray] | None:
-    """The table as (c_hash, tol, unit, axes, steps per unit), read once; None without one."""
+    """The table as (dynamics fingerprint, tol, unit, axes, steps per unit), read once; None without one."""
     try:
         t = json.loads(TABLE_PATH.read_text())
         axes = [np.asarray(t[k], dtype=float) for k in ("frequency_hz", "amplitude_m", "bias_rad", "duration_s")]
-        return t["c_hash"], float(t["tol_m"]), float(t["unit_s"]), axes, np.asarray(t["steps_per_unit"], dtype=float)
+        return t["dynamics"], float(t["tol_m"]), float(t["unit_s"]), axes, np.asarray(t["steps_per_unit"], dtype=float)
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
 
 def table_step(
-    c_hash: str, frequency: float, amplitude: float, bias: float, duration: float, tol: float
+    dynamics: str, frequency: float, amplitude: float, bias: float, duration: float, tol: float
 ) -> float | None:
-    """The tabulated step for this gait, or None where the table does not apply (then measure)."""
+    """The tabulated step for this gait of a model with ``dynamics`` (its fingerprint), or None where the
+    table does not apply (then measure)."""
     table = _table()
-    if table is None or table[0] != c_hash or tol != table[1]:
+    if table is None or table[0] != dynamics or tol != table[1]:
         return None
     _, _, unit, axes, steps_per_unit = table
     query = (frequency, amplitude, abs(bias), max(duration, axes[3][0]))  # a shorter swim errs less: same grid
