@@ -30,6 +30,7 @@ class Context:
     nu: tuple[sp.Symbol, ...]
     rho: float
     water_head: sp.Matrix  # the water's velocity, head frame
+    amplitude: tuple[sp.Symbol, ...] = ()  # the CPG amplitudes chi_i (state symbols)
 
     @staticmethod
     def speed(vx: sp.Expr, vy: sp.Expr) -> sp.Expr:
@@ -44,7 +45,7 @@ class Context:
         definition in the generated code, so effects are checked against it up front.
         """
         exprs: list[sp.Expr | sp.Matrix] = [*self.p.values(), *self.rate.values(), *self.rest_rate.values()]
-        exprs += [*self.nu, self.water_head]
+        exprs += [*self.nu, *self.amplitude, self.water_head]
         for lk in self.links:
             exprs += [lk.cos_psi, lk.sin_psi, lk.dpsi, lk.ddpsi, lk.start, lk.rho, lk.w, lk.a, lk.v_rel]
             exprs += [lk.omega, lk.alpha, lk.length, *lk.partials, *lk.omega_partials]
@@ -59,4 +60,5 @@ def build_context(chain: Chain, kin: ChainKinematics, p: dict[str, sp.Symbol], s
     rate = {"Theta": state["dTheta"], "Phi": state["dPhi"]}
     rate.update({name: sym[1] for name, sym in kin.inputs.items()})
     rest_rate = {coord: kin.scalars.dt(rest) for coord, _, rest, _ in kin.springs}
-    return Context(p, kin.links, rate, rest_rate, (p["nu1"], p["nu2"]), chain.rho, kin.water)
+    nu, amplitude = (p["nu1"], p["nu2"]), (state["chi1"], state["chi2"])
+    return Context(p, kin.links, rate, rest_rate, nu, chain.rho, kin.water, amplitude)

@@ -1,21 +1,42 @@
-"""Ijspeert's CPG (paper Eq. 1) and the wire coupling (Eq. 2-3), in SymPy.
+"""Ijspeert's CPG (paper Eq. 1), the reels that follow it, and the wire coupling (Eq. 2-3), in SymPy.
 
 Oscillators i = 1, 2 with state (xi_i, chi_i, dchi_i):
 
-    dxi_i/dt   = 2 pi nu_i + sum_{j != i} chi_i delta_ij sin(xi_j - xi_i - mu_ij)
+    dxi_i/dt    = 2 pi nu_i + sum_{j != i} chi_i delta_ij sin(xi_j - xi_i - mu_ij)
     d2chi_i/dt2 = alpha (alpha/4 (gamma_i - chi_i) - dchi_i/dt)
-    A_i        = chi_i cos(xi_i - lag_i) + b_i        (lag_i from effects; 0 in the paper)
-    dA_i/dt    = dchi_i c - chi_i s dxi_i
-    d2A_i/dt2  = ddchi_i c - 2 dchi_i s dxi_i - chi_i c dxi_i^2 - chi_i s ddxi_i
-                 (c, s = cos, sin of xi_i - lag_i; ddxi_i by the chain rule of dxi_i)
 
-The reels turn by A_i; the wires bend the arcs by beta_1 = k1 A_1 and
-beta_2 = k2 A_2 - beta_1. The rates and accelerations of A_i follow exactly by
-the chain rule through this right-hand side (no finite differences).
+The CPG commands chi_i cos(xi_i) + b_i; the reel turns by the quasi-steady servo
+response to it (effects/base.py):
+
+    phi_Di = R_i cos(psi_i) + b_i,   R_i = G_i chi_i,   psi_i = xi_i - L_i,
+
+G_i the product of the effects' reel gains and L_i the sum of their phase lags (1 and 0
+in the paper), each a function of the parameters and the amplitudes chi only. With D the
+time derivative along the CPG (D chi_j = dchi_j, D dchi_j = ddchi_j):
+
+    dR_i   = G_i dchi_i + D(G_i) chi_i
+    ddR_i  = G_i ddchi_i + 2 D(G_i) dchi_i + D2(G_i) chi_i
+    dpsi_i = dxi_i - D(L_i),   ddpsi_i = ddxi_i - D2(L_i)
+    dphi_Di  = dR_i c - R_i s dpsi_i
+    d2phi_Di = ddR_i c - 2 dR_i s dpsi_i - R_i c dpsi_i^2 - R_i s ddpsi_i
+
+(c, s = cos, sin of psi_i; ddxi_i by the chain rule of dxi_i). D(f) = sum_j f_j dchi_j and
+D2(f) = sum_jk f_jk dchi_j dchi_k + sum_j f_j ddchi_j, f_j = df/dchi_j: exact, no finite
+differences. The wires bend the arcs by beta_1 = k1 phi_D1 and beta_2 = k2 phi_D2 - beta_1.
+
+Why G_i is a named symbol multiplying each term rather than folded into chi_i: with every
+servo effect off, G_i is exactly 1.0 and L_i's terms exactly 0.0 in floating point, and a
+product with an exact 1.0 factor, or a sum with an exact 0.0 term, rounds as the product or
+sum without it. The reel angles, and so the whole model, are then bit-identical to the
+model without servo effects (tests/test_golden.py). The name sorts before the CPG's own
+symbols, so each term keeps its place in SymPy's canonical order of a sum. L_i is named
+too: inside the servo function's CSE (emit.py) the products of two lags (2 pi nu d and
+2 pi nu tau_s) would otherwise share 2 pi nu and be multiplied in another order.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
@@ -24,12 +45,32 @@ import sympy as sp
 @dataclass(frozen=True)
 class CpgTerms:
     rhs: tuple[sp.Expr, ...]  # d/dt of (xi1, xi2, chi1, chi2, dchi1, dchi2)
-    reel: tuple[tuple[sp.Expr, sp.Expr, sp.Expr], ...]  # (A_i, dA_i, ddA_i)
-    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]  # named CPG rates used by ``reel``
+    reel: tuple[tuple[sp.Expr, sp.Expr, sp.Expr], ...]  # (phi_Di, dphi_Di, ddphi_Di)
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]  # named CPG rates and reel gains used by ``reel``
 
 
-def cpg(state: dict[str, sp.Symbol], p: dict[str, sp.Symbol], lags: tuple[sp.Expr, sp.Expr]) -> CpgTerms:
-    """Right-hand side and reel angles (with two time derivatives) of the 2-oscillator CPG."""
+def _rate(f: sp.Expr, chi: Sequence[sp.Symbol], dchi: Sequence[sp.Expr]) -> sp.Expr:
+    """D(f): the time derivative of f(chi, p) along the CPG."""
+    return sp.Add(*[sp.diff(f, c) * d for c, d in zip(chi, dchi)])
+
+
+def _acceleration(f: sp.Expr, chi: Sequence[sp.Symbol], dchi: Sequence[sp.Expr], ddchi: Sequence[sp.Expr]) -> sp.Expr:
+    """D2(f): the second time derivative of f(chi, p) along the CPG."""
+    out = [sp.diff(f, c) * a for c, a in zip(chi, ddchi)]
+    out += [sp.diff(f, c, e) * dc * de for c, dc in zip(chi, dchi) for e, de in zip(chi, dchi)]
+    return sp.Add(*out)
+
+
+def cpg(
+    state: dict[str, sp.Symbol],
+    p: dict[str, sp.Symbol],
+    lags: tuple[sp.Expr, ...],
+    gains: tuple[sp.Expr, ...] | None = None,
+) -> CpgTerms:
+    """Right-hand side and reel angles (with two time derivatives) of the 2-oscillator CPG.
+
+    ``lags`` and ``gains`` (one per oscillator, default 1) shape the reels (``loads.gather``).
+    """
     xi = (state["xi1"], state["xi2"])
     chi = (state["chi1"], state["chi2"])
     dchi = (state["dchi1"], state["dchi2"])
@@ -37,6 +78,7 @@ def cpg(state: dict[str, sp.Symbol], p: dict[str, sp.Symbol], lags: tuple[sp.Exp
     delta = ((0, p["delta12"]), (p["delta21"], 0))
     mu = ((0, p["mu12"]), (p["mu21"], 0))
     gamma, b, alpha = (p["gamma1"], p["gamma2"]), (p["b1"], p["b2"]), p["alpha"]
+    gains = (sp.Integer(1),) * 2 if gains is None else gains
 
     dxi = tuple(
         2 * sp.pi * nu[i] + sum(chi[i] * delta[i][j] * sp.sin(xi[j] - xi[i] - mu[i][j]) for j in range(2) if j != i)
@@ -57,14 +99,43 @@ def cpg(state: dict[str, sp.Symbol], p: dict[str, sp.Symbol], lags: tuple[sp.Exp
 
     reel = []
     for i in range(2):
-        phase = xi[i] - lags[i]
+        gain, gain_defs = _named(gains[i], f"G_reel{i + 1}", chi, dchi, acc_syms)
+        definitions += gain_defs
+        g, dg, ddg = gain
+        lag_rate, lag_acc = _rate(lags[i], chi, dchi), _acceleration(lags[i], chi, dchi, acc_syms)
+        lag = lags[i]
+        if lag != 0:  # named, so that no later CSE regroups its products with others' (see the module doc)
+            lag = sp.Symbol(f"L_reel{i + 1}")
+            definitions.append((lag, lags[i]))
+        phase = xi[i] - lag
         c, s = sp.cos(phase), sp.sin(phase)
-        w, dw = rate_syms[i], ddxi_syms[i]
-        a = chi[i] * c + b[i]
-        da = dchi[i] * c - chi[i] * s * w
-        dda = acc_syms[i] * c - 2 * dchi[i] * s * w - chi[i] * c * w**2 - chi[i] * s * dw
+        w, dw = rate_syms[i] - lag_rate, ddxi_syms[i] - lag_acc
+        r = g * chi[i]
+        dr = g * dchi[i] + dg * chi[i]
+        ddr = g * acc_syms[i] + 2 * dg * dchi[i] + ddg * chi[i]
+        a = r * c + b[i]
+        da = dr * c - r * s * w
+        dda = ddr * c - 2 * dr * s * w - r * c * w**2 - r * s * dw
         reel.append((a, da, dda))
     return CpgTerms(rhs, tuple(reel), tuple(definitions))
+
+
+def _named(
+    gain: sp.Expr, name: str, chi: Sequence[sp.Symbol], dchi: Sequence[sp.Expr], ddchi: Sequence[sp.Expr]
+) -> tuple[tuple[sp.Expr, sp.Expr, sp.Expr], list[tuple[sp.Symbol, sp.Expr]]]:
+    """(G, D(G), D2(G)) as named symbols (those that are not identically 0 or 1), and their definitions."""
+    if gain == 1:
+        return (sp.Integer(1), sp.Integer(0), sp.Integer(0)), []
+    values = (gain, _rate(gain, chi, dchi), _acceleration(gain, chi, dchi, ddchi))
+    out, defs = [], []
+    for prefix, value in zip(("", "d", "dd"), values):
+        if value == 0:
+            out.append(sp.Integer(0))
+            continue
+        sym = sp.Symbol(prefix + name)
+        defs.append((sym, value))
+        out.append(sym)
+    return (out[0], out[1], out[2]), defs
 
 
 def wire_angles(reel: tuple[tuple[sp.Expr, ...], ...], p: dict[str, sp.Symbol]) -> dict[str, tuple[sp.Expr, ...]]:

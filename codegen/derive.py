@@ -168,7 +168,7 @@ def definitions(
     """How each intermediate symbol follows from x and p, in evaluation order; and the CPG's terms.
 
     Order: head-frame speeds, the water's head-frame velocity, the CPG rates and
-    reel angles (with the effects' phase lags), the arc angles, the chord lengths,
+    reel angles (with the effects' phase lags and gains), the arc angles, the chord lengths,
     then the kinematics' own named scalars, which use all of these.
     """
     theta = xs["Theta"]
@@ -180,7 +180,7 @@ def definitions(
         (kin.water[0], c * current[0] + s * current[1]),
         (kin.water[1], -s * current[0] + c * current[1]),
     ]
-    terms = cpg(xs, p, gathered.lags)
+    terms = cpg(xs, p, gathered.lags, gathered.gains)
     defs.extend(terms.definitions)
     for name, derivs in wire_angles(terms.reel, p).items():
         defs.extend(zip(kin.inputs[name], derivs))

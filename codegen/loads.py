@@ -20,13 +20,18 @@ from codegen.effects.base import Effect, GeneralizedForce, LinkForce, LinkMoment
 from codegen.hydro import paper_loads
 
 
+#: Terms fields that shape the reel angle (effects/base.py): each may use parameters and amplitudes only.
+REEL_FIELDS = ("reel_phase_lag", "reel_gain")
+
+
 @dataclass(frozen=True)
 class Gathered:
-    """All loads, and the summed world-frame water velocity and reel phase lags."""
+    """All loads, the summed world-frame water velocity and reel phase lags, and the reel gains' product."""
 
     loads: tuple[Load, ...]
     current: tuple[sp.Expr, sp.Expr]
     lags: tuple[sp.Expr, ...]
+    gains: tuple[sp.Expr, ...]
 
 
 def gather(effects: Sequence[Effect], ctx: Context, coordinates: Sequence[str]) -> Gathered:
@@ -35,6 +40,7 @@ def gather(effects: Sequence[Effect], ctx: Context, coordinates: Sequence[str]) 
     loads = list(paper_loads(ctx))
     current = [sp.Integer(0), sp.Integer(0)]
     lags = [sp.Integer(0)] * len(ctx.nu)
+    gains = [sp.Integer(1)] * len(ctx.nu)
     for eff in effects:
         terms = effect_terms(eff, ctx, coordinates, known)
         loads.extend(terms.loads)
@@ -42,7 +48,9 @@ def gather(effects: Sequence[Effect], ctx: Context, coordinates: Sequence[str]) 
             current = [c + d for c, d in zip(current, terms.current)]
         if terms.reel_phase_lag is not None:
             lags = [c + d for c, d in zip(lags, terms.reel_phase_lag)]
-    return Gathered(tuple(loads), (current[0], current[1]), tuple(lags))
+        if terms.reel_gain is not None:
+            gains = [g * h for g, h in zip(gains, terms.reel_gain)]
+    return Gathered(tuple(loads), (current[0], current[1]), tuple(lags), tuple(gains))
 
 
 def effect_terms(eff: Effect, ctx: Context, coordinates: Sequence[str], known: set[sp.Symbol]) -> Terms:
@@ -64,6 +72,15 @@ def effect_terms(eff: Effect, ctx: Context, coordinates: Sequence[str], known: s
     if unknown:
         names = ", ".join(sorted(s.name for s in unknown))
         raise EffectError(f"{where}: terms(ctx) uses symbols that are not in the context: {names}")
+    allowed = set(ctx.p.values()) | set(ctx.amplitude)
+    for field in REEL_FIELDS:
+        used = set().union(*(sp.sympify(e).free_symbols for e in getattr(terms, field) or ())) - allowed
+        if used:
+            names = ", ".join(sorted(s.name for s in used))
+            raise EffectError(
+                f"{where}: {field} may depend on parameters and ctx.amplitude only (the reel's rates are taken "
+                f"through the CPG), but uses {names}"
+            )
     return terms
 
 
@@ -88,7 +105,7 @@ def _expressions(terms: Terms, ctx: Context, coordinates: Sequence[str]) -> list
             exprs.append(load.value)
         else:
             raise TypeError(f"{load!r} is not a LinkForce, LinkMoment or GeneralizedForce")
-    for field, size in (("current", 2), ("reel_phase_lag", len(ctx.nu))):
+    for field, size in (("current", 2), *((f, len(ctx.nu)) for f in REEL_FIELDS)):
         value = getattr(terms, field)
         if value is not None:
             if len(value) != size:

@@ -1,14 +1,17 @@
 """Every parameter of the generated model: name, unit, default, bounds (the one place).
 
 The parameter vector ``p`` of every generated function is ``layout()`` in order:
-the paper's eight identified hydrodynamic parameters (MODEL.md Sec. 4), then each
-library effect's parameters (effects in library order), then the CPG (Table I),
+the paper's eight identified hydrodynamic parameters (MODEL.md Sec. 4), then the
+parameters of the library's first effects (``effects.FIRST``), then the CPG (Table I),
 the wire ratios, the marker offset, the spine's bending stiffness (MODEL.md Sec. 6:
 it loads the servos but never moves q, so only the ``servo`` function reads it),
-and last the parameters of a user's own effects (``effects.parameter_layout``).
-The spine comes after the marker because the vector is an ABI: appended at the end
-of the library block it moved no library index that a user's code or data held
-(only a user's own parameters, which always follow the library's, moved by two).
+the parameters of every library effect added since (``effects.APPENDED``, in the
+order they joined: ``tau_s`` of servo_bandwidth is p[32]), and last the parameters
+of a user's own effects (``effects.parameter_layout``).
+The vector is an ABI: whatever the library gains is appended at the end of its
+block, so it moves no library index that a user's code or data hold (only a user's
+own parameters, which always follow the library's, move). The spine went there
+first, after the marker; a new library effect goes after the spine.
 ``emit.py`` writes this table into ``generated/manifest.json``; the runtime reads
 it from there.
 """
@@ -121,14 +124,17 @@ A_REF = 0.085
 GAMMA_REF = (0.66, 0.57)
 
 
-def layout(effect_params: tuple[Param, ...], user_params: tuple[Param, ...] = ()) -> tuple[Param, ...]:
-    """The full parameter vector in order, given the library effects' and a user's effects' parameters.
+def layout(
+    effect_params: tuple[Param, ...], appended_params: tuple[Param, ...] = (), user_params: tuple[Param, ...] = ()
+) -> tuple[Param, ...]:
+    """The full parameter vector in order.
 
-    The vector is an ABI: a user's parameters come last, so that adding a user
-    effect, or the library adding a parameter of its own, moves no existing index
-    that a user's code or data may hold.
+    ``effect_params``: the parameters of the library's first effects (between the
+    hydrodynamics and the CPG); ``appended_params``: those of the library effects added
+    since, after the spine; ``user_params``: a user's effects', last. The vector is an
+    ABI: nothing added later moves an index that existed before.
     """
-    params = HYDRO + effect_params + CPG + DRIVE + MARKER + SPINE + user_params
+    params = HYDRO + effect_params + CPG + DRIVE + MARKER + SPINE + appended_params + user_params
     names = [p.name for p in params]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

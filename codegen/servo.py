@@ -93,7 +93,7 @@ def servo_terms(model: Model) -> ServoTerms:
         q += sum((sp.diff(k_s * (v - rest) ** 2 / 2, beta) for _, v, rest, k_s in _springs(kin, p)), sp.Integer(0))
         q += p[SPINE_PARAMS[j]] / sp.Float(chain.links[arc].length) * beta
         q_beta.append(q)
-    reel = cpg(xs, p, gathered.lags).reel
+    reel = cpg(xs, p, gathered.lags, gathered.gains).reel
     return ServoTerms(
         tuple(q_beta),
         tuple(r[0] for r in reel),

@@ -1,6 +1,6 @@
 /* werofi_cg generated model (do not edit; run `make codegen`).
  * state x[14]: X, Y, Theta, Phi, dX, dY, dTheta, dPhi, xi1, xi2, chi1, chi2, dchi1, dchi2
- * parameters p[32]: c_m, c_f0, c_f12, c_f3, c_d0, c_d12, c_d3, K_s, c_n, c_r, c_my, c_s, d, u_cx, u_cy, nu1, nu2, delta12, delta21, mu12, mu21, gamma1, gamma2, alpha, b1, b2, k1, k2, marker_x, marker_y, EI_1, EI_2
+ * parameters p[33]: c_m, c_f0, c_f12, c_f3, c_d0, c_d12, c_d3, K_s, c_n, c_r, c_my, c_s, d, u_cx, u_cy, nu1, nu2, delta12, delta21, mu12, mu21, gamma1, gamma2, alpha, b1, b2, k1, k2, marker_x, marker_y, EI_1, EI_2, tau_s
  */
 #ifndef WEROFI_SIM_H
 #define WEROFI_SIM_H
@@ -9,13 +9,13 @@ extern "C" {
 #endif
 
 #define WEROFI_NX 14
-#define WEROFI_NP 32
+#define WEROFI_NP 33
 /* Sensitivities: directions per pass, the states that carry them (x[0 .. WEROFI_SENS_NX-1]:
  * q and dq; the CPG's do not depend on the parameters below) and the parameters a
- * direction may move: p[0 .. 14] (c_m, c_f0, c_f12, c_f3, c_d0, c_d12, c_d3, K_s, c_n, c_r, c_my, c_s, d, u_cx, u_cy). */
+ * direction may move: p[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 32] (c_m, c_f0, c_f12, c_f3, c_d0, c_d12, c_d3, K_s, c_n, c_r, c_my, c_s, d, u_cx, u_cy, tau_s). */
 #define WEROFI_SENS_K 8
 #define WEROFI_SENS_NX 8
-#define WEROFI_SENS_NP 15
+#define WEROFI_SENS_NP 16
 
 /* Integrate n_steps RK4 steps of size h from x0 with parameters p.
  * traj receives WEROFI_NX * n_steps doubles: column k (traj + k * WEROFI_NX) is the

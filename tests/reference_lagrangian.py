@@ -65,6 +65,7 @@ PARAMS = (
     "marker_y",
     "EI_1",
     "EI_2",
+    "tau_s",
 )
 
 DEFAULTS: dict[str, float] = {
@@ -105,6 +106,8 @@ DEFAULTS: dict[str, float] = {
     # Spine bending stiffness, MODEL.md Sec. 6 (assumed).
     "EI_1": 0.05,
     "EI_2": 0.05,
+    # servo_bandwidth, off.
+    "tau_s": 0.0,
 }
 
 RHO = 1000.0
@@ -249,12 +252,18 @@ def _cpg_rhs(z: np.ndarray, p: dict[str, float]) -> np.ndarray:
 
 
 def _beta(z: np.ndarray, p: dict[str, float]) -> np.ndarray:
-    """Bending angles (beta1, beta2) from the CPG state, incl. servo_delay."""
+    """Bending angles (beta1, beta2) from the CPG state, incl. servo_delay and servo_bandwidth.
+
+    The bandwidth's first-order lag in steady oscillation: the oscillation scaled by
+    1/|1 + j w tau_s| and delayed by arg(1 + j w tau_s), w = 2 pi nu, the bias unchanged.
+    """
     xi1, xi2, c1, c2 = np.moveaxis(z, -1, 0)[:4]
-    a1 = c1 * np.cos(xi1 - 2 * np.pi * p["nu1"] * p["d"]) + p["b1"]
-    a2 = c2 * np.cos(xi2 - 2 * np.pi * p["nu2"] * p["d"]) + p["b2"]
-    b1 = p["k1"] * a1
-    return np.stack([b1, p["k2"] * a2 - b1], axis=-1)
+    reel = []
+    for xi, c, nu, b in ((xi1, c1, p["nu1"], p["b1"]), (xi2, c2, p["nu2"], p["b2"])):
+        lag = 1 + 1j * 2 * np.pi * nu * p["tau_s"]
+        reel.append(c / abs(lag) * np.cos(xi - 2 * np.pi * nu * p["d"] - np.angle(lag)) + b)
+    b1 = p["k1"] * reel[0]
+    return np.stack([b1, p["k2"] * reel[1] - b1], axis=-1)
 
 
 def _beta_rates(z: np.ndarray, p: dict[str, float]) -> tuple[np.ndarray, ...]:

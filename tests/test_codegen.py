@@ -49,12 +49,12 @@ def test_runtime_never_imports_sympy():
 
 
 def test_manifest_layout_is_the_codegen_layout():
-    from codegen.effects import library
-    from codegen.parameters import STATE, layout
+    from codegen.effects import library, parameter_layout
+    from codegen.parameters import STATE
 
     man = json.loads((ROOT / "generated" / "manifest.json").read_text())
     assert man["state"] == list(STATE)
-    params = layout(tuple(q for e in library() for q in e.parameters))
+    params = parameter_layout(library())
     assert [r["name"] for r in man["parameters"]] == [q.name for q in params]
     table3 = {
         "c_m": 0.0100,

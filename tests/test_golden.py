@@ -25,8 +25,7 @@ def test_swim_is_bit_identical_to_the_golden_one(model, path):
     ref = np.load(path)
     values = dict(zip(ref["names"].tolist(), ref["values"].tolist()))
     p = model.params(**values)
-    if "tau_s" in model.param_names:  # the new effect is off: nothing else may change
-        assert p[model.index("tau_s")] == 0.0
+    assert p[model.index("tau_s")] == 0.0  # the new effect is off: nothing else may change
     n_steps = (ref["states"].shape[0] - 1) * int(ref["every"])
     states, failed = model.simulate_steps(ref["x0"], p, float(ref["step"]), n_steps, with_start=True)
     assert failed == 0

@@ -23,6 +23,7 @@ def random_params(rng: np.random.Generator, model) -> dict[str, float]:
         c_my=rng.uniform(0.1, 2.0),
         d=rng.uniform(0.01, 0.1),
         c_n=rng.uniform(0.5, 6.0),
+        tau_s=rng.uniform(0.01, 0.08),
         nu1=rng.uniform(1, 4),
         nu2=rng.uniform(1, 4),
         gamma1=rng.uniform(0.3, 0.8),

@@ -1,19 +1,24 @@
 """The effect library: every module here (but ``base``) defines one ``EFFECT``.
 
 An effect is one module with a subclass of ``base.Effect`` and a module-level
-``EFFECT = MyEffect()``. A module added to this package is a library effect and
-takes its place by module name (moving the parameters after it: a new
-generated/ ABI). A user's own effects live outside: ``library(extra_folders)``
+``EFFECT = MyEffect()``. A user's own effects live outside: ``library(extra_folders)``
 (or ``python -m codegen --effects DIR``) loads the ``*.py`` files of each folder
-the same way, and their parameters move nothing.
+the same way.
 
 The parameter vector is an ABI, so the order is fixed by where an effect comes
-from, never by its name alone: the library's effects by module name, their
-parameters after the paper's hydrodynamic ones (as in generated/manifest.json);
-a user's effects after them, folder by folder in the order given and by file name
-within a folder, their parameters at the very end of the vector. Adding a user
-effect therefore moves no library parameter, and neither does one the library
-gains later.
+from and when it joined, never by its name alone:
+
+- the library's first effects (``FIRST``, by module name) have their parameters
+  after the paper's hydrodynamic ones, where they were when the vector was first
+  written (as in generated/manifest.json);
+- every library effect added since is listed in ``APPENDED``, in the order it
+  joined; its parameters go at the end of the library block, after the spine, so
+  that it moves no index a user's code or data hold. A module of this package that
+  is in neither list is refused: adding a library effect means appending its name
+  to ``APPENDED``;
+- a user's effects come after all of them, folder by folder in the order given and
+  by file name within a folder, their parameters at the very end of the vector.
+  Adding one moves no library parameter, and neither does one the library gains later.
 
 A broken effect file is refused before any derivation with an ``EffectError``
 whose message is one line naming the file.
@@ -33,6 +38,12 @@ from codegen.parameters import CPG, DRIVE, HYDRO, MARKER, SPINE, STATE, Param, l
 
 #: Module-name prefix of effects loaded from user folders (not importable by name).
 USER_PREFIX = "werofi_user_effects"
+#: The library's effects of the first parameter vector, by module name: their parameters
+#: sit between the hydrodynamics and the CPG. Frozen: the vector is an ABI.
+FIRST = ("fin_aoa_force", "head_yaw_damping", "lateral_added_mass", "pf_damping", "servo_delay", "water_current")
+#: Library effects added since, in the order they joined: their parameters follow the spine.
+#: A new library effect is appended here (never inserted), so that no index moves.
+APPENDED = ("servo_bandwidth",)
 
 
 class EffectError(ValueError):
@@ -40,7 +51,7 @@ class EffectError(ValueError):
 
 
 def library(extra_folders: Sequence[Path] = ()) -> tuple[Effect, ...]:
-    """The library's effects by module name, then those of ``extra_folders`` in the order given."""
+    """The library's effects in ABI order (``FIRST``, then ``APPENDED``), then those of ``extra_folders``."""
     found = [_effect(importlib.import_module(f"{__name__}.{name}"), name) for name in _library_modules()]
     for k, folder in enumerate(extra_folders):
         folder = Path(folder)
@@ -54,9 +65,20 @@ def library(extra_folders: Sequence[Path] = ()) -> tuple[Effect, ...]:
 
 
 def _library_modules() -> list[str]:
-    return sorted(
-        info.name for info in pkgutil.iter_modules(__path__) if info.name != "base" and not info.name.startswith("_")
-    )
+    """The library's effect modules in ABI order; refuses a module listed in neither FIRST nor APPENDED."""
+    present = {info.name for info in pkgutil.iter_modules(__path__)}
+    present -= {name for name in present if name == "base" or name.startswith("_")}
+    order = FIRST + APPENDED
+    unlisted = sorted(present - set(order))
+    if unlisted:
+        raise EffectError(
+            f"{Path(__file__).with_name(unlisted[0] + '.py')}: a library effect must be appended to APPENDED in "
+            f"{Path(__file__)} (its parameters then go at the end of the library block, moving no index)"
+        )
+    missing = [name for name in order if name not in present]
+    if missing:
+        raise EffectError(f"{Path(__file__)}: FIRST/APPENDED name {missing[0]!r}, which is no module of the library")
+    return list(order)
 
 
 def _load_file(path: Path, module_name: str) -> object:
@@ -100,6 +122,12 @@ def is_library(effect: Effect) -> bool:
     return type(effect).__module__.rpartition(".")[0] == __name__
 
 
+def _is_first(effect: Effect) -> bool:
+    """Whether ``effect`` is one of the library's first effects (parameters before the CPG's)."""
+    module, _, name = type(effect).__module__.rpartition(".")
+    return module == __name__ and name in FIRST
+
+
 def check(effects: Sequence[Effect]) -> None:
     """Refuse effects whose metadata cannot go into the model: names, parameters, clashes."""
     reserved = {q.name: "a library parameter" for q in HYDRO + CPG + DRIVE + MARKER + SPINE}
@@ -129,13 +157,20 @@ def check(effects: Sequence[Effect]) -> None:
 
 
 def parameter_layout(effects: Sequence[Effect]) -> tuple[Param, ...]:
-    """The parameter vector for ``effects``: library effects' parameters in place, a user's at the end."""
+    """The parameter vector for ``effects``: the library's in their ABI places, a user's at the end."""
     check(effects)
-    lib = tuple(q for e in effects if is_library(e) for q in e.parameters)
-    user = tuple(q for e in effects if not is_library(e) for q in e.parameters)
-    return layout(lib, user)
+    ordered = in_layout_order(effects)
+    first = tuple(q for e in ordered if _is_first(e) for q in e.parameters)
+    appended = tuple(q for e in ordered if is_library(e) and not _is_first(e) for q in e.parameters)
+    user = tuple(q for e in ordered if not is_library(e) for q in e.parameters)
+    return layout(first, appended, user)
 
 
 def in_layout_order(effects: Sequence[Effect]) -> tuple[Effect, ...]:
-    """``effects`` in the order of their parameters in ``parameter_layout`` (library ones first)."""
-    return tuple(e for e in effects if is_library(e)) + tuple(e for e in effects if not is_library(e))
+    """``effects`` in the order of their parameters in ``parameter_layout``: the library's in ABI order, then a user's.
+
+    A user's effects keep the order given (folder by folder, as ``library`` loads them).
+    """
+    rank = {name: k for k, name in enumerate(FIRST + APPENDED)}
+    lib = sorted((e for e in effects if is_library(e)), key=lambda e: rank[type(e).__module__.rpartition(".")[2]])
+    return tuple(lib) + tuple(e for e in effects if not is_library(e))

@@ -12,12 +12,25 @@ context ``ctx`` (``codegen.context.Context``) offers the symbols an effect may u
     ctx.links[i].to_link(v) head-frame vector -> link frame C_i
     ctx.rate[name]          time derivative of a coordinate or input ("Theta", "Phi", "beta2")
     ctx.rest_rate[name]     rate of a passive joint's spring rest angle
-    ctx.nu                  oscillator frequencies (for phase lags)
+    ctx.nu                  oscillator frequencies (for phase lags and reel gains)
+    ctx.amplitude           the CPG amplitudes chi_i (for a reel gain or lag that depends on
+                            the commanded amplitude, a describing function)
     ctx.rho                 water density
     ctx.water_head          the water's velocity (current) in the head frame
 
 Loads may depend on accelerations (linearly): they then enter the mass matrix,
 as added mass does.
+
+A servo effect shapes the reel angle instead. The CPG commands
+A_i = chi_i cos(xi_i) + b_i; the reel turns by
+
+    phi_Di = G_i chi_i cos(xi_i - L_i) + b_i,
+
+with G_i the product of every effect's ``reel_gain`` (1 without one) and L_i the sum of
+their ``reel_phase_lag`` (0): a quasi-steady (describing-function) servo, the bias
+passing unchanged. G_i and L_i may depend on the parameters (the frequencies ``ctx.nu``
+among them) and on the amplitudes ``ctx.amplitude`` only, so that the reel's rate and
+acceleration follow exactly by the chain rule through the CPG (codegen/cpg.py).
 """
 
 from __future__ import annotations
@@ -66,12 +79,15 @@ class Terms:
 
     ``current``: world-frame velocity of the water (drag and any load using
     ``v_rel`` see it; added mass does not). ``reel_phase_lag``: one phase lag per
-    oscillator subtracted from xi_i in the reel angle A_i = chi_i cos(xi_i - lag) + b_i.
+    oscillator subtracted from xi_i in the reel angle; ``reel_gain``: one factor per
+    oscillator on the reel's oscillation chi_i cos(.) (not on the bias). Lags of several
+    effects add, gains multiply; both may depend on parameters and ``ctx.amplitude`` only.
     """
 
     loads: tuple[Load, ...] = ()
     current: tuple[sp.Expr, sp.Expr] | None = None
     reel_phase_lag: tuple[sp.Expr, ...] | None = None
+    reel_gain: tuple[sp.Expr, ...] | None = None
 
 
 @dataclass(frozen=True)
