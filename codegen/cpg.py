@@ -6,32 +6,37 @@ Oscillators i = 1, 2 with state (xi_i, chi_i, dchi_i):
     d2chi_i/dt2 = alpha (alpha/4 (gamma_i - chi_i) - dchi_i/dt)
 
 The CPG commands chi_i cos(xi_i) + b_i; the reel turns by the quasi-steady servo
-response to it (effects/base.py):
+response to it (effects/base.py), with N_i = P_i + j Q_i the product of the effects'
+complex reel gains and L_i the sum of their phase lags (1 and 0 in the paper), each a
+function of the parameters and the amplitudes chi only:
 
-    phi_Di = R_i cos(psi_i) + b_i,   R_i = G_i chi_i,   psi_i = xi_i - L_i,
+    phi_Di = chi_i Re(N_i e^{j psi_i}) + b_i = R_i cos(psi_i) - S_i sin(psi_i) + b_i,
+    R_i = P_i chi_i,   S_i = Q_i chi_i,   psi_i = xi_i - L_i.
 
-G_i the product of the effects' reel gains and L_i the sum of their phase lags (1 and 0
-in the paper), each a function of the parameters and the amplitudes chi only. With D the
-time derivative along the CPG (D chi_j = dchi_j, D dchi_j = ddchi_j):
+With D the time derivative along the CPG (D chi_j = dchi_j, D dchi_j = ddchi_j):
 
-    dR_i   = G_i dchi_i + D(G_i) chi_i
-    ddR_i  = G_i ddchi_i + 2 D(G_i) dchi_i + D2(G_i) chi_i
-    dpsi_i = dxi_i - D(L_i),   ddpsi_i = ddxi_i - D2(L_i)
-    dphi_Di  = dR_i c - R_i s dpsi_i
-    d2phi_Di = ddR_i c - 2 dR_i s dpsi_i - R_i c dpsi_i^2 - R_i s ddpsi_i
+    dR_i   = P_i dchi_i + D(P_i) chi_i,   ddR_i = P_i ddchi_i + 2 D(P_i) dchi_i + D2(P_i) chi_i
+    (S_i likewise from Q_i),   dpsi_i = dxi_i - D(L_i),   ddpsi_i = ddxi_i - D2(L_i)
+    d/dt  R cos(psi) = dR c - R s dpsi
+    d2/dt2 R cos(psi) = ddR c - 2 dR s dpsi - R c dpsi^2 - R s ddpsi
+    d/dt  S sin(psi) = dS s + S c dpsi
+    d2/dt2 S sin(psi) = ddS s + 2 dS c dpsi - S s dpsi^2 + S c ddpsi
 
 (c, s = cos, sin of psi_i; ddxi_i by the chain rule of dxi_i). D(f) = sum_j f_j dchi_j and
 D2(f) = sum_jk f_jk dchi_j dchi_k + sum_j f_j ddchi_j, f_j = df/dchi_j: exact, no finite
 differences. The wires bend the arcs by beta_1 = k1 phi_D1 and beta_2 = k2 phi_D2 - beta_1.
 
-Why G_i is a named symbol multiplying each term rather than folded into chi_i: with every
-servo effect off, G_i is exactly 1.0 and L_i's terms exactly 0.0 in floating point, and a
-product with an exact 1.0 factor, or a sum with an exact 0.0 term, rounds as the product or
-sum without it. The reel angles, and so the whole model, are then bit-identical to the
-model without servo effects (tests/test_golden.py). The name sorts before the CPG's own
-symbols, so each term keeps its place in SymPy's canonical order of a sum. L_i is named
-too: inside the servo function's CSE (emit.py) the products of two lags (2 pi nu d and
-2 pi nu tau_s) would otherwise share 2 pi nu and be multiplied in another order.
+Why P_i and Q_i are named symbols multiplying each term rather than folded into chi_i:
+with every servo effect off they are exactly 1.0 and 0.0 in floating point (and L_i's
+terms exactly 0.0), and a product with an exact 1.0 factor, or a sum with an exact 0.0
+term, rounds as the product or sum without it. The reel angles, and so the whole model,
+are then bit-identical to the model without servo effects (tests/test_golden.py). The
+names sort before the CPG's own symbols, so each old term keeps its place in SymPy's
+canonical order of a sum (the servo function's CSE, emit.py, then regroups nothing new;
+a gain factored out of a sum, G (dchi c - chi s dpsi), lets it, and the last bits move).
+L_i is named too: inside the servo function's CSE (emit.py)
+the products of two lags (2 pi nu d and another with 2 pi nu) would otherwise share
+2 pi nu and be multiplied in another order.
 """
 
 from __future__ import annotations
@@ -65,11 +70,12 @@ def cpg(
     state: dict[str, sp.Symbol],
     p: dict[str, sp.Symbol],
     lags: tuple[sp.Expr, ...],
-    gains: tuple[sp.Expr, ...] | None = None,
+    gains: tuple[tuple[sp.Expr, sp.Expr], ...] | None = None,
 ) -> CpgTerms:
     """Right-hand side and reel angles (with two time derivatives) of the 2-oscillator CPG.
 
-    ``lags`` and ``gains`` (one per oscillator, default 1) shape the reels (``loads.gather``).
+    ``lags`` and ``gains`` (one per oscillator; a gain as (Re, Im), default (1, 0)) shape
+    the reels (``loads.gather``).
     """
     xi = (state["xi1"], state["xi2"])
     chi = (state["chi1"], state["chi2"])
@@ -78,7 +84,7 @@ def cpg(
     delta = ((0, p["delta12"]), (p["delta21"], 0))
     mu = ((0, p["mu12"]), (p["mu21"], 0))
     gamma, b, alpha = (p["gamma1"], p["gamma2"]), (p["b1"], p["b2"]), p["alpha"]
-    gains = (sp.Integer(1),) * 2 if gains is None else gains
+    gains = ((sp.Integer(1), sp.Integer(0)),) * 2 if gains is None else gains
 
     dxi = tuple(
         2 * sp.pi * nu[i] + sum(chi[i] * delta[i][j] * sp.sin(xi[j] - xi[i] - mu[i][j]) for j in range(2) if j != i)
@@ -99,33 +105,48 @@ def cpg(
 
     reel = []
     for i in range(2):
-        gain, gain_defs = _named(gains[i], f"G_reel{i + 1}", chi, dchi, acc_syms)
-        definitions += gain_defs
-        g, dg, ddg = gain
-        lag_rate, lag_acc = _rate(lags[i], chi, dchi), _acceleration(lags[i], chi, dchi, acc_syms)
+        in_phase, defs = _named(gains[i][0], f"G_reel{i + 1}", chi, dchi, acc_syms)
+        # Where the quadrature gain holds an in-phase one of the parameters alone (x/(1 + x^2)
+        # and 1/(1 + x^2)), it multiplies the named value instead of dividing again.
+        constant = defs and not gains[i][0].free_symbols & set(chi)
+        quad = gains[i][1].subs(gains[i][0], in_phase[0]) if constant else gains[i][1]
+        quadrature, more = _named(quad, f"Gq_reel{i + 1}", chi, dchi, acc_syms)
+        definitions += defs + more
         lag = lags[i]
         if lag != 0:  # named, so that no later CSE regroups its products with others' (see the module doc)
             lag = sp.Symbol(f"L_reel{i + 1}")
             definitions.append((lag, lags[i]))
         phase = xi[i] - lag
         c, s = sp.cos(phase), sp.sin(phase)
-        w, dw = rate_syms[i] - lag_rate, ddxi_syms[i] - lag_acc
-        r = g * chi[i]
-        dr = g * dchi[i] + dg * chi[i]
-        ddr = g * acc_syms[i] + 2 * dg * dchi[i] + ddg * chi[i]
+        w = rate_syms[i] - _rate(lags[i], chi, dchi)
+        dw = ddxi_syms[i] - _acceleration(lags[i], chi, dchi, acc_syms)
+        r, dr, ddr = _scaled(in_phase, chi[i], dchi[i], acc_syms[i])
         a = r * c + b[i]
         da = dr * c - r * s * w
         dda = ddr * c - 2 * dr * s * w - r * c * w**2 - r * s * dw
+        if gains[i][1] != 0:  # the quadrature part, -S sin(psi)
+            q, dq, ddq = _scaled(quadrature, chi[i], dchi[i], acc_syms[i])
+            a -= q * s
+            da -= dq * s + q * c * w
+            dda -= ddq * s + 2 * dq * c * w - q * s * w**2 + q * c * dw
         reel.append((a, da, dda))
     return CpgTerms(rhs, tuple(reel), tuple(definitions))
+
+
+def _scaled(
+    gain: tuple[sp.Expr, sp.Expr, sp.Expr], chi: sp.Symbol, dchi: sp.Symbol, ddchi: sp.Symbol
+) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """(G chi, its rate, its acceleration) given (G, D(G), D2(G))."""
+    g, dg, ddg = gain
+    return g * chi, g * dchi + dg * chi, g * ddchi + 2 * dg * dchi + ddg * chi
 
 
 def _named(
     gain: sp.Expr, name: str, chi: Sequence[sp.Symbol], dchi: Sequence[sp.Expr], ddchi: Sequence[sp.Expr]
 ) -> tuple[tuple[sp.Expr, sp.Expr, sp.Expr], list[tuple[sp.Symbol, sp.Expr]]]:
     """(G, D(G), D2(G)) as named symbols (those that are not identically 0 or 1), and their definitions."""
-    if gain == 1:
-        return (sp.Integer(1), sp.Integer(0), sp.Integer(0)), []
+    if gain == 1 or gain == 0:
+        return (gain, sp.Integer(0), sp.Integer(0)), []
     values = (gain, _rate(gain, chi, dchi), _acceleration(gain, chi, dchi, ddchi))
     out, defs = [], []
     for prefix, value in zip(("", "d", "dd"), values):

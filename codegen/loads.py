@@ -19,19 +19,21 @@ from codegen.effects import EffectError, one_line, origin
 from codegen.effects.base import Effect, GeneralizedForce, LinkForce, LinkMoment, Load, Terms
 from codegen.hydro import paper_loads
 
-
 #: Terms fields that shape the reel angle (effects/base.py): each may use parameters and amplitudes only.
 REEL_FIELDS = ("reel_phase_lag", "reel_gain")
 
 
 @dataclass(frozen=True)
 class Gathered:
-    """All loads, the summed world-frame water velocity and reel phase lags, and the reel gains' product."""
+    """All loads, the summed world-frame water velocity and reel phase lags, and the reel gains' product.
+
+    ``gains``: per oscillator the complex product of the effects' reel gains as (Re, Im).
+    """
 
     loads: tuple[Load, ...]
     current: tuple[sp.Expr, sp.Expr]
     lags: tuple[sp.Expr, ...]
-    gains: tuple[sp.Expr, ...]
+    gains: tuple[tuple[sp.Expr, sp.Expr], ...]
 
 
 def gather(effects: Sequence[Effect], ctx: Context, coordinates: Sequence[str]) -> Gathered:
@@ -40,7 +42,7 @@ def gather(effects: Sequence[Effect], ctx: Context, coordinates: Sequence[str]) 
     loads = list(paper_loads(ctx))
     current = [sp.Integer(0), sp.Integer(0)]
     lags = [sp.Integer(0)] * len(ctx.nu)
-    gains = [sp.Integer(1)] * len(ctx.nu)
+    gains = [(sp.Integer(1), sp.Integer(0))] * len(ctx.nu)
     for eff in effects:
         terms = effect_terms(eff, ctx, coordinates, known)
         loads.extend(terms.loads)
@@ -49,8 +51,20 @@ def gather(effects: Sequence[Effect], ctx: Context, coordinates: Sequence[str]) 
         if terms.reel_phase_lag is not None:
             lags = [c + d for c, d in zip(lags, terms.reel_phase_lag)]
         if terms.reel_gain is not None:
-            gains = [g * h for g, h in zip(gains, terms.reel_gain)]
+            gains = [_product(g, _complex(h)) for g, h in zip(gains, terms.reel_gain)]
     return Gathered(tuple(loads), (current[0], current[1]), tuple(lags), tuple(gains))
+
+
+def _complex(gain: sp.Expr | tuple[sp.Expr, sp.Expr]) -> tuple[sp.Expr, sp.Expr]:
+    """A reel gain as (Re, Im): a real one, or the pair as given."""
+    if isinstance(gain, tuple | list):
+        return sp.sympify(gain[0]), sp.sympify(gain[1])
+    return sp.sympify(gain), sp.Integer(0)
+
+
+def _product(a: tuple[sp.Expr, sp.Expr], b: tuple[sp.Expr, sp.Expr]) -> tuple[sp.Expr, sp.Expr]:
+    """(Re, Im) of the product of two complex gains."""
+    return a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]
 
 
 def effect_terms(eff: Effect, ctx: Context, coordinates: Sequence[str], known: set[sp.Symbol]) -> Terms:
@@ -74,7 +88,7 @@ def effect_terms(eff: Effect, ctx: Context, coordinates: Sequence[str], known: s
         raise EffectError(f"{where}: terms(ctx) uses symbols that are not in the context: {names}")
     allowed = set(ctx.p.values()) | set(ctx.amplitude)
     for field in REEL_FIELDS:
-        used = set().union(*(sp.sympify(e).free_symbols for e in getattr(terms, field) or ())) - allowed
+        used = set().union(*(sp.sympify(e).free_symbols for e in _flat(getattr(terms, field) or ()))) - allowed
         if used:
             names = ", ".join(sorted(s.name for s in used))
             raise EffectError(
@@ -110,5 +124,12 @@ def _expressions(terms: Terms, ctx: Context, coordinates: Sequence[str]) -> list
         if value is not None:
             if len(value) != size:
                 raise ValueError(f"{field} needs {size} components, got {len(value)}")
-            exprs += list(value)
+            if field == "reel_gain" and any(isinstance(g, tuple | list) and len(g) != 2 for g in value):
+                raise ValueError("a complex reel_gain is a pair (Re, Im)")
+            exprs += _flat(value)
     return exprs
+
+
+def _flat(values: Sequence[object]) -> list[object]:
+    """The expressions of a Terms field, complex gains' pairs taken apart."""
+    return [e for v in values for e in (v if isinstance(v, tuple | list) else (v,))]

@@ -1,11 +1,16 @@
 """Forward sensitivities of the simulation, for the identification's Jacobians.
 
-The fit needs d(marker track)/d(theta) for the free parameters, all of them
-hydrodynamic or effect parameters (``SENSITIVITY_GROUPS``, as fit.free_bounds allows).
+The fit needs d(marker track)/d(theta) for the free parameters: hydrodynamic and effect
+parameters, and the assumptions a fit may revisit (docs/model.md, Assumptions: the wire
+gains k1, k2 and the marker's place marker_x, marker_y), ``SENSITIVITY_GROUPS``.
 Two facts make that cheap:
 
 - the CPG state x[8:] depends on none of them, so only the mechanical state
   x[:8] = (q, dq) carries a sensitivity: S = dx[:8]/dtheta is 8 x K;
+  (the assumptions enter the start state too: Phi(0) = beta_2(0)/2 depends on k, X(0) and
+  Y(0) on the marker when the swim is placed by its first tracked point, so their S starts
+  at d x0[:8]/dtheta, which werofi_cg.model.start_sensitivity gives; S0 is an input of the
+  loop for that);
 - the derivative of the discrete RK4 map is RK4 applied to the variational equation
   with each stage's own Jacobian, so integrating (x, S) stage by stage with the tangent
   of ``ode`` is the exact derivative of the simulation the fit compares.
@@ -26,8 +31,9 @@ import casadi as ca
 
 from codegen.sensitivity_c import Lanes, Signature, emit
 
-#: Parameters the identification may free (fit.free_bounds): their sensitivities are generated.
-SENSITIVITY_GROUPS = ("hydro", "effect")
+#: Parameters the identification may free: their sensitivities are generated. "drive" (k1, k2)
+#: and "marker" (marker_x, marker_y) are the assumptions wire_gain and marker_offset.
+SENSITIVITY_GROUPS = ("hydro", "effect", "drive", "marker")
 #: Directions per pass: eight covers the paper's parameters in one sweep.
 LANES = 8
 #: The mechanical state (q, dq) carries the sensitivities; the CPG's does not depend on them.

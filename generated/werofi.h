@@ -164,7 +164,7 @@ int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *
 #define servo_map256_SZ_ARG 6
 #define servo_map256_SZ_RES 18
 #define servo_map256_SZ_IW 0
-#define servo_map256_SZ_W 11391
+#define servo_map256_SZ_W 11395
 int marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int marker_map256_checkout(void);
 void marker_map256_release(int mem);
@@ -200,7 +200,7 @@ int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, ca
 #define rk4_SZ_ARG 5
 #define rk4_SZ_RES 2
 #define rk4_SZ_IW 0
-#define rk4_SZ_W 152
+#define rk4_SZ_W 155
 int fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fwd1_rk4_checkout(void);
 void fwd1_rk4_release(int mem);
@@ -218,7 +218,7 @@ int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define fwd1_rk4_SZ_ARG 12
 #define fwd1_rk4_SZ_RES 2
 #define fwd1_rk4_SZ_IW 0
-#define fwd1_rk4_SZ_W 327
+#define fwd1_rk4_SZ_W 332
 int fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fwd8_rk4_checkout(void);
 void fwd8_rk4_release(int mem);
@@ -236,7 +236,7 @@ int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define fwd8_rk4_SZ_ARG 15
 #define fwd8_rk4_SZ_RES 9
 #define fwd8_rk4_SZ_IW 0
-#define fwd8_rk4_SZ_W 1641
+#define fwd8_rk4_SZ_W 1669
 int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int adj1_rk4_checkout(void);
 void adj1_rk4_release(int mem);
@@ -254,7 +254,7 @@ int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define adj1_rk4_SZ_ARG 9
 #define adj1_rk4_SZ_RES 5
 #define adj1_rk4_SZ_IW 0
-#define adj1_rk4_SZ_W 741
+#define adj1_rk4_SZ_W 758
 int fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int fwd1_marker_checkout(void);
 void fwd1_marker_release(int mem);

@@ -12,10 +12,10 @@ extern "C" {
 #define WEROFI_NP 33
 /* Sensitivities: directions per pass, the states that carry them (x[0 .. WEROFI_SENS_NX-1]:
  * q and dq; the CPG's do not depend on the parameters below) and the parameters a
- * direction may move: p[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 32] (c_m, c_f0, c_f12, c_f3, c_d0, c_d12, c_d3, K_s, c_n, c_r, c_my, c_s, d, u_cx, u_cy, tau_s). */
+ * direction may move: p[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 26, 27, 28, 29, 32] (c_m, c_f0, c_f12, c_f3, c_d0, c_d12, c_d3, K_s, c_n, c_r, c_my, c_s, d, u_cx, u_cy, k1, k2, marker_x, marker_y, tau_s). */
 #define WEROFI_SENS_K 8
 #define WEROFI_SENS_NX 8
-#define WEROFI_SENS_NP 16
+#define WEROFI_SENS_NP 20
 
 /* Integrate n_steps RK4 steps of size h from x0 with parameters p.
  * traj receives WEROFI_NX * n_steps doubles: column k (traj + k * WEROFI_NX) is the

@@ -30,7 +30,7 @@ def random_case(model, seed):
         if info.group == "hydro":
             values[name] = rng.uniform(max(info.lower, 0.05), min(info.upper, 3.0))
     values |= {"c_n": rng.uniform(0.2, 1.0), "c_r": rng.uniform(0.002, 0.02), "c_my": rng.uniform(0.1, 0.5)}
-    values |= {"c_s": rng.uniform(0.002, 0.02), "d": rng.uniform(0.01, 0.05)}
+    values |= {"c_s": rng.uniform(0.002, 0.02), "d": rng.uniform(0.01, 0.05), "tau_s": rng.uniform(0.01, 0.06)}
     values |= {"u_cx": rng.uniform(-0.05, 0.05), "u_cy": rng.uniform(-0.05, 0.05)}
     p = experiment_params(model, rng.uniform(1.5, 3.0), 0.085, rng.uniform(-0.3, 0.3), None, **values)
     return p, initial_state(model, p, heading=rng.uniform(-np.pi, np.pi))
@@ -69,6 +69,9 @@ def test_state_sensitivities_match_central_differences(model, seed):
         for j, c in enumerate(cols):
             i = model.sens_parameters[c]
             fd, _ = central(lambda q: model.simulate_steps(x0, q, H, N_STEPS)[0][:, :ns], p, i)
+            if not np.any(fd):  # the marker's place moves no state (from a given x0)
+                assert not np.any(sens[:, :, j]), model.param_names[i]
+                continue
             err = np.max(np.abs(sens[:, :, j] - fd)) / np.max(np.abs(fd))
             assert err < 1e-6, f"{model.param_names[i]}: relative error {err:.2e}"
 

@@ -22,15 +22,20 @@ Loads may depend on accelerations (linearly): they then enter the mass matrix,
 as added mass does.
 
 A servo effect shapes the reel angle instead. The CPG commands
-A_i = chi_i cos(xi_i) + b_i; the reel turns by
+A_i = chi_i cos(xi_i) + b_i = chi_i Re(e^{j xi_i}) + b_i; the reel turns by
 
-    phi_Di = G_i chi_i cos(xi_i - L_i) + b_i,
+    phi_Di = chi_i Re(N_i e^{j (xi_i - L_i)}) + b_i,
 
-with G_i the product of every effect's ``reel_gain`` (1 without one) and L_i the sum of
-their ``reel_phase_lag`` (0): a quasi-steady (describing-function) servo, the bias
-passing unchanged. G_i and L_i may depend on the parameters (the frequencies ``ctx.nu``
-among them) and on the amplitudes ``ctx.amplitude`` only, so that the reel's rate and
-acceleration follow exactly by the chain rule through the CPG (codegen/cpg.py).
+a quasi-steady (describing-function) servo, the bias passing unchanged: N_i is the
+product of every effect's ``reel_gain`` (1 without one), L_i the sum of their
+``reel_phase_lag`` (0). A gain is real, or complex as the pair (Re N, Im N), a
+describing function's in-phase and quadrature gains: gain g with lag L is g, or
+(g cos L, -g sin L) with no lag. Give whichever is cheaper to evaluate: servo_bandwidth's
+first-order lag 1/(1 + j w tau_s) is rational as a complex gain, where its magnitude and
+phase need a square root and an arctangent in every step. N_i and L_i may depend on the
+parameters (the frequencies ``ctx.nu`` among them) and on the amplitudes
+``ctx.amplitude`` only, so that the reel's rate and acceleration follow exactly by the
+chain rule through the CPG (codegen/cpg.py).
 """
 
 from __future__ import annotations
@@ -80,14 +85,15 @@ class Terms:
     ``current``: world-frame velocity of the water (drag and any load using
     ``v_rel`` see it; added mass does not). ``reel_phase_lag``: one phase lag per
     oscillator subtracted from xi_i in the reel angle; ``reel_gain``: one factor per
-    oscillator on the reel's oscillation chi_i cos(.) (not on the bias). Lags of several
-    effects add, gains multiply; both may depend on parameters and ``ctx.amplitude`` only.
+    oscillator on the reel's oscillation (not on the bias), real or a pair (Re, Im) of a
+    complex gain (see the module docstring). Lags of several effects add, gains multiply;
+    both may depend on parameters and ``ctx.amplitude`` only.
     """
 
     loads: tuple[Load, ...] = ()
     current: tuple[sp.Expr, sp.Expr] | None = None
     reel_phase_lag: tuple[sp.Expr, ...] | None = None
-    reel_gain: tuple[sp.Expr, ...] | None = None
+    reel_gain: tuple[sp.Expr | tuple[sp.Expr, sp.Expr], ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -29,11 +29,10 @@ class ServoBandwidth(Effect):
     parameters = (effect_param("tau_s", "s", 0.2, "servo time constant (first-order lag of each reel)", 0.03),)
 
     def terms(self, ctx):
-        w_tau = tuple(2 * sp.pi * nu * ctx.p["tau_s"] for nu in ctx.nu)
-        return Terms(
-            reel_phase_lag=tuple(sp.atan(x) for x in w_tau),
-            reel_gain=tuple(1 / sp.sqrt(1 + x**2) for x in w_tau),
-        )
+        # The complex gain 1/(1 + j x) = (1 - j x)/(1 + x^2), x = w tau_s: its magnitude and
+        # phase, the g and atan(x) above, need no square root or arctangent in this form.
+        x = [2 * sp.pi * nu * ctx.p["tau_s"] for nu in ctx.nu]
+        return Terms(reel_gain=tuple((1 / (1 + xi**2), -xi / (1 + xi**2)) for xi in x))
 
 
 EFFECT = ServoBandwidth()
