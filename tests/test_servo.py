@@ -53,9 +53,11 @@ def effects_on(model) -> dict[str, float]:
     return {n: info.typical for n, info in model.param_info.items() if info.group == "effect"}
 
 
-@pytest.mark.parametrize("case", ["table3", "all_effects"])
+@pytest.mark.parametrize("case", ["table3", "all_effects", "servo_bandwidth"])
 def test_servo_power_equals_water_power_over_whole_cycles(model, case):
-    extra = effects_on(model) if case == "all_effects" else {}
+    # servo_bandwidth alone, strongly: the reels lag and fall 40% short of the command, and the
+    # power is the torque times the reel's own rate, not the command's.
+    extra = {"all_effects": effects_on(model), "servo_bandwidth": {"tau_s": 0.1}}.get(case, {})
     p = experiment_params(model, 2.0, 0.085, 0.0, **extra)
     t, states = swim(model, p, 60.0, 1 / 300)
     out = evaluate(model, states, p)
@@ -158,8 +160,10 @@ VACUUM = HYDRO_ZERO  # no added mass, no drag; the effects are off by default
     [
         {},  # the paper's fish in vacuum, turning bias for a prestressed spine
         {"c_s": 0.02, "d": 0.03, "EI_1": 0.08, "EI_2": 0.03},  # a damped fin joint, lagging servos
+        {"tau_s": 0.08, "EI_1": 0.08},  # servos of limited bandwidth: reels lagging and short of the command
+        {"tau_s": 0.05, "d": 0.02, "c_s": 0.01},  # both servo effects and the damper at once
     ],
-    ids=["vacuum", "vacuum_damped_fin"],
+    ids=["vacuum", "vacuum_damped_fin", "vacuum_servo_bandwidth", "vacuum_bandwidth_delay_damper"],
 )
 def test_vacuum_servo_work_is_the_energy_change(model, case):
     p = experiment_params(model, 2.0, 0.085, 0.2, **VACUUM, **case)
