@@ -60,6 +60,7 @@ def test_installed_package_simulates_from_its_own_c(venv):
         "assert m.generated.name == '_generated' and 'site-packages' in str(m.generated), m.generated\n"
         "assert str(m.library).startswith(sys.argv[1]), m.library\n"
         "assert 'sympy' not in sys.modules\n"
+        "assert m.effects['servo_bandwidth'] == ('tau_s',) and m.index('tau_s') == 32, m.effects\n"
         "print(swim.U)\n"
     )
     done = _run([str(python), "-c", code, env["WEROFI_CACHE"]], tmp, env)
