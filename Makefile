@@ -27,8 +27,8 @@ lint: $(STAMP)
 	$(BIN)/ruff check codegen src tests bench examples
 	$(BIN)/ruff format --check codegen src tests bench examples
 
-# Both cores (pytest-xdist); the tests marked slow (over about 20 s each) only in test-all, which CI runs.
-PYTEST := $(BIN)/python -m pytest -q -n 2 --durations=10
+# Both cores (pytest-xdist; by module, so a module-scoped fixture is built once); the tests marked slow (over about 20 s each) only in test-all, which CI runs.
+PYTEST := $(BIN)/python -m pytest -q -n 2 --dist loadscope --durations=10
 
 test: build lint
 	$(PYTEST) -m "not slow"
