@@ -1,10 +1,15 @@
-"""``python -m codegen [--out DIR] [--effects DIR ...]``: derive the model and write generated/.
+"""``python -m codegen [--out DIR] [--effects DIR ...] [--name STEM --prefix PREFIX]``: derive the model, write DIR.
 
 Writes DIR/werofi.c, DIR/werofi.h (CasADi's C, with the state and parameter
-layout in a comment), DIR/werofi_sim.c, DIR/werofi_sim.h (the simulation loop)
-and DIR/manifest.json (layout, parameter table, chain, operation counts, a hash
-of the C). Output is byte-for-byte reproducible for a
+layout in a comment), DIR/werofi_sim.c, DIR/werofi_sim.h (the simulation loop),
+DIR/werofi_api.c, DIR/werofi_api.h (the C API for controller loops, capi.py) and
+DIR/manifest.json (layout, parameter table, chain, operation counts, the prefix and
+file names, a hash of the C). Output is byte-for-byte reproducible for a
 given SymPy and CasADi version (both pinned in pyproject.toml).
+
+``--name`` is the file stem (``werofi``) and ``--prefix`` the start of every global symbol
+of the C (``werofi_``; its macros carry it in upper case): models generated with different
+prefixes link into one program. generated/ is the library fish's, with the defaults.
 
 ``--effects DIR`` (repeatable) adds the effect files of DIR after the library's
 (see codegen/effects/__init__.py for the order). For older scripts the folders
@@ -19,6 +24,7 @@ import argparse
 import hashlib
 import json
 import os
+import re
 import sys
 import tempfile
 import time
@@ -28,6 +34,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from codegen import capi
 from codegen.chain import WEROFI
 from codegen.csim import sources
 from codegen.derive import Model, derive
@@ -38,6 +45,9 @@ from codegen.sensitivity import Sensitivity
 from codegen.sensitivity import generate as sensitivity_code
 
 NAME = "werofi"
+PREFIX = "werofi_"
+#: CasADi's functions are <prefix>casadi_<name> (its calling convention, apart from the API's names).
+CASADI = "casadi_"
 #: Legacy way to name extra effect folders; ``--effects`` is the explicit one.
 ENV_EFFECTS = "WEROFI_EXTRA_EFFECTS"
 
@@ -51,15 +61,27 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def generate(out: Path, extra_folders: Sequence[Path] = ()) -> dict[str, object]:
+def check_names(name: str, prefix: str) -> None:
+    """Refuse a file stem or prefix that is not a C identifier (a prefix ends in ``_``)."""
+    if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name):
+        raise ValueError(f"name {name!r}: expected a C identifier for the file stem, e.g. werofi")
+    if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*_", prefix):
+        raise ValueError(f"prefix {prefix!r}: expected a C identifier ending in '_', e.g. werofi_")
+
+
+def generate(
+    out: Path, extra_folders: Sequence[Path] = (), name: str = NAME, prefix: str = PREFIX
+) -> dict[str, object]:
     """Derive (with the effects of ``extra_folders`` after the library's), emit and write ``out``; the manifest.
 
-    Nothing is written until everything is derived and emitted, so a refused
-    effect (``EffectError``) or any other failure leaves ``out`` as it was.
+    ``name`` is the stem of the files, ``prefix`` the start of every global symbol. Nothing
+    is written until everything is derived and emitted, so a refused effect
+    (``EffectError``) or any other failure leaves ``out`` as it was.
     """
+    check_names(name, prefix)
     model = derive(WEROFI, library(extra_folders))
-    funcs, counts = functions(model)
-    c_code, h_code = casadi_c(funcs)
+    funcs, counts = functions(model, prefix + CASADI)
+    c_code, h_code = casadi_c(funcs, name, prefix)
     layout = (
         "/* werofi_cg generated model (do not edit; run `make codegen`).\n"
         f" * state x[{len(STATE)}]: {', '.join(STATE)}\n"
@@ -67,24 +89,36 @@ def generate(out: Path, extra_folders: Sequence[Path] = ()) -> dict[str, object]
         " */\n"
     )
     c_code, h_code = layout + c_code, layout + h_code
-    by_name = {f.name(): f for f in funcs}
+    by_name = {f.name().removeprefix(prefix + CASADI): f for f in funcs}
     sens = sensitivity_code(by_name["ode"], by_name["marker"], [q.group for q in model.params])
-    sim_h, sim_c = sources(by_name["rk4"], sens, layout, [q.name for q in model.params])
-    manifest = manifest_of(model, funcs, counts, sens)
-    manifest["c_sha256"] = hashlib.sha256((c_code + sim_c).encode()).hexdigest()
+    sim_h, sim_c = sources(by_name["rk4"], sens, layout, [q.name for q in model.params], name, prefix)
+    manifest = manifest_of(model, funcs, counts, sens, name, prefix)
+    api_h, api_c = capi.sources(manifest, by_name, name)
+    api_h, api_c = layout + api_h, layout + api_c
+    manifest["c_sha256"] = hashlib.sha256((c_code + sim_c + api_c).encode()).hexdigest()
+    files = {
+        f"{name}.c": c_code,
+        f"{name}.h": h_code,
+        f"{name}_sim.c": sim_c,
+        f"{name}_sim.h": sim_h,
+        f"{name}_api.c": api_c,
+        f"{name}_api.h": api_h,
+        "manifest.json": json.dumps(manifest, indent=1) + "\n",
+    }
     out.mkdir(parents=True, exist_ok=True)
-    _write(out / f"{NAME}.c", c_code)
-    _write(out / f"{NAME}.h", h_code)
-    _write(out / f"{NAME}_sim.c", sim_c)
-    _write(out / f"{NAME}_sim.h", sim_h)
-    _write(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")
+    for file, text in files.items():
+        _write(out / file, text)
     return manifest
 
 
-def casadi_c(funcs: Sequence[ca.Function]) -> tuple[str, str]:
-    """CasADi's C source and header of ``funcs`` (CasADi writes to the working folder, so a scratch one)."""
+def casadi_c(funcs: Sequence[ca.Function], name: str = NAME, prefix: str = PREFIX) -> tuple[str, str]:
+    """CasADi's C source and header of ``funcs`` (CasADi writes to the working folder, so a scratch one).
+
+    CasADi's own helpers (``casadi_sq``, ``casadi_copy``, ...) are named ``<prefix>casadi_<helper>``
+    in the C (CasADi's ``prefix`` option; its static functions and constants too).
+    """
     with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{NAME}.c", {"with_header": True, "prefix": ""})
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": True, "prefix": prefix + CASADI.rstrip("_")})
         for f in funcs:
             cg.add(f)
         cwd = os.getcwd()
@@ -93,17 +127,47 @@ def casadi_c(funcs: Sequence[ca.Function]) -> tuple[str, str]:
             cg.generate()
         finally:
             os.chdir(cwd)
-        return (Path(tmp) / f"{NAME}.c").read_text(), (Path(tmp) / f"{NAME}.h").read_text()
+        return (Path(tmp) / f"{name}.c").read_text(), (Path(tmp) / f"{name}.h").read_text()
+
+
+def function_rows(funcs: Sequence[ca.Function], prefix: str) -> list[dict[str, object]]:
+    """The manifest's rows of ``funcs``: short name, C symbol, inputs, outputs; for a derivative what it is of.
+
+    A derivative's ``casadi_name`` is the name CasADi's ``external`` looks it up by
+    (``fwd1_<symbol of the function>``); the runtime's build gives it that name (model/build.py).
+    """
+    rows = []
+    base = prefix + CASADI
+    for f in funcs:
+        short = f.name().removeprefix(base)
+        row: dict[str, object] = {"name": short, "symbol": f.name(), "inputs": f.name_in(), "outputs": f.name_out()}
+        kind, _, of = short.partition("_")
+        if re.fullmatch(r"(fwd|adj)\d+", kind) and of:
+            row |= {"derivative_of": of, "casadi_name": f"{kind}_{base}{of}"}
+        rows.append(row)
+    return rows
 
 
 def manifest_of(
-    model: Model, funcs: Sequence[ca.Function], counts: dict[str, int], sens: Sensitivity
+    model: Model,
+    funcs: Sequence[ca.Function],
+    counts: dict[str, int],
+    sens: Sensitivity,
+    name: str = NAME,
+    prefix: str = PREFIX,
 ) -> dict[str, object]:
     """The manifest the runtime reads (layout, parameter table, effects, chain, sensitivities), without the C's hash."""
     return {
         "model": model.chain.name,
         "generator": {"sympy": sp.__version__, "casadi": ca.__version__},
+        "prefix": prefix,
+        "sources": {
+            "library": [f"{name}.c", f"{name}_sim.c"],
+            "api": [f"{name}_api.c"],
+            "headers": [f"{name}.h", f"{name}_sim.h", f"{name}_api.h"],
+        },
         "state": list(STATE),
+        "state_units": capi.state_units(STATE),
         "parameters": [q.as_dict() for q in model.params],
         "effects": [
             {
@@ -114,11 +178,12 @@ def manifest_of(
             }
             for e in model.effects
         ],
-        "functions": [{"name": f.name(), "inputs": f.name_in(), "outputs": f.name_out()} for f in funcs],
-        "simulate": "werofi_simulate(x0, p, h, n_steps, traj) in werofi_sim.c",
+        "functions": function_rows(funcs, prefix),
+        "loops": {k: f"{prefix}{k}" for k in ("simulate", "simulate_sens", "marker_sens")},
+        "simulate": f"{prefix}simulate(x0, p, h, n_steps, traj) in {name}_sim.c",
         "sensitivities": {
-            "simulate": "werofi_simulate_sens(x0, S0, p, P, h, n_steps, traj, straj) in werofi_sim.c",
-            "marker": "werofi_marker_sens(n, xs, Ss, p, P, pos, dpos, vel, dvel, speed, dspeed) in werofi_sim.c",
+            "simulate": f"{prefix}simulate_sens(x0, S0, p, P, h, n_steps, traj, straj) in {name}_sim.c",
+            "marker": f"{prefix}marker_sens(n, xs, Ss, p, P, pos, dpos, vel, dvel, speed, dspeed) in {name}_sim.c",
             "directions": sens.lanes,
             "states": list(STATE[: sens.n_mech]),
             "parameters": [model.params[i].name for i in sens.parameters],
@@ -170,17 +235,27 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help=f"a folder of extra effect files, after the library's (repeatable; also read from ${ENV_EFFECTS})",
     )
+    parser.add_argument("--name", default=NAME, metavar="STEM", help=f"file stem of the C (default {NAME})")
+    parser.add_argument(
+        "--prefix", default=PREFIX, metavar="PREFIX", help=f"start of every global C symbol (default {PREFIX})"
+    )
     args = parser.parse_args(argv)
     start = time.perf_counter()
     try:
-        manifest = generate(args.out, effect_folders(args.effects))
+        check_names(args.name, args.prefix)
+    except ValueError as exc:
+        print(f"codegen: error: --name/--prefix: {exc}", file=sys.stderr)
+        return 2
+    try:
+        manifest = generate(args.out, effect_folders(args.effects), args.name, args.prefix)
     except EffectError as exc:
         print(f"codegen: error: {exc}", file=sys.stderr)
         return 2
     counts = manifest["operation_counts"]
     seconds = time.perf_counter() - start
     print(
-        f"codegen: wrote {args.out}/ ({NAME}.c, {NAME}.h, {NAME}_sim.c, {NAME}_sim.h, manifest.json) "
+        f"codegen: wrote {args.out}/ ({', '.join(manifest['sources']['library'] + manifest['sources']['api'])}, "
+        "their headers, manifest.json) "
         f"in {seconds:.1f} s; M,F after SymPy CSE: {counts['sympy_ops_M_F']} ops; ode: {counts['ode_instructions']} "
         "CasADi instructions"
     )

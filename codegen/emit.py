@@ -2,7 +2,10 @@
 
 Every function takes the state ``x`` (14, ``parameters.STATE``) and the
 parameter vector ``p`` (``parameters.layout``); the layout is written to
-generated/manifest.json next to the code.
+generated/manifest.json next to the code. Each is named ``<prefix><name>`` in the C
+(``werofi_casadi_ode`` for the library fish: the model's prefix and ``casadi_``, CasADi's
+calling convention, apart from the C API's ``werofi_marker``), so that two generated
+models link into one program; the names below are without the prefix.
 
     ode(x, p) -> xdot                         right-hand side, dx/dt
     eom(x, p) -> M (4x4), F (4)               Lagrange's equations M ddq = F in q = (X, Y, Theta, Phi)
@@ -18,8 +21,15 @@ generated/manifest.json next to the code.
     marker_map256(x (14x256), p) -> pos, vel, speed of the marker, one column per state
     rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
     fwd1_, fwd8_, adj1_ + rk4, marker        their forward (1 and 8 directions) and adjoint derivatives
+    fwd1_ode, fwd1_servo                     forward derivatives of ode and servo (directional
+                                              derivatives of an FMU: exact, one call per seed)
 
-``csim.py`` adds ``werofi_simulate``, a plain C loop of ``rk4`` steps: one C call
+CasADi names a derivative ``fwd1_<function>``; here it is ``<prefix>fwd1_<name>``, so that
+it too starts with the prefix. The manifest records CasADi's own name beside it
+(``casadi_name``): the runtime's build restores it, because CasADi's ``external`` looks
+a function's derivatives up by that name.
+
+``csim.py`` adds ``<prefix>simulate``, a plain C loop of ``rk4`` steps: one C call
 runs one experiment of any length.
 
 The 4x4 system is solved numerically in the generated code (an unrolled
@@ -60,7 +70,9 @@ def ldl_solve(m: ca.SX, f: ca.SX) -> ca.SX:
     return ca.vertcat(*z)
 
 
-def servo_functions(model: Model, tr: Translator, x: ca.SX, p: ca.SX, z: ca.SX) -> tuple[ca.Function, ca.Function]:
+def servo_functions(
+    model: Model, tr: Translator, x: ca.SX, p: ca.SX, z: ca.SX, prefix: str
+) -> tuple[ca.Function, ca.Function]:
     """``servo(x, p)``, the wires' inverse dynamics at the accelerations ``z`` that M z = F gives, and its map.
 
     Q_beta is linear in z, so binding z's symbols to the solved SX evaluates the beta
@@ -82,12 +94,24 @@ def servo_functions(model: Model, tr: Translator, x: ca.SX, p: ca.SX, z: ca.SX) 
     da = ca.vertcat(da1, da2)
     outputs = [ca.vertcat(q1, q2), tau, tau * da, ca.vertcat(a1, a2), da, water]
     names = ["Q_beta", "tau", "P", "A", "dA", "P_water"]
-    servo = ca.Function("servo", [x, p], outputs, ["x", "p"], names, {"cse": True})
-    return servo, servo.map(f"servo_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
+    servo = ca.Function(f"{prefix}servo", [x, p], outputs, ["x", "p"], names, {"cse": True})
+    return servo, servo.map(f"{prefix}servo_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
 
 
-def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
-    """All generated functions, and operation counts for the report."""
+def renamed(f: ca.Function, name: str) -> ca.Function:
+    """``f`` under another name (CasADi's derivatives come named ``fwd1_<f>``): the same graph, or a call of it."""
+    args = f.sx_in() if f.is_a("SXFunction") else f.mx_in()
+    return ca.Function(name, args, f.call(args), f.name_in(), f.name_out())
+
+
+def derivatives(f: ca.Function, short: str, prefix: str, kinds: tuple[str, ...]) -> list[ca.Function]:
+    """The derivatives ``kinds`` ("fwd1", "fwd8", "adj1") of ``f``, named ``<prefix><kind>_<short>``."""
+    made = {"fwd1": lambda: f.forward(1), "fwd8": lambda: f.forward(8), "adj1": lambda: f.reverse(1)}
+    return [renamed(made[k](), f"{prefix}{k}_{short}") for k in kinds]
+
+
+def functions(model: Model, prefix: str = "") -> tuple[list[ca.Function], dict[str, int]]:
+    """All generated functions, each named ``prefix`` + its name, and operation counts for the report."""
     x = ca.SX.sym("x", len(model.x))
     p = ca.SX.sym("p", len(model.p))
     env = {s: x[i] for i, s in enumerate(model.x)} | {s: p[i] for i, s in enumerate(model.p)}
@@ -111,24 +135,26 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
     ddq = ca.vertcat(c * z[0] - s * z[1], s * z[0] + c * z[1], z[2], z[3])
     xdot = ca.vertcat(x[4:8], ddq, cpg_rhs)
     opts = {"cse": True}
-    ode = ca.Function("ode", [x, p], [xdot], ["x", "p"], ["xdot"], opts)
+    ode = ca.Function(f"{prefix}ode", [x, p], [xdot], ["x", "p"], ["xdot"], opts)
 
     rot_t = ca.SX.eye(n)
     rot_t[0, 0], rot_t[0, 1], rot_t[1, 0], rot_t[1, 1] = c, -s, s, c
-    eom = ca.Function("eom", [x, p], [rot_t @ mass @ rot_t.T, rot_t @ force], ["x", "p"], ["M", "F"], opts)
+    eom = ca.Function(f"{prefix}eom", [x, p], [rot_t @ mass @ rot_t.T, rot_t @ force], ["x", "p"], ["M", "F"], opts)
 
     pos, vel = [tr(e) for e in model.marker_pos], [tr(e) for e in model.marker_vel]
     vel = ca.vertcat(*vel)
     marker = ca.Function(
-        "marker", [x, p], [ca.vertcat(*pos), vel, ca.norm_2(vel)], ["x", "p"], ["pos", "vel", "speed"], opts
+        f"{prefix}marker", [x, p], [ca.vertcat(*pos), vel, ca.norm_2(vel)], ["x", "p"], ["pos", "vel", "speed"], opts
     )
-    energy = ca.Function("energy", [x, p], [tr(model.kinetic), tr(model.potential)], ["x", "p"], ["T", "V"], opts)
+    energy = ca.Function(
+        f"{prefix}energy", [x, p], [tr(model.kinetic), tr(model.potential)], ["x", "p"], ["T", "V"], opts
+    )
     mom_h = [tr(e) for e in model.momentum_head]
     mom = ca.vertcat(c * mom_h[0] - s * mom_h[1], s * mom_h[0] + c * mom_h[1])
-    momentum = ca.Function("momentum", [x, p], [mom, tr(model.angular_momentum)], ["x", "p"], ["P", "H"], opts)
+    momentum = ca.Function(f"{prefix}momentum", [x, p], [mom, tr(model.angular_momentum)], ["x", "p"], ["P", "H"], opts)
     beta = [tr(sym) for sym, _ in model.definitions if sym.name in ("beta1", "beta2")]
     shape = ca.Function(
-        "shape",
+        f"{prefix}shape",
         [x, p],
         [
             ca.vertcat(*[tr(a) for a in model.reel]),
@@ -139,7 +165,7 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
         ["A", "beta", "tip"],
         opts,
     )
-    servo, servo_map = servo_functions(model, tr, x, p, z)
+    servo, servo_map = servo_functions(model, tr, x, p, z, prefix)
 
     # RK4 in MX calls ode four times, so the C holds ode (and its derivatives) once.
     xm, pm, hm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0]), ca.MX.sym("h")
@@ -147,12 +173,18 @@ def functions(model: Model) -> tuple[list[ca.Function], dict[str, int]]:
     k2 = ode(xm + hm / 2 * k1, pm)
     k3 = ode(xm + hm / 2 * k2, pm)
     k4 = ode(xm + hm * k3, pm)
-    rk4 = ca.Function("rk4", [xm, pm, hm], [xm + hm / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], ["x", "p", "h"], ["xf"])
+    rk4 = ca.Function(
+        f"{prefix}rk4", [xm, pm, hm], [xm + hm / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], ["x", "p", "h"], ["xf"]
+    )
     counts = {"sympy_ops_M_F": sympy_ops, "ode_instructions": ode.n_instructions(), "ode_nodes": ode.n_nodes()}
     # Derivatives for CasADi's AD through the compiled code (identification, sensitivities):
     # an external function finds fwd<n>_<name> and adj1_<name> in the library and batches
     # n directions by the largest available n (8 covers the baseline parameters in one pass).
-    derivs = [g for f in (rk4, marker) for g in (f.forward(1), f.forward(8), f.reverse(1))]
+    derivs = [
+        g for f, n in ((rk4, "rk4"), (marker, "marker")) for g in derivatives(f, n, prefix, ("fwd1", "fwd8", "adj1"))
+    ]
+    # The ODE's and the servo's own: exact directional derivatives for an FMU (werofi_cg.fmu).
+    derivs += [g for f, n in ((ode, "ode"), (servo, "servo")) for g in derivatives(f, n, prefix, ("fwd1",))]
     # The marker over a chunk of states in one C loop: a swim's track costs no call per sample.
-    marker_map = marker.map(f"marker_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
+    marker_map = marker.map(f"{prefix}marker_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
     return [ode, eom, marker, energy, momentum, shape, servo, servo_map, marker_map, rk4, *derivs], counts

@@ -1,70 +1,47 @@
 /* Embed the generated WE-Rofi model in a C program: gcc and libm, nothing else.
  *
- *   gcc -O2 -I../generated swim10.c ../generated/werofi.c ../generated/werofi_sim.c -lm -o swim10
+ *   gcc -O2 -c generated/werofi.c -o werofi.o
+ *   gcc -O2 -std=c99 -Wall -Wextra -Igenerated examples/swim10.c generated/werofi_api.c werofi.o -lm -o swim10
  *   ./swim10
  *
- * Runs a 10 s swim (3000 RK4 steps of 1/300 s) from rest at
- * the origin, with the paper's Table III parameters at 2 Hz and 8.5 cm (one call of
- * werofi_simulate), and prints the final state and the marker's mean speed over the last second.
- * The parameter order is the one in the header comment of werofi.h.
+ * A 10 s swim (3000 RK4 steps of 1/300 s) from rest at the origin, with the default
+ * parameters (the paper's Table III) at 2 Hz and 8.5 cm. Prints the final state and the
+ * marker's mean speed over the last second. Only the C API of werofi_api.h is used: the
+ * parameters are set by name, so their order in the parameter vector never matters here.
  */
+#include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
-#include "werofi.h"
-#include "werofi_sim.h"
+#include "werofi_api.h"
 
-#define NX 14
-#define NP 30
 #define STEPS 3000
 
-static void *xmalloc(size_t n) {
-    void *p = malloc(n ? n : 1);
-    if (!p) { fprintf(stderr, "out of memory\n"); exit(1); }
-    return p;
-}
-
-/* Call a generated function with the work arrays it asks for. */
-typedef int (*fun_t)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
-typedef int (*work_t)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
-
-static void call(fun_t f, work_t work, const casadi_real **arg, int n_in, casadi_real **res, int n_out) {
-    casadi_int n_arg, n_res, n_iw, n_w;
-    work(&n_arg, &n_res, &n_iw, &n_w);
-    const casadi_real **a = xmalloc(sizeof(*a) * n_arg);
-    casadi_real **r = xmalloc(sizeof(*r) * n_res);
-    casadi_int *iw = xmalloc(sizeof(*iw) * n_iw);
-    casadi_real *w = xmalloc(sizeof(*w) * n_w);
-    for (casadi_int i = 0; i < n_arg; ++i) a[i] = i < n_in ? arg[i] : 0;
-    for (casadi_int i = 0; i < n_res; ++i) r[i] = i < n_out ? res[i] : 0;
-    if (f(a, r, iw, w, 0)) { fprintf(stderr, "evaluation failed\n"); exit(1); }
-    free(a); free(r); free(iw); free(w);
-}
-
 int main(void) {
-    /* c_m c_f0 c_f12 c_f3 c_d0 c_d12 c_d3 K_s | c_n c_r c_my c_s d u_cx u_cy |
-       nu1 nu2 delta12 delta21 mu12 mu21 gamma1 gamma2 alpha b1 b2 | k1 k2 | marker_x marker_y */
-    const casadi_real p[NP] = {0.0100, 0.0123, 0.5949, 1.0000, 2.1413, 10.00, 0.7232, 1.5867,
-                               0, 0, 0, 0, 0, 0, 0,
-                               2.0, 2.0, -0.41, 0.64, 1.76, 1.06, 0.66, 0.57, 20.0, 0.0, 0.0,
-                               0.67, 0.67, 0.1315, 0.0};
-    casadi_real x0[NX] = {0};  /* at rest, CPG at zero, Phi = beta2(0)/2 = 0 without bias */
-    casadi_real h = 1.0 / 300.0;
-    casadi_real *traj = xmalloc(sizeof(casadi_real) * NX * STEPS);
-
-    if (werofi_simulate(x0, p, h, STEPS, traj)) { fprintf(stderr, "integration failed\n"); return 1; }
-
-    /* Mean marker speed over the last second (300 steps). */
-    double sum = 0;
-    for (int k = STEPS - 300; k < STEPS; ++k) {
-        casadi_real pos[2], vel[2], speed;
-        const casadi_real *ma[2] = {traj + NX * k, p};
-        casadi_real *mr[3] = {pos, vel, &speed};
-        call(marker, marker_work, ma, 2, mr, 3);
-        sum += speed;
+    werofi_model *m = werofi_model_new();
+    if (!m) {
+        fprintf(stderr, "out of memory\n");
+        return 1;
     }
+    int status = werofi_set_gait(m, 2.0, 0.085, 0.0);
+    if (status == WEROFI_OK) status = werofi_reset(m, 0.0, 0.0, 0.0); /* at rest after the new gait */
+    double sum = 0.0;
+    for (int k = 0; k < STEPS && status == WEROFI_OK; ++k) {
+        status = werofi_step(m, 1.0 / 300.0);
+        if (status == WEROFI_OK && k >= STEPS - 300) {
+            double vel[2];
+            status = werofi_marker(m, NULL, vel);
+            sum += sqrt(vel[0] * vel[0] + vel[1] * vel[1]);
+        }
+    }
+    if (status != WEROFI_OK) {
+        fprintf(stderr, "swim10: %s\n", werofi_strerror(status));
+        werofi_free(m);
+        return 1;
+    }
+    double x[WEROFI_N_STATES];
+    werofi_get_state(m, x);
     printf("final_state");
-    for (int i = 0; i < NX; ++i) printf(" %.17g", traj[NX * (STEPS - 1) + i]);
+    for (int i = 0; i < WEROFI_N_STATES; ++i) printf(" %.17g", x[i]);
     printf("\nmean_speed_last_second %.17g\n", sum / 300);
-    free(traj);
+    werofi_free(m);
     return 0;
 }

@@ -19,7 +19,7 @@ extern "C" {
   #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
-  #define CASADI_PREFIX(ID) _ ## ID
+  #define CASADI_PREFIX(ID) werofi_casadi_ ## ID
 #endif
 
 #include <math.h>
@@ -49,6 +49,8 @@ extern "C" {
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -124,13 +126,13 @@ casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y)
 }
 
 /* Configuration this file was compiled with */
-CASADI_SYMBOL_EXPORT void _casadi_version(int* major, int* minor, int* patch) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
   *minor = 8;
   *patch = 2;
 }
-CASADI_SYMBOL_EXPORT int _casadi_int_size(void) { return (int) sizeof(casadi_int); }
-CASADI_SYMBOL_EXPORT int _casadi_real_size(void) { return (int) sizeof(casadi_real); }
+CASADI_SYMBOL_EXPORT int werofi_casadi_casadi_int_size(void) { return (int) sizeof(casadi_int); }
+CASADI_SYMBOL_EXPORT int werofi_casadi_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {14, 1, 1};
 static const casadi_int casadi_s1[3] = {32, 1, 1};
@@ -152,7 +154,7 @@ static const casadi_int casadi_s15[3] = {2, 8, 1};
 static const casadi_real casadi_zeros[3584] = 
   {0.};
 
-/* ode:(x[14],p[32])->(xdot[14]) */
+/* werofi_casadi_ode:(x[14],p[32])->(xdot[14]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1153,34 +1155,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int ode_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void ode_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_ode_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void ode_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_ode_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void ode_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_ode_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int ode_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_ode_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int ode_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_ode_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real ode_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_ode_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* ode_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_ode_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -1188,14 +1190,14 @@ CASADI_SYMBOL_EXPORT const char* ode_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* ode_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_ode_name_out(casadi_int i) {
   switch (i) {
     case 0: return "xdot";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* ode_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_ode_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -1203,14 +1205,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* ode_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* ode_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_ode_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -1218,7 +1220,7 @@ CASADI_SYMBOL_EXPORT int ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -1226,7 +1228,7 @@ CASADI_SYMBOL_EXPORT int ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-/* eom:(x[14],p[32])->(M[4x4],F[4]) */
+/* werofi_casadi_eom:(x[14],p[32])->(M[4x4],F[4]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -2218,34 +2220,34 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int eom(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f1(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int eom_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void eom_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_eom_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void eom_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_eom_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void eom_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_eom_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int eom_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_eom_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int eom_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_eom_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real eom_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_eom_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* eom_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_eom_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -2253,7 +2255,7 @@ CASADI_SYMBOL_EXPORT const char* eom_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* eom_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_eom_name_out(casadi_int i) {
   switch (i) {
     case 0: return "M";
     case 1: return "F";
@@ -2261,7 +2263,7 @@ CASADI_SYMBOL_EXPORT const char* eom_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_eom_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -2269,7 +2271,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_eom_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s2;
     case 1: return casadi_s3;
@@ -2277,7 +2279,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -2285,7 +2287,7 @@ CASADI_SYMBOL_EXPORT int eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2293,7 +2295,7 @@ CASADI_SYMBOL_EXPORT int eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-/* marker:(x[14],p[32])->(pos[2],vel[2],speed) */
+/* werofi_casadi_marker:(x[14],p[32])->(pos[2],vel[2],speed) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
   a0=arg[0]? arg[0][0] : 0;
@@ -2336,34 +2338,34 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f2(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int marker_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int marker_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -2371,7 +2373,7 @@ CASADI_SYMBOL_EXPORT const char* marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "pos";
     case 1: return "vel";
@@ -2380,7 +2382,7 @@ CASADI_SYMBOL_EXPORT const char* marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -2388,7 +2390,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -2397,7 +2399,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -2405,7 +2407,7 @@ CASADI_SYMBOL_EXPORT int marker_work(casadi_int *sz_arg, casadi_int* sz_res, cas
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2413,7 +2415,7 @@ CASADI_SYMBOL_EXPORT int marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* energy:(x[14],p[32])->(T,V) */
+/* werofi_casadi_energy:(x[14],p[32])->(T,V) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2771,34 +2773,34 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f3(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int energy_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void energy_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_energy_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void energy_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_energy_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void energy_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_energy_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int energy_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_energy_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int energy_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_energy_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real energy_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_energy_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* energy_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_energy_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -2806,7 +2808,7 @@ CASADI_SYMBOL_EXPORT const char* energy_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* energy_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_energy_name_out(casadi_int i) {
   switch (i) {
     case 0: return "T";
     case 1: return "V";
@@ -2814,7 +2816,7 @@ CASADI_SYMBOL_EXPORT const char* energy_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_energy_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -2822,7 +2824,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_energy_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s5;
     case 1: return casadi_s5;
@@ -2830,7 +2832,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -2838,7 +2840,7 @@ CASADI_SYMBOL_EXPORT int energy_work(casadi_int *sz_arg, casadi_int* sz_res, cas
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2846,7 +2848,7 @@ CASADI_SYMBOL_EXPORT int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* momentum:(x[14],p[32])->(P[2],H) */
+/* werofi_casadi_momentum:(x[14],p[32])->(P[2],H) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3225,34 +3227,34 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int momentum(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f4(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int momentum_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void momentum_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_momentum_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void momentum_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_momentum_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void momentum_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_momentum_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int momentum_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_momentum_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int momentum_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_momentum_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real momentum_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_momentum_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* momentum_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_momentum_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -3260,7 +3262,7 @@ CASADI_SYMBOL_EXPORT const char* momentum_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* momentum_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_momentum_name_out(casadi_int i) {
   switch (i) {
     case 0: return "P";
     case 1: return "H";
@@ -3268,7 +3270,7 @@ CASADI_SYMBOL_EXPORT const char* momentum_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_momentum_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -3276,7 +3278,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_momentum_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s5;
@@ -3284,7 +3286,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int momentum_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -3292,7 +3294,7 @@ CASADI_SYMBOL_EXPORT int momentum_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -3300,7 +3302,7 @@ CASADI_SYMBOL_EXPORT int momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* shape:(x[14],p[32])->(A[2],beta[2],tip[2]) */
+/* werofi_casadi_shape:(x[14],p[32])->(A[2],beta[2],tip[2]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
@@ -3431,34 +3433,34 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int shape(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f5(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int shape_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void shape_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_shape_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void shape_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_shape_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void shape_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_shape_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int shape_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_shape_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int shape_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_shape_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real shape_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_shape_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* shape_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_shape_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -3466,7 +3468,7 @@ CASADI_SYMBOL_EXPORT const char* shape_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* shape_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_shape_name_out(casadi_int i) {
   switch (i) {
     case 0: return "A";
     case 1: return "beta";
@@ -3475,7 +3477,7 @@ CASADI_SYMBOL_EXPORT const char* shape_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_shape_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -3483,7 +3485,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_shape_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -3492,7 +3494,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int shape_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -3500,7 +3502,7 @@ CASADI_SYMBOL_EXPORT int shape_work(casadi_int *sz_arg, casadi_int* sz_res, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -3508,7 +3510,7 @@ CASADI_SYMBOL_EXPORT int shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-/* servo:(x[14],p[32])->(Q_beta[2],tau[2],P[2],A[2],dA[2],P_water) */
+/* werofi_casadi_servo:(x[14],p[32])->(Q_beta[2],tau[2],P[2],A[2],dA[2],P_water) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -4811,34 +4813,34 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f6(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int servo_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void servo_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int servo_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int servo_n_out(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_n_out(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_real servo_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_servo_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -4846,7 +4848,7 @@ CASADI_SYMBOL_EXPORT const char* servo_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_name_out(casadi_int i) {
   switch (i) {
     case 0: return "Q_beta";
     case 1: return "tau";
@@ -4858,7 +4860,7 @@ CASADI_SYMBOL_EXPORT const char* servo_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -4866,7 +4868,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -4878,7 +4880,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 6;
   if (sz_iw) *sz_iw = 0;
@@ -4886,7 +4888,7 @@ CASADI_SYMBOL_EXPORT int servo_work(casadi_int *sz_arg, casadi_int* sz_res, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 6*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -4894,7 +4896,7 @@ CASADI_SYMBOL_EXPORT int servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-/* map256_servo:(x[14x256],p[32x256])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
+/* map256_werofi_casadi_servo:(x[14x256],p[32x256])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real* *res1;
@@ -4917,7 +4919,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* servo_map256:(x[14x256],p[32])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
+/* werofi_casadi_servo_map256:(x[14x256],p[32])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+6, *w2=w+125, *w3=w+8317, *w4=w+8829, *w5=w+9341, *w6=w+9853, *w7=w+10365, *w8=w+10877;
@@ -4930,7 +4932,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   for (i=0;i<256;++i) {
     casadi_copy(wr1, 32, w2+ i*32);
   }
-  /* #3: {@3, @4, @5, @6, @7, @8} = map256_servo(@0, @2) */
+  /* #3: {@3, @4, @5, @6, @7, @8} = map256_werofi_casadi_servo(@0, @2) */
   arg1[0]=wr0;
   arg1[1]=w2;
   res1[0]=w3;
@@ -4955,34 +4957,34 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f7(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void servo_map256_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_map256_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_map256_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_map256_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_map256_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_map256_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int servo_map256_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_map256_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int servo_map256_n_out(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_map256_n_out(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_real servo_map256_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_servo_map256_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_map256_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_map256_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -4990,7 +4992,7 @@ CASADI_SYMBOL_EXPORT const char* servo_map256_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_map256_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_map256_name_out(casadi_int i) {
   switch (i) {
     case 0: return "Q_beta";
     case 1: return "tau";
@@ -5002,7 +5004,7 @@ CASADI_SYMBOL_EXPORT const char* servo_map256_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_map256_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s6;
     case 1: return casadi_s1;
@@ -5010,7 +5012,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_map256_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     case 1: return casadi_s7;
@@ -5022,7 +5024,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 18;
   if (sz_iw) *sz_iw = 0;
@@ -5030,7 +5032,7 @@ CASADI_SYMBOL_EXPORT int servo_map256_work(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 18*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5038,7 +5040,7 @@ CASADI_SYMBOL_EXPORT int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* map256_marker:(x[14x256],p[32x256])->(pos[2x256],vel[2x256],speed[1x256]) */
+/* map256_werofi_casadi_marker:(x[14x256],p[32x256])->(pos[2x256],vel[2x256],speed[1x256]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real* *res1;
@@ -5058,7 +5060,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* marker_map256:(x[14x256],p[32])->(pos[2x256],vel[2x256],speed[1x256]) */
+/* werofi_casadi_marker_map256:(x[14x256],p[32])->(pos[2x256],vel[2x256],speed[1x256]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *w2=w+7, *w3=w+8199, *w4=w+8711, *w5=w+9223;
@@ -5071,7 +5073,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   for (i=0;i<256;++i) {
     casadi_copy(wr1, 32, w2+ i*32);
   }
-  /* #3: {@3, @4, @5} = map256_marker(@0, @2) */
+  /* #3: {@3, @4, @5} = map256_werofi_casadi_marker(@0, @2) */
   arg1[0]=wr0;
   arg1[1]=w2;
   res1[0]=w3;
@@ -5087,34 +5089,34 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f9(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void marker_map256_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_map256_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_map256_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_map256_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_map256_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_map256_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int marker_map256_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_map256_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int marker_map256_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_map256_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real marker_map256_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_marker_map256_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_map256_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_map256_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -5122,7 +5124,7 @@ CASADI_SYMBOL_EXPORT const char* marker_map256_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_map256_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_map256_name_out(casadi_int i) {
   switch (i) {
     case 0: return "pos";
     case 1: return "vel";
@@ -5131,7 +5133,7 @@ CASADI_SYMBOL_EXPORT const char* marker_map256_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_map256_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s6;
     case 1: return casadi_s1;
@@ -5139,7 +5141,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_map256_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     case 1: return casadi_s7;
@@ -5148,7 +5150,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_out(casadi_int i) 
   }
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 9;
   if (sz_iw) *sz_iw = 0;
@@ -5156,7 +5158,7 @@ CASADI_SYMBOL_EXPORT int marker_map256_work(casadi_int *sz_arg, casadi_int* sz_r
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 9*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5164,7 +5166,7 @@ CASADI_SYMBOL_EXPORT int marker_map256_work_bytes(casadi_int *sz_arg, casadi_int
   return 0;
 }
 
-/* rk4:(x[14],p[32],h)->(xf[14]) */
+/* werofi_casadi_rk4:(x[14],p[32],h)->(xf[14]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w0=w+95, w1, w2, *w4=w+109, w5, *w6=w+123, *w7=w+137;
@@ -5179,7 +5181,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   w2  = (w1/w2);
   /* #4: @3 = input[1][0] */
   wr3 = arg[1] ? arg[1] : casadi_zeros;
-  /* #5: @4 = ode(@0, @3) */
+  /* #5: @4 = werofi_casadi_ode(@0, @3) */
   arg1[0]=wr0;
   arg1[1]=wr3;
   res1[0]=w4;
@@ -5192,7 +5194,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w6, cs=w4; i<14; ++i) (*rr++)  = (w5*(*cs++));
   /* #9: @6 = (@0+@6) */
   for (i=0, rr=w6, cr=wr0, cs=w6; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #10: @7 = ode(@6, @3) */
+  /* #10: @7 = werofi_casadi_ode(@6, @3) */
   arg1[0]=w6;
   arg1[1]=wr3;
   res1[0]=w7;
@@ -5209,7 +5211,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w7, cs=w7; i<14; ++i) (*rr++)  = (w5*(*cs++));
   /* #16: @7 = (@0+@7) */
   for (i=0, rr=w7, cr=wr0, cs=w7; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #17: @6 = ode(@7, @3) */
+  /* #17: @6 = werofi_casadi_ode(@7, @3) */
   arg1[0]=w7;
   arg1[1]=wr3;
   res1[0]=w6;
@@ -5222,7 +5224,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w6, cs=w6; i<14; ++i) (*rr++)  = (w1*(*cs++));
   /* #21: @6 = (@0+@6) */
   for (i=0, rr=w6, cr=wr0, cs=w6; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #22: @7 = ode(@6, @3) */
+  /* #22: @7 = werofi_casadi_ode(@6, @3) */
   arg1[0]=w6;
   arg1[1]=wr3;
   res1[0]=w7;
@@ -5238,34 +5240,34 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f11(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int rk4_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_rk4_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int rk4_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_rk4_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -5274,14 +5276,14 @@ CASADI_SYMBOL_EXPORT const char* rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "xf";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -5290,14 +5292,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -5305,7 +5307,7 @@ CASADI_SYMBOL_EXPORT int rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5313,7 +5315,7 @@ CASADI_SYMBOL_EXPORT int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-/* fwd1_ode:(x[14],p[32],out_xdot[14x1,0nz],fwd_x[14],fwd_p[32])->(fwd_xdot[14]) */
+/* fwd1_werofi_casadi_ode:(x[14],p[32],out_xdot[14x1,0nz],fwd_x[14],fwd_p[32])->(fwd_xdot[14]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -8011,7 +8013,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* fwd1_rk4:(x[14],p[32],h,out_xf[14x1,0nz],fwd_x[14],fwd_p[32],fwd_h)->(fwd_xf[14]) */
+/* werofi_casadi_fwd1_rk4:(x[14],p[32],h,out_xf[14x1,0nz],fwd_x[14],fwd_p[32],fwd_h)->(fwd_xf[14]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w00=w+187, *w01=w+201, *w03=w+215, w04, w05, *w06=w+229, *w07=w+243, *w08=w+257, w09, *w10=w+271;
@@ -8023,7 +8025,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr01 = arg[0] ? arg[0] : casadi_zeros;
   /* #2: @2 = input[1][0] */
   wr02 = arg[1] ? arg[1] : casadi_zeros;
-  /* #3: @3 = ode(@1, @2) */
+  /* #3: @3 = werofi_casadi_ode(@1, @2) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   res1[0]=w03;
@@ -8038,7 +8040,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w06, cs=w03; i<14; ++i) (*rr++)  = (w05*(*cs++));
   /* #8: @6 = (@1+@6) */
   for (i=0, rr=w06, cr=wr01, cs=w06; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #9: @7 = ode(@6, @2) */
+  /* #9: @7 = werofi_casadi_ode(@6, @2) */
   arg1[0]=w06;
   arg1[1]=wr02;
   res1[0]=w07;
@@ -8055,7 +8057,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w10, cs=w07; i<14; ++i) (*rr++)  = (w09*(*cs++));
   /* #15: @10 = (@1+@10) */
   for (i=0, rr=w10, cr=wr01, cs=w10; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #16: @11 = ode(@10, @2) */
+  /* #16: @11 = werofi_casadi_ode(@10, @2) */
   arg1[0]=w10;
   arg1[1]=wr02;
   res1[0]=w11;
@@ -8068,7 +8070,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w12, cs=w11; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #20: @12 = (@1+@12) */
   for (i=0, rr=w12, cr=wr01, cs=w12; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #21: @13 = ode(@12, @2) */
+  /* #21: @13 = werofi_casadi_ode(@12, @2) */
   arg1[0]=w12;
   arg1[1]=wr02;
   res1[0]=w13;
@@ -8090,7 +8092,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   /* #29: @16 = zeros(14x1,0nz) */
   /* #30: @17 = input[5][0] */
   wr17 = arg[5] ? arg[5] : casadi_zeros;
-  /* #31: @13 = fwd1_ode(@1, @2, @16, @0, @17) */
+  /* #31: @13 = fwd1_werofi_casadi_ode(@1, @2, @16, @0, @17) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8111,7 +8113,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w03, cs=w01; i<14; ++i) (*rr++) += (*cs++);
   /* #38: @3 = (@0+@3) */
   for (i=0, rr=w03, cr=wr00, cs=w03; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #39: @1 = fwd1_ode(@6, @2, @16, @3, @17) */
+  /* #39: @1 = fwd1_werofi_casadi_ode(@6, @2, @16, @3, @17) */
   arg1[0]=w06;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8136,7 +8138,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w07, cs=w01; i<14; ++i) (*rr++) += (*cs++);
   /* #48: @7 = (@0+@7) */
   for (i=0, rr=w07, cr=wr00, cs=w07; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #49: @1 = fwd1_ode(@10, @2, @16, @7, @17) */
+  /* #49: @1 = fwd1_werofi_casadi_ode(@10, @2, @16, @7, @17) */
   arg1[0]=w10;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8157,7 +8159,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w11, cs=w01; i<14; ++i) (*rr++) += (*cs++);
   /* #56: @11 = (@0+@11) */
   for (i=0, rr=w11, cr=wr00, cs=w11; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #57: @1 = fwd1_ode(@12, @2, @16, @11, @17) */
+  /* #57: @1 = fwd1_werofi_casadi_ode(@12, @2, @16, @11, @17) */
   arg1[0]=w12;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8178,34 +8180,34 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f12(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_rk4_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_rk4_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_rk4_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_rk4_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd1_rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -8218,14 +8220,14 @@ CASADI_SYMBOL_EXPORT const char* fwd1_rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_xf";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -8238,14 +8240,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd1_rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 12;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -8253,7 +8255,7 @@ CASADI_SYMBOL_EXPORT int fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 12*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -8261,7 +8263,7 @@ CASADI_SYMBOL_EXPORT int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* fwd8_ode:(x[14],p[32],out_xdot[14x1,0nz],fwd_x[14x8],fwd_p[32x8])->(fwd_xdot[14x8]) */
+/* fwd8_werofi_casadi_ode:(x[14],p[32],out_xdot[14x1,0nz],fwd_x[14x8],fwd_p[32x8])->(fwd_xdot[14x8]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -22503,7 +22505,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* fwd8_rk4:(x[14],p[32],h,out_xf[14x1,0nz],fwd_x[14x8],fwd_p[32x8],fwd_h[1x8])->(fwd_xf[14x8]) */
+/* werofi_casadi_fwd8_rk4:(x[14],p[32],h,out_xf[14x1,0nz],fwd_x[14x8],fwd_p[32x8],fwd_h[1x8])->(fwd_xf[14x8]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w00=w+539, *w01=w+553, *w03=w+567, w04, w05, *w06=w+581, *w07=w+595, *w08=w+609, w09, *w10=w+623;
@@ -22520,7 +22522,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr01 = arg[0] ? arg[0] : casadi_zeros;
   /* #2: @2 = input[1][0] */
   wr02 = arg[1] ? arg[1] : casadi_zeros;
-  /* #3: @3 = ode(@1, @2) */
+  /* #3: @3 = werofi_casadi_ode(@1, @2) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   res1[0]=w03;
@@ -22535,7 +22537,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w06, cs=w03; i<14; ++i) (*rr++)  = (w05*(*cs++));
   /* #8: @6 = (@1+@6) */
   for (i=0, rr=w06, cr=wr01, cs=w06; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #9: @7 = ode(@6, @2) */
+  /* #9: @7 = werofi_casadi_ode(@6, @2) */
   arg1[0]=w06;
   arg1[1]=wr02;
   res1[0]=w07;
@@ -22552,7 +22554,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w10, cs=w07; i<14; ++i) (*rr++)  = (w09*(*cs++));
   /* #15: @10 = (@1+@10) */
   for (i=0, rr=w10, cr=wr01, cs=w10; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #16: @11 = ode(@10, @2) */
+  /* #16: @11 = werofi_casadi_ode(@10, @2) */
   arg1[0]=w10;
   arg1[1]=wr02;
   res1[0]=w11;
@@ -22565,7 +22567,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w12, cs=w11; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #20: @12 = (@1+@12) */
   for (i=0, rr=w12, cr=wr01, cs=w12; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #21: @13 = ode(@12, @2) */
+  /* #21: @13 = werofi_casadi_ode(@12, @2) */
   arg1[0]=w12;
   arg1[1]=wr02;
   res1[0]=w13;
@@ -22635,7 +22637,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<32; ++i) *rr++ = *cs++;
-  /* #47: @35 = fwd8_ode(@1, @2, @17, @25, @34) */
+  /* #47: @35 = fwd8_werofi_casadi_ode(@1, @2, @17, @25, @34) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -22769,7 +22771,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<32; ++i) *rr++ = *cs++;
-  /* #100: @25 = fwd8_ode(@6, @2, @17, @35, @34) */
+  /* #100: @25 = fwd8_werofi_casadi_ode(@6, @2, @17, @35, @34) */
   arg1[0]=w06;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -22893,7 +22895,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<32; ++i) *rr++ = *cs++;
-  /* #148: @35 = fwd8_ode(@10, @2, @17, @25, @34) */
+  /* #148: @35 = fwd8_werofi_casadi_ode(@10, @2, @17, @25, @34) */
   arg1[0]=w10;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -22999,7 +23001,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<32; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<32; ++i) *rr++ = *cs++;
-  /* #187: @25 = fwd8_ode(@12, @2, @17, @35, @34) */
+  /* #187: @25 = fwd8_werofi_casadi_ode(@12, @2, @17, @35, @34) */
   arg1[0]=w12;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -23183,34 +23185,34 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_rk4_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_rk4_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_rk4_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_rk4_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd8_rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd8_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -23223,14 +23225,14 @@ CASADI_SYMBOL_EXPORT const char* fwd8_rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_xf";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -23243,14 +23245,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd8_rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s10;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 15;
   if (sz_res) *sz_res = 9;
   if (sz_iw) *sz_iw = 0;
@@ -23258,7 +23260,7 @@ CASADI_SYMBOL_EXPORT int fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 15*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 9*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -23266,7 +23268,7 @@ CASADI_SYMBOL_EXPORT int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* adj1_ode:(x[14],p[32],out_xdot[14x1,0nz],adj_xdot[14])->(adj_x[14],adj_p[32]) */
+/* adj1_werofi_casadi_ode:(x[14],p[32],out_xdot[14x1,0nz],adj_xdot[14])->(adj_x[14],adj_p[32]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -25960,7 +25962,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* adj1_rk4:(x[14],p[32],h,out_xf[14x1,0nz],adj_xf[14])->(adj_x[14],adj_p[32],adj_h) */
+/* werofi_casadi_adj1_rk4:(x[14],p[32],h,out_xf[14x1,0nz],adj_xf[14])->(adj_x[14],adj_p[32],adj_h) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *rr, w02, w03, w04, *w06=w+431, *w07=w+445, *w08=w+459, *w09=w+473, *w10=w+487, *w11=w+501, w13;
@@ -25982,7 +25984,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   w04  = (w02/w04);
   /* #7: @5 = input[1][0] */
   wr05 = arg[1] ? arg[1] : casadi_zeros;
-  /* #8: @6 = ode(@1, @5) */
+  /* #8: @6 = werofi_casadi_ode(@1, @5) */
   arg1[0]=wr01;
   arg1[1]=wr05;
   res1[0]=w06;
@@ -25991,7 +25993,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w07, cs=w06; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #10: @7 = (@1+@7) */
   for (i=0, rr=w07, cr=wr01, cs=w07; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #11: @8 = ode(@7, @5) */
+  /* #11: @8 = werofi_casadi_ode(@7, @5) */
   arg1[0]=w07;
   arg1[1]=wr05;
   res1[0]=w08;
@@ -26000,7 +26002,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w09, cs=w08; i<14; ++i) (*rr++)  = (w03*(*cs++));
   /* #13: @9 = (@1+@9) */
   for (i=0, rr=w09, cr=wr01, cs=w09; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #14: @10 = ode(@9, @5) */
+  /* #14: @10 = werofi_casadi_ode(@9, @5) */
   arg1[0]=w09;
   arg1[1]=wr05;
   res1[0]=w10;
@@ -26016,7 +26018,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   w13  = (w02/w13);
   /* #20: @14 = (@13*@0) */
   for (i=0, rr=w14, cs=wr00; i<14; ++i) (*rr++)  = (w13*(*cs++));
-  /* #21: {@15, @16} = adj1_ode(@11, @5, @12, @14) */
+  /* #21: {@15, @16} = adj1_werofi_casadi_ode(@11, @5, @12, @14) */
   arg1[0]=w11;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -26033,7 +26035,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w19, cs=w14; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #26: @18 = (@18+@19) */
   for (i=0, rr=w18, cs=w19; i<14; ++i) (*rr++) += (*cs++);
-  /* #27: {@19, @20} = adj1_ode(@9, @5, @12, @18) */
+  /* #27: {@19, @20} = adj1_werofi_casadi_ode(@9, @5, @12, @18) */
   arg1[0]=w09;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -26050,7 +26052,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w18, cs=w14; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #32: @9 = (@9+@18) */
   for (i=0, rr=w09, cs=w18; i<14; ++i) (*rr++) += (*cs++);
-  /* #33: {@18, @21} = adj1_ode(@7, @5, @12, @9) */
+  /* #33: {@18, @21} = adj1_werofi_casadi_ode(@7, @5, @12, @9) */
   arg1[0]=w07;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -26065,7 +26067,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w07, cs=w18; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #37: @14 = (@14+@7) */
   for (i=0, rr=w14, cs=w07; i<14; ++i) (*rr++) += (*cs++);
-  /* #38: {@7, @22} = adj1_ode(@1, @5, @12, @14) */
+  /* #38: {@7, @22} = adj1_werofi_casadi_ode(@1, @5, @12, @14) */
   arg1[0]=wr01;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -26113,7 +26115,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w10, cs=w10; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #58: @6 = (@6+@10) */
   for (i=0, rr=w06, cs=w10; i<14; ++i) (*rr++) += (*cs++);
-  /* #59: @10 = ode(@11, @5) */
+  /* #59: @10 = werofi_casadi_ode(@11, @5) */
   arg1[0]=w11;
   arg1[1]=wr05;
   res1[0]=w10;
@@ -26131,34 +26133,34 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void adj1_rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_rk4_n_in(void) { return 5;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_rk4_n_in(void) { return 5;}
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_rk4_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_rk4_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real adj1_rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_adj1_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -26169,7 +26171,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "adj_x";
     case 1: return "adj_p";
@@ -26178,7 +26180,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -26189,7 +26191,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -26198,7 +26200,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 9;
   if (sz_res) *sz_res = 5;
   if (sz_iw) *sz_iw = 0;
@@ -26206,7 +26208,7 @@ CASADI_SYMBOL_EXPORT int adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 9*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 5*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -26214,7 +26216,7 @@ CASADI_SYMBOL_EXPORT int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* fwd1_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14],fwd_p[32])->(fwd_pos[2],fwd_vel[2],fwd_speed) */
+/* werofi_casadi_fwd1_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14],fwd_p[32])->(fwd_pos[2],fwd_vel[2],fwd_speed) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
@@ -26305,34 +26307,34 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f18(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_marker_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_marker_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_marker_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_marker_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd1_marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -26345,7 +26347,7 @@ CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_pos";
     case 1: return "fwd_vel";
@@ -26354,7 +26356,7 @@ CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -26367,7 +26369,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -26376,7 +26378,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -26384,7 +26386,7 @@ CASADI_SYMBOL_EXPORT int fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -26392,7 +26394,7 @@ CASADI_SYMBOL_EXPORT int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* fwd8_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14x8],fwd_p[32x8])->(fwd_pos[2x8],fwd_vel[2x8],fwd_speed[1x8]) */
+/* werofi_casadi_fwd8_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14x8],fwd_p[32x8])->(fwd_pos[2x8],fwd_vel[2x8],fwd_speed[1x8]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -26884,34 +26886,34 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f19(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_marker_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_marker_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_marker_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_marker_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd8_marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd8_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -26924,7 +26926,7 @@ CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_pos";
     case 1: return "fwd_vel";
@@ -26933,7 +26935,7 @@ CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -26946,7 +26948,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s15;
     case 1: return casadi_s15;
@@ -26955,7 +26957,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -26963,7 +26965,7 @@ CASADI_SYMBOL_EXPORT int fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -26971,7 +26973,7 @@ CASADI_SYMBOL_EXPORT int fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* adj1_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],adj_pos[2],adj_vel[2],adj_speed)->(adj_x[14],adj_p[32]) */
+/* werofi_casadi_adj1_marker:(x[14],p[32],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],adj_pos[2],adj_vel[2],adj_speed)->(adj_x[14],adj_p[32]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
@@ -27098,34 +27100,34 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f20(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void adj1_marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_marker_n_in(void) { return 8;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_marker_n_in(void) { return 8;}
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_marker_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_marker_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real adj1_marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_adj1_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -27139,7 +27141,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "adj_x";
     case 1: return "adj_p";
@@ -27147,7 +27149,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -27161,7 +27163,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -27169,7 +27171,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 8;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -27177,9 +27179,6330 @@ CASADI_SYMBOL_EXPORT int adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 8*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* werofi_casadi_fwd1_ode:(x[14],p[32],out_xdot[14x1,0nz],fwd_x[14],fwd_p[32])->(fwd_xdot[14]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
+  casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
+  casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
+  casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
+  casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166, a167;
+  casadi_real a168, a169, a170, a171, a172, a173, a174, a175, a176, a177, a178, a179;
+  casadi_real a180, a181, a182, a183, a184, a185, a186;
+  a000=arg[3]? arg[3][4] : 0;
+  if (res[0]!=0) res[0][0]=a000;
+  a001=arg[3]? arg[3][5] : 0;
+  if (res[0]!=0) res[0][1]=a001;
+  a002=arg[3]? arg[3][6] : 0;
+  if (res[0]!=0) res[0][2]=a002;
+  a003=arg[3]? arg[3][7] : 0;
+  if (res[0]!=0) res[0][3]=a003;
+  a004=arg[0]? arg[0][2] : 0;
+  a005=cos(a004);
+  a006=arg[0]? arg[0][4] : 0;
+  a007=(a006*a005);
+  a008=arg[0]? arg[0][5] : 0;
+  a009=sin(a004);
+  a010=(a008*a009);
+  a007=(a007+a010);
+  a010=arg[1]? arg[1][13] : 0;
+  a011=(a010*a005);
+  a012=arg[1]? arg[1][14] : 0;
+  a013=(a012*a009);
+  a011=(a011+a013);
+  a013=(a007-a011);
+  a014=casadi_fabs(a013);
+  a015=-5.8500000000000005e+00;
+  a016=arg[4]? arg[4][1] : 0;
+  a016=(a015*a016);
+  a016=(a013*a016);
+  a017=arg[1]? arg[1][1] : 0;
+  a015=(a015*a017);
+  a017=(a005*a000);
+  a018=sin(a004);
+  a019=arg[3]? arg[3][2] : 0;
+  a018=(a018*a019);
+  a020=(a006*a018);
+  a017=(a017-a020);
+  a020=(a009*a001);
+  a004=cos(a004);
+  a004=(a004*a019);
+  a019=(a008*a004);
+  a020=(a020+a019);
+  a017=(a017+a020);
+  a020=arg[4]? arg[4][13] : 0;
+  a019=(a005*a020);
+  a021=(a010*a018);
+  a019=(a019-a021);
+  a021=arg[4]? arg[4][14] : 0;
+  a022=(a009*a021);
+  a023=(a012*a004);
+  a022=(a022+a023);
+  a019=(a019+a022);
+  a022=(a017-a019);
+  a023=(a015*a022);
+  a016=(a016+a023);
+  a016=(a014*a016);
+  a015=(a015*a013);
+  a013=casadi_sign(a013);
+  a013=(a013*a022);
+  a013=(a015*a013);
+  a016=(a016+a013);
+  a013=-3.0037229999999998e-01;
+  a022=arg[0]? arg[0][6] : 0;
+  a023=(2.*a022);
+  a023=(a023*a002);
+  a024=(a013*a023);
+  a025=7.4999999999999997e-02;
+  a026=5.0000000000000000e-01;
+  a027=arg[1]? arg[1][26] : 0;
+  a028=arg[1]? arg[1][24] : 0;
+  a029=arg[0]? arg[0][10] : 0;
+  a030=6.2831853071795862e+00;
+  a031=arg[1]? arg[1][12] : 0;
+  a031=(a030*a031);
+  a032=arg[1]? arg[1][15] : 0;
+  a033=(a031*a032);
+  a034=arg[0]? arg[0][8] : 0;
+  a033=(a033-a034);
+  a035=cos(a033);
+  a036=(a029*a035);
+  a028=(a028+a036);
+  a036=(a027*a028);
+  a037=(a026*a036);
+  a038=cos(a037);
+  a039=(a026*a038);
+  a040=casadi_fabs(a037);
+  a041=5.0000000000000003e-02;
+  a040=(a040<a041);
+  a042=-2.2546897546897547e-06;
+  a043=casadi_sq(a037);
+  a044=(a042*a043);
+  a045=1.5432098765432101e-04;
+  a044=(a044+a045);
+  a046=(a044*a043);
+  a047=-5.9523809523809521e-03;
+  a046=(a046+a047);
+  a048=(a046*a043);
+  a049=1.0000000000000001e-01;
+  a048=(a048+a049);
+  a050=(a048*a043);
+  a051=-3.3333333333333331e-01;
+  a050=(a050+a051);
+  a050=(a040?a050:0);
+  a052=(!a040);
+  a053=sin(a037);
+  a054=1.;
+  a055=(a040?a054:0);
+  a056=(a052?a037:0);
+  a055=(a055+a056);
+  a056=(a053/a055);
+  a057=(a038-a056);
+  a058=(2.*a057);
+  a058=(a058/a055);
+  a059=(a053+a058);
+  a059=(a059/a055);
+  a060=(-a059);
+  a060=(a052?a060:0);
+  a050=(a050+a060);
+  a060=2.0000000000000000e-02;
+  a061=arg[0]? arg[0][12] : 0;
+  a062=(a061*a035);
+  a063=(a030*a032);
+  a064=arg[1]? arg[1][17] : 0;
+  a065=(a029*a064);
+  a066=arg[1]? arg[1][19] : 0;
+  a066=(a066+a034);
+  a067=arg[0]? arg[0][9] : 0;
+  a066=(a066-a067);
+  a068=sin(a066);
+  a069=(a065*a068);
+  a063=(a063-a069);
+  a069=(a029*a063);
+  a070=sin(a033);
+  a071=(a069*a070);
+  a062=(a062+a071);
+  a071=(a027*a062);
+  a072=(2.*a071);
+  a073=arg[4]? arg[4][26] : 0;
+  a062=(a062*a073);
+  a074=arg[3]? arg[3][12] : 0;
+  a075=(a035*a074);
+  a076=sin(a033);
+  a077=arg[4]? arg[4][12] : 0;
+  a077=(a030*a077);
+  a032=(a032*a077);
+  a078=arg[4]? arg[4][15] : 0;
+  a079=(a031*a078);
+  a032=(a032+a079);
+  a079=arg[3]? arg[3][8] : 0;
+  a032=(a032-a079);
+  a076=(a076*a032);
+  a080=(a061*a076);
+  a075=(a075-a080);
+  a080=arg[3]? arg[3][10] : 0;
+  a081=(a063*a080);
+  a078=(a030*a078);
+  a082=(a064*a080);
+  a083=arg[4]? arg[4][17] : 0;
+  a084=(a029*a083);
+  a082=(a082+a084);
+  a082=(a068*a082);
+  a084=cos(a066);
+  a085=arg[4]? arg[4][19] : 0;
+  a085=(a085+a079);
+  a086=arg[3]? arg[3][9] : 0;
+  a085=(a085-a086);
+  a084=(a084*a085);
+  a065=(a065*a084);
+  a082=(a082+a065);
+  a078=(a078-a082);
+  a082=(a029*a078);
+  a081=(a081+a082);
+  a082=(a070*a081);
+  a033=cos(a033);
+  a033=(a033*a032);
+  a032=(a069*a033);
+  a082=(a082+a032);
+  a075=(a075+a082);
+  a075=(a027*a075);
+  a062=(a062+a075);
+  a072=(a072*a062);
+  a075=(a060*a072);
+  a075=(a050*a075);
+  a082=casadi_sq(a071);
+  a032=(a060*a082);
+  a028=(a028*a073);
+  a065=arg[4]? arg[4][24] : 0;
+  a087=(a035*a080);
+  a088=(a029*a076);
+  a087=(a087-a088);
+  a065=(a065+a087);
+  a065=(a027*a065);
+  a028=(a028+a065);
+  a065=(a026*a028);
+  a087=(a036*a065);
+  a088=(a042*a087);
+  a088=(a043*a088);
+  a044=(a044*a087);
+  a088=(a088+a044);
+  a088=(a043*a088);
+  a046=(a046*a087);
+  a088=(a088+a046);
+  a088=(a043*a088);
+  a048=(a048*a087);
+  a088=(a088+a048);
+  a088=(a040?a088:0);
+  a048=cos(a037);
+  a048=(a048*a065);
+  a046=sin(a037);
+  a046=(a046*a065);
+  a044=(a048/a055);
+  a089=(a056/a055);
+  a089=(a089*a065);
+  a089=(-a089);
+  a089=(a052?a089:0);
+  a044=(a044+a089);
+  a089=(a046+a044);
+  a090=(-a089);
+  a090=(2.*a090);
+  a090=(a090/a055);
+  a058=(a058/a055);
+  a058=(a058*a065);
+  a058=(-a058);
+  a058=(a052?a058:0);
+  a090=(a090+a058);
+  a090=(a048+a090);
+  a090=(a090/a055);
+  a059=(a059/a055);
+  a059=(a059*a065);
+  a059=(-a059);
+  a059=(a052?a059:0);
+  a090=(a090+a059);
+  a090=(-a090);
+  a090=(a052?a090:0);
+  a088=(a088+a090);
+  a088=(a032*a088);
+  a075=(a075+a088);
+  a088=-2.5052108385441718e-07;
+  a090=(a088*a043);
+  a059=2.2045855379188714e-05;
+  a090=(a090+a059);
+  a058=(a090*a043);
+  a091=-1.1904761904761906e-03;
+  a058=(a058+a091);
+  a092=(a058*a043);
+  a093=3.3333333333333333e-02;
+  a092=(a092+a093);
+  a094=(a092*a043);
+  a094=(a094+a051);
+  a095=(a037*a094);
+  a095=(a040?a095:0);
+  a057=(a057/a055);
+  a096=(a052?a057:0);
+  a095=(a095+a096);
+  a096=4.0000000000000001e-02;
+  a097=arg[1]? arg[1][23] : 0;
+  a098=2.5000000000000000e-01;
+  a099=(a098*a097);
+  a100=arg[1]? arg[1][21] : 0;
+  a100=(a100-a029);
+  a101=(a099*a100);
+  a101=(a101-a061);
+  a102=(a097*a101);
+  a103=(a102*a035);
+  a104=arg[1]? arg[1][16] : 0;
+  a105=(a030*a104);
+  a106=arg[0]? arg[0][11] : 0;
+  a107=arg[1]? arg[1][18] : 0;
+  a108=(a106*a107);
+  a109=arg[1]? arg[1][20] : 0;
+  a109=(a109+a067);
+  a109=(a109-a034);
+  a034=sin(a109);
+  a110=(a108*a034);
+  a105=(a105-a110);
+  a110=(a029*a105);
+  a111=(a110*a064);
+  a112=cos(a066);
+  a113=(a111*a112);
+  a114=(a061*a064);
+  a115=(a114*a068);
+  a113=(a113-a115);
+  a115=(a069*a064);
+  a116=(a115*a112);
+  a113=(a113-a116);
+  a116=(a029*a113);
+  a117=(a116*a070);
+  a103=(a103+a117);
+  a117=casadi_sq(a063);
+  a118=(a029*a117);
+  a119=(a118*a035);
+  a103=(a103-a119);
+  a119=(2.*a063);
+  a120=(a119*a061);
+  a121=(a120*a070);
+  a103=(a103+a121);
+  a073=(a103*a073);
+  a121=arg[4]? arg[4][23] : 0;
+  a101=(a101*a121);
+  a122=(a098*a121);
+  a100=(a100*a122);
+  a123=arg[4]? arg[4][21] : 0;
+  a123=(a123-a080);
+  a123=(a099*a123);
+  a100=(a100+a123);
+  a100=(a100-a074);
+  a100=(a097*a100);
+  a101=(a101+a100);
+  a100=(a035*a101);
+  a102=(a102*a076);
+  a100=(a100-a102);
+  a113=(a113*a080);
+  a102=(a105*a080);
+  a123=arg[4]? arg[4][16] : 0;
+  a030=(a030*a123);
+  a124=arg[3]? arg[3][11] : 0;
+  a125=(a107*a124);
+  a126=arg[4]? arg[4][18] : 0;
+  a127=(a106*a126);
+  a125=(a125+a127);
+  a125=(a034*a125);
+  a127=cos(a109);
+  a128=arg[4]? arg[4][20] : 0;
+  a128=(a128+a086);
+  a128=(a128-a079);
+  a127=(a127*a128);
+  a108=(a108*a127);
+  a125=(a125+a108);
+  a030=(a030-a125);
+  a125=(a029*a030);
+  a102=(a102+a125);
+  a102=(a064*a102);
+  a110=(a110*a083);
+  a102=(a102+a110);
+  a102=(a112*a102);
+  a066=sin(a066);
+  a066=(a066*a085);
+  a111=(a111*a066);
+  a102=(a102-a111);
+  a111=(a064*a074);
+  a085=(a061*a083);
+  a111=(a111+a085);
+  a068=(a068*a111);
+  a114=(a114*a084);
+  a068=(a068+a114);
+  a102=(a102-a068);
+  a064=(a064*a081);
+  a069=(a069*a083);
+  a064=(a064+a069);
+  a112=(a112*a064);
+  a115=(a115*a066);
+  a112=(a112-a115);
+  a102=(a102-a112);
+  a102=(a029*a102);
+  a113=(a113+a102);
+  a113=(a070*a113);
+  a116=(a116*a033);
+  a113=(a113+a116);
+  a100=(a100+a113);
+  a117=(a117*a080);
+  a080=(2.*a063);
+  a080=(a080*a078);
+  a029=(a029*a080);
+  a117=(a117+a029);
+  a035=(a035*a117);
+  a118=(a118*a076);
+  a035=(a035-a118);
+  a100=(a100-a035);
+  a035=(2.*a078);
+  a061=(a061*a035);
+  a119=(a119*a074);
+  a061=(a061+a119);
+  a070=(a070*a061);
+  a120=(a120*a033);
+  a070=(a070+a120);
+  a100=(a100+a070);
+  a100=(a027*a100);
+  a073=(a073+a100);
+  a100=(a096*a073);
+  a100=(a095*a100);
+  a027=(a027*a103);
+  a103=(a096*a027);
+  a094=(a094*a065);
+  a070=(a088*a087);
+  a070=(a043*a070);
+  a090=(a090*a087);
+  a070=(a070+a090);
+  a070=(a043*a070);
+  a058=(a058*a087);
+  a070=(a070+a058);
+  a070=(a043*a070);
+  a092=(a092*a087);
+  a070=(a070+a092);
+  a037=(a037*a070);
+  a094=(a094+a037);
+  a094=(a040?a094:0);
+  a057=(a057/a055);
+  a057=(a057*a065);
+  a057=(-a057);
+  a057=(a052?a057:0);
+  a089=(a089/a055);
+  a057=(a057-a089);
+  a057=(a052?a057:0);
+  a094=(a094+a057);
+  a057=(a103*a094);
+  a100=(a100+a057);
+  a075=(a075+a100);
+  a100=(a039*a075);
+  a032=(a032*a050);
+  a103=(a103*a095);
+  a032=(a032+a103);
+  a103=(a026*a046);
+  a050=(a032*a103);
+  a100=(a100-a050);
+  a050=(a096*a071);
+  a057=(a050*a095);
+  a089=-5.0000000000000000e-01;
+  a055=(a089*a062);
+  a065=(a057*a055);
+  a037=(a089*a071);
+  a070=(a096*a062);
+  a095=(a095*a070);
+  a050=(a050*a094);
+  a095=(a095+a050);
+  a050=(a037*a095);
+  a065=(a065+a050);
+  a065=(a053*a065);
+  a050=(a037*a057);
+  a094=(a050*a048);
+  a065=(a065+a094);
+  a100=(a100+a065);
+  a065=8.0000000000000002e-02;
+  a094=-2.5052108385441720e-08;
+  a070=(a094*a043);
+  a092=2.7557319223985893e-06;
+  a070=(a070+a092);
+  a058=(a070*a043);
+  a090=-1.9841269841269841e-04;
+  a058=(a058+a090);
+  a120=(a058*a043);
+  a033=8.3333333333333332e-03;
+  a120=(a120+a033);
+  a061=(a120*a043);
+  a119=-1.6666666666666666e-01;
+  a061=(a061+a119);
+  a035=(a061*a043);
+  a035=(a035+a054);
+  a035=(a040?a035:0);
+  a056=(a052?a056:0);
+  a035=(a035+a056);
+  a056=(a065*a035);
+  a118=-2.5000000000000000e-01;
+  a076=(a118*a073);
+  a076=(a056*a076);
+  a117=(a118*a027);
+  a029=(a094*a087);
+  a029=(a043*a029);
+  a070=(a070*a087);
+  a029=(a029+a070);
+  a029=(a043*a029);
+  a058=(a058*a087);
+  a029=(a029+a058);
+  a029=(a043*a029);
+  a120=(a120*a087);
+  a029=(a029+a120);
+  a043=(a043*a029);
+  a061=(a061*a087);
+  a043=(a043+a061);
+  a040=(a040?a043:0);
+  a052=(a052?a044:0);
+  a040=(a040+a052);
+  a052=(a065*a040);
+  a044=(a117*a052);
+  a076=(a076+a044);
+  a076=(a053*a076);
+  a117=(a117*a056);
+  a044=(a117*a048);
+  a076=(a076+a044);
+  a100=(a100+a076);
+  a076=-1.2500000000000000e-01;
+  a044=(a076*a038);
+  a043=(a044*a052);
+  a076=(a076*a046);
+  a076=(a056*a076);
+  a043=(a043-a076);
+  a043=(a082*a043);
+  a044=(a044*a056);
+  a076=(a044*a072);
+  a043=(a043+a076);
+  a100=(a100+a043);
+  a043=casadi_sq(a022);
+  a076=(a039*a052);
+  a061=(a056*a103);
+  a076=(a076-a061);
+  a061=(a043*a076);
+  a087=2.6300000000000001e-01;
+  a029=(a039*a056);
+  a120=(a087+a029);
+  a058=(a120*a023);
+  a061=(a061+a058);
+  a100=(a100-a061);
+  a061=(a026*a057);
+  a058=(a061*a053);
+  a070=(a098*a038);
+  a080=(a070*a071);
+  a113=(a080*a056);
+  a058=(a058+a113);
+  a113=-2.;
+  a116=(a113*a002);
+  a102=(a058*a116);
+  a112=(a113*a022);
+  a115=(a026*a095);
+  a115=(a053*a115);
+  a061=(a061*a048);
+  a115=(a115+a061);
+  a061=(a070*a062);
+  a066=(a098*a046);
+  a064=(a071*a066);
+  a061=(a061-a064);
+  a061=(a056*a061);
+  a080=(a080*a052);
+  a061=(a061+a080);
+  a115=(a115+a061);
+  a061=(a112*a115);
+  a102=(a102+a061);
+  a100=(a100+a102);
+  a102=(a025*a100);
+  a061=arg[1]? arg[1][0] : 0;
+  a080=(a061*a102);
+  a064=(a039*a032);
+  a050=(a050*a053);
+  a064=(a064+a050);
+  a117=(a117*a053);
+  a064=(a064+a117);
+  a044=(a044*a082);
+  a064=(a064+a044);
+  a044=(a120*a043);
+  a064=(a064-a044);
+  a044=(a112*a058);
+  a064=(a064+a044);
+  a044=(a025*a064);
+  a117=arg[4]? arg[4][0] : 0;
+  a050=(a044*a117);
+  a080=(a080+a050);
+  a102=(a102+a080);
+  a080=(a039*a057);
+  a050=(a118*a071);
+  a069=(a050*a056);
+  a083=(a069*a053);
+  a080=(a080+a083);
+  a083=(a080+a007);
+  a081=(a096*a035);
+  a068=(a081*a053);
+  a114=(a022*a068);
+  a083=(a083-a114);
+  a083=(a083-a011);
+  a114=(a038*a083);
+  a084=(a008*a005);
+  a111=(a006*a009);
+  a084=(a084-a111);
+  a058=(a058+a084);
+  a111=(a022*a120);
+  a058=(a058+a111);
+  a111=(a012*a005);
+  a085=(a010*a009);
+  a111=(a111-a085);
+  a058=(a058-a111);
+  a085=(a053*a058);
+  a114=(a114+a085);
+  a085=casadi_fabs(a114);
+  a110=2.6879999999999997e+00;
+  a125=arg[4]? arg[4][2] : 0;
+  a108=(a110*a125);
+  a108=(a114*a108);
+  a079=arg[1]? arg[1][2] : 0;
+  a110=(a110*a079);
+  a129=(a039*a095);
+  a130=(a057*a103);
+  a129=(a129-a130);
+  a130=(a118*a062);
+  a130=(a056*a130);
+  a050=(a050*a052);
+  a130=(a130+a050);
+  a130=(a053*a130);
+  a069=(a069*a048);
+  a130=(a130+a069);
+  a129=(a129+a130);
+  a130=(a129+a017);
+  a069=(a068*a002);
+  a050=(a096*a040);
+  a050=(a053*a050);
+  a081=(a081*a048);
+  a050=(a050+a081);
+  a081=(a022*a050);
+  a069=(a069+a081);
+  a130=(a130-a069);
+  a130=(a130-a019);
+  a069=(a038*a130);
+  a081=(a083*a046);
+  a069=(a069-a081);
+  a081=(a058*a048);
+  a001=(a005*a001);
+  a008=(a008*a018);
+  a001=(a001-a008);
+  a000=(a009*a000);
+  a006=(a006*a004);
+  a000=(a000+a006);
+  a001=(a001-a000);
+  a115=(a115+a001);
+  a000=(a120*a002);
+  a006=(a022*a076);
+  a000=(a000+a006);
+  a115=(a115+a000);
+  a021=(a005*a021);
+  a012=(a012*a018);
+  a021=(a021-a012);
+  a020=(a009*a020);
+  a010=(a010*a004);
+  a020=(a020+a010);
+  a021=(a021-a020);
+  a115=(a115-a021);
+  a020=(a053*a115);
+  a081=(a081+a020);
+  a069=(a069+a081);
+  a081=(a110*a069);
+  a108=(a108+a081);
+  a108=(a085*a108);
+  a110=(a110*a114);
+  a114=casadi_sign(a114);
+  a114=(a114*a069);
+  a114=(a110*a114);
+  a108=(a108+a114);
+  a114=(a038*a108);
+  a110=(a110*a085);
+  a085=(a110*a046);
+  a114=(a114-a085);
+  a102=(a102+a114);
+  a114=(a038*a058);
+  a085=(a053*a083);
+  a114=(a114-a085);
+  a085=casadi_fabs(a114);
+  a069=3.3600000000000003e+00;
+  a081=arg[4]? arg[4][5] : 0;
+  a020=(a069*a081);
+  a020=(a114*a020);
+  a010=arg[1]? arg[1][5] : 0;
+  a069=(a069*a010);
+  a115=(a038*a115);
+  a058=(a058*a046);
+  a115=(a115-a058);
+  a083=(a083*a048);
+  a130=(a053*a130);
+  a083=(a083+a130);
+  a115=(a115-a083);
+  a083=(a069*a115);
+  a020=(a020+a083);
+  a020=(a085*a020);
+  a069=(a069*a114);
+  a114=casadi_sign(a114);
+  a114=(a114*a115);
+  a114=(a069*a114);
+  a020=(a020+a114);
+  a114=(a053*a020);
+  a069=(a069*a085);
+  a085=(a069*a048);
+  a114=(a114+a085);
+  a102=(a102-a114);
+  a114=arg[1]? arg[1][10] : 0;
+  a085=(a025*a114);
+  a115=(a085*a053);
+  a083=(a026*a075);
+  a083=(a053*a083);
+  a130=(a026*a032);
+  a058=(a130*a048);
+  a083=(a083+a058);
+  a058=(a039*a062);
+  a103=(a071*a103);
+  a058=(a058-a103);
+  a103=(a057*a058);
+  a039=(a039*a071);
+  a012=(a039*a095);
+  a103=(a103+a012);
+  a083=(a083+a103);
+  a103=-1.0000000000000000e-02;
+  a012=(a103*a040);
+  a012=(a053*a012);
+  a103=(a103*a035);
+  a000=(a103*a048);
+  a012=(a012+a000);
+  a012=(a082*a012);
+  a103=(a103*a053);
+  a000=(a103*a072);
+  a012=(a012+a000);
+  a083=(a083+a012);
+  a012=(a070*a073);
+  a066=(a027*a066);
+  a012=(a012-a066);
+  a012=(a056*a012);
+  a070=(a070*a027);
+  a066=(a070*a052);
+  a012=(a012+a066);
+  a083=(a083+a012);
+  a012=(a043*a050);
+  a066=(a068*a023);
+  a012=(a012+a066);
+  a083=(a083-a012);
+  a012=(2.*a002);
+  a066=(a080*a012);
+  a000=(2.*a022);
+  a129=(a000*a129);
+  a066=(a066+a129);
+  a083=(a083+a066);
+  a066=(a038*a083);
+  a130=(a130*a053);
+  a129=(a039*a057);
+  a130=(a130+a129);
+  a103=(a103*a082);
+  a130=(a130+a103);
+  a070=(a070*a056);
+  a130=(a130+a070);
+  a070=(a068*a043);
+  a130=(a130-a070);
+  a080=(a000*a080);
+  a130=(a130+a080);
+  a080=(a130*a046);
+  a066=(a066-a080);
+  a100=(a053*a100);
+  a080=(a064*a048);
+  a100=(a100+a080);
+  a066=(a066-a100);
+  a100=(a115*a066);
+  a080=(a130*a038);
+  a064=(a064*a053);
+  a080=(a080-a064);
+  a064=arg[4]? arg[4][10] : 0;
+  a070=(a025*a064);
+  a103=(a053*a070);
+  a129=(a085*a048);
+  a103=(a103+a129);
+  a129=(a080*a103);
+  a100=(a100+a129);
+  a102=(a102-a100);
+  a100=(a024+a102);
+  a129=3.9300000000000002e-02;
+  a006=(a038*a075);
+  a008=(a032*a046);
+  a006=(a006-a008);
+  a008=-4.0000000000000001e-02;
+  a131=(a008*a035);
+  a132=(a131*a053);
+  a133=arg[1]? arg[1][27] : 0;
+  a134=arg[1]? arg[1][25] : 0;
+  a135=(a031*a104);
+  a135=(a135-a067);
+  a067=cos(a135);
+  a136=(a106*a067);
+  a134=(a134+a136);
+  a136=(a133*a134);
+  a136=(a136-a036);
+  a036=(a026*a136);
+  a137=casadi_fabs(a036);
+  a137=(a137<a041);
+  a041=casadi_sq(a036);
+  a138=(a094*a041);
+  a138=(a138+a092);
+  a092=(a138*a041);
+  a092=(a092+a090);
+  a090=(a092*a041);
+  a090=(a090+a033);
+  a033=(a090*a041);
+  a033=(a033+a119);
+  a119=(a033*a041);
+  a119=(a119+a054);
+  a119=(a137?a119:0);
+  a139=(!a137);
+  a140=sin(a036);
+  a054=(a137?a054:0);
+  a141=(a139?a036:0);
+  a054=(a054+a141);
+  a141=(a140/a054);
+  a142=(a139?a141:0);
+  a119=(a119+a142);
+  a142=(a008*a119);
+  a143=cos(a036);
+  a144=(a038*a053);
+  a144=(2.*a144);
+  a145=(a143*a144);
+  a146=casadi_sq(a038);
+  a147=casadi_sq(a053);
+  a148=(a146-a147);
+  a149=(a140*a148);
+  a145=(a145+a149);
+  a149=(a142*a145);
+  a150=(a132+a149);
+  a151=(a150*a073);
+  a152=(a008*a040);
+  a152=(a053*a152);
+  a131=(a131*a048);
+  a152=(a152+a131);
+  a131=arg[4]? arg[4][27] : 0;
+  a134=(a134*a131);
+  a153=arg[4]? arg[4][25] : 0;
+  a154=(a067*a124);
+  a155=sin(a135);
+  a104=(a104*a077);
+  a031=(a031*a123);
+  a104=(a104+a031);
+  a104=(a104-a086);
+  a155=(a155*a104);
+  a086=(a106*a155);
+  a154=(a154-a086);
+  a153=(a153+a154);
+  a153=(a133*a153);
+  a134=(a134+a153);
+  a134=(a134-a028);
+  a028=(a026*a134);
+  a153=(a136*a028);
+  a094=(a094*a153);
+  a094=(a041*a094);
+  a138=(a138*a153);
+  a094=(a094+a138);
+  a094=(a041*a094);
+  a092=(a092*a153);
+  a094=(a094+a092);
+  a094=(a041*a094);
+  a090=(a090*a153);
+  a094=(a094+a090);
+  a094=(a041*a094);
+  a033=(a033*a153);
+  a094=(a094+a033);
+  a094=(a137?a094:0);
+  a033=cos(a036);
+  a033=(a033*a028);
+  a090=(a033/a054);
+  a092=(a141/a054);
+  a092=(a092*a028);
+  a092=(-a092);
+  a092=(a139?a092:0);
+  a090=(a090+a092);
+  a092=(a139?a090:0);
+  a094=(a094+a092);
+  a008=(a008*a094);
+  a008=(a145*a008);
+  a092=(a038*a048);
+  a138=(a053*a046);
+  a092=(a092-a138);
+  a092=(2.*a092);
+  a138=(a143*a092);
+  a154=sin(a036);
+  a154=(a154*a028);
+  a086=(a144*a154);
+  a138=(a138-a086);
+  a086=(a148*a033);
+  a031=(2.*a038);
+  a031=(a031*a046);
+  a123=(2.*a053);
+  a123=(a123*a048);
+  a077=(a031+a123);
+  a156=(a140*a077);
+  a086=(a086-a156);
+  a138=(a138+a086);
+  a142=(a142*a138);
+  a008=(a008+a142);
+  a142=(a152+a008);
+  a142=(a027*a142);
+  a151=(a151+a142);
+  a151=(a006+a151);
+  a142=(a143*a148);
+  a086=(a140*a144);
+  a142=(a142-a086);
+  a086=(a026*a142);
+  a156=(a042*a041);
+  a156=(a156+a045);
+  a045=(a156*a041);
+  a045=(a045+a047);
+  a047=(a045*a041);
+  a047=(a047+a049);
+  a049=(a047*a041);
+  a049=(a049+a051);
+  a049=(a137?a049:0);
+  a141=(a143-a141);
+  a157=(2.*a141);
+  a157=(a157/a054);
+  a158=(a140+a157);
+  a158=(a158/a054);
+  a159=(-a158);
+  a159=(a139?a159:0);
+  a049=(a049+a159);
+  a159=arg[0]? arg[0][13] : 0;
+  a160=(a159*a067);
+  a161=(a106*a105);
+  a162=sin(a135);
+  a163=(a161*a162);
+  a160=(a160+a163);
+  a163=(a133*a160);
+  a163=(a163-a071);
+  a164=(2.*a163);
+  a160=(a160*a131);
+  a165=arg[3]? arg[3][13] : 0;
+  a166=(a067*a165);
+  a167=(a159*a155);
+  a166=(a166-a167);
+  a167=(a105*a124);
+  a168=(a106*a030);
+  a167=(a167+a168);
+  a168=(a162*a167);
+  a135=cos(a135);
+  a135=(a135*a104);
+  a104=(a161*a135);
+  a168=(a168+a104);
+  a166=(a166+a168);
+  a166=(a133*a166);
+  a160=(a160+a166);
+  a160=(a160-a062);
+  a164=(a164*a160);
+  a164=(a060*a164);
+  a164=(a049*a164);
+  a166=casadi_sq(a163);
+  a060=(a060*a166);
+  a042=(a042*a153);
+  a042=(a041*a042);
+  a156=(a156*a153);
+  a042=(a042+a156);
+  a042=(a041*a042);
+  a045=(a045*a153);
+  a042=(a042+a045);
+  a042=(a041*a042);
+  a047=(a047*a153);
+  a042=(a042+a047);
+  a042=(a137?a042:0);
+  a090=(a154+a090);
+  a047=(-a090);
+  a047=(2.*a047);
+  a047=(a047/a054);
+  a157=(a157/a054);
+  a157=(a157*a028);
+  a157=(-a157);
+  a157=(a139?a157:0);
+  a047=(a047+a157);
+  a047=(a033+a047);
+  a047=(a047/a054);
+  a158=(a158/a054);
+  a158=(a158*a028);
+  a158=(-a158);
+  a158=(a139?a158:0);
+  a047=(a047+a158);
+  a047=(-a047);
+  a047=(a139?a047:0);
+  a042=(a042+a047);
+  a042=(a060*a042);
+  a164=(a164+a042);
+  a042=(a088*a041);
+  a042=(a042+a059);
+  a059=(a042*a041);
+  a059=(a059+a091);
+  a091=(a059*a041);
+  a091=(a091+a093);
+  a093=(a091*a041);
+  a093=(a093+a051);
+  a051=(a036*a093);
+  a051=(a137?a051:0);
+  a141=(a141/a054);
+  a047=(a139?a141:0);
+  a051=(a051+a047);
+  a047=arg[1]? arg[1][22] : 0;
+  a047=(a047-a106);
+  a158=(a099*a047);
+  a158=(a158-a159);
+  a157=(a097*a158);
+  a045=(a157*a067);
+  a156=(a106*a063);
+  a166=(a156*a107);
+  a168=cos(a109);
+  a104=(a166*a168);
+  a169=(a159*a107);
+  a170=(a169*a034);
+  a104=(a104-a170);
+  a170=(a161*a107);
+  a171=(a170*a168);
+  a104=(a104-a171);
+  a171=(a106*a104);
+  a172=(a171*a162);
+  a045=(a045+a172);
+  a172=casadi_sq(a105);
+  a173=(a106*a172);
+  a174=(a173*a067);
+  a045=(a045-a174);
+  a174=(2.*a105);
+  a175=(a174*a159);
+  a176=(a175*a162);
+  a045=(a045+a176);
+  a131=(a045*a131);
+  a158=(a158*a121);
+  a047=(a047*a122);
+  a122=arg[4]? arg[4][22] : 0;
+  a122=(a122-a124);
+  a099=(a099*a122);
+  a047=(a047+a099);
+  a047=(a047-a165);
+  a097=(a097*a047);
+  a158=(a158+a097);
+  a097=(a067*a158);
+  a157=(a157*a155);
+  a097=(a097-a157);
+  a104=(a104*a124);
+  a063=(a063*a124);
+  a157=(a106*a078);
+  a063=(a063+a157);
+  a063=(a107*a063);
+  a156=(a156*a126);
+  a063=(a063+a156);
+  a063=(a168*a063);
+  a109=sin(a109);
+  a109=(a109*a128);
+  a166=(a166*a109);
+  a063=(a063-a166);
+  a166=(a107*a165);
+  a128=(a159*a126);
+  a166=(a166+a128);
+  a034=(a034*a166);
+  a169=(a169*a127);
+  a034=(a034+a169);
+  a063=(a063-a034);
+  a107=(a107*a167);
+  a161=(a161*a126);
+  a107=(a107+a161);
+  a168=(a168*a107);
+  a170=(a170*a109);
+  a168=(a168-a170);
+  a063=(a063-a168);
+  a063=(a106*a063);
+  a104=(a104+a063);
+  a104=(a162*a104);
+  a171=(a171*a135);
+  a104=(a104+a171);
+  a097=(a097+a104);
+  a172=(a172*a124);
+  a105=(2.*a105);
+  a105=(a105*a030);
+  a106=(a106*a105);
+  a172=(a172+a106);
+  a067=(a067*a172);
+  a173=(a173*a155);
+  a067=(a067-a173);
+  a097=(a097-a067);
+  a067=(2.*a030);
+  a159=(a159*a067);
+  a174=(a174*a165);
+  a159=(a159+a174);
+  a162=(a162*a159);
+  a175=(a175*a135);
+  a162=(a162+a175);
+  a097=(a097+a162);
+  a097=(a133*a097);
+  a131=(a131+a097);
+  a131=(a131-a073);
+  a097=(a096*a131);
+  a097=(a051*a097);
+  a133=(a133*a045);
+  a133=(a133-a027);
+  a045=(a096*a133);
+  a093=(a093*a028);
+  a088=(a088*a153);
+  a088=(a041*a088);
+  a042=(a042*a153);
+  a088=(a088+a042);
+  a088=(a041*a088);
+  a059=(a059*a153);
+  a088=(a088+a059);
+  a041=(a041*a088);
+  a091=(a091*a153);
+  a041=(a041+a091);
+  a036=(a036*a041);
+  a093=(a093+a036);
+  a137=(a137?a093:0);
+  a141=(a141/a054);
+  a141=(a141*a028);
+  a141=(-a141);
+  a141=(a139?a141:0);
+  a090=(a090/a054);
+  a141=(a141-a090);
+  a139=(a139?a141:0);
+  a137=(a137+a139);
+  a139=(a045*a137);
+  a097=(a097+a139);
+  a164=(a164+a097);
+  a097=(a086*a164);
+  a060=(a060*a049);
+  a045=(a045*a051);
+  a060=(a060+a045);
+  a148=(a148*a154);
+  a143=(a143*a077);
+  a148=(a148+a143);
+  a144=(a144*a033);
+  a140=(a140*a092);
+  a144=(a144+a140);
+  a148=(a148+a144);
+  a144=(a026*a148);
+  a140=(a060*a144);
+  a097=(a097-a140);
+  a151=(a151+a097);
+  a097=(a057*a062);
+  a140=(a071*a095);
+  a097=(a097+a140);
+  a097=(a053*a097);
+  a140=(a071*a057);
+  a092=(a140*a048);
+  a097=(a097+a092);
+  a151=(a151-a097);
+  a092=(a026*a163);
+  a033=(a071+a092);
+  a143=(a096*a160);
+  a143=(a051*a143);
+  a077=(a096*a163);
+  a137=(a077*a137);
+  a143=(a143+a137);
+  a137=(a145*a143);
+  a077=(a077*a051);
+  a051=(a077*a138);
+  a137=(a137+a051);
+  a051=(a033*a137);
+  a154=(a077*a145);
+  a045=(a026*a160);
+  a049=(a062+a045);
+  a139=(a154*a049);
+  a051=(a051+a139);
+  a151=(a151-a051);
+  a051=casadi_sq(a033);
+  a139=(a089*a142);
+  a141=(a065*a094);
+  a090=(a139*a141);
+  a065=(a065*a119);
+  a054=(a089*a148);
+  a054=(a065*a054);
+  a090=(a090-a054);
+  a090=(a051*a090);
+  a139=(a139*a065);
+  a054=(2.*a033);
+  a054=(a054*a049);
+  a028=(a139*a054);
+  a090=(a090+a028);
+  a151=(a151+a090);
+  a090=(a118*a038);
+  a028=(a090*a052);
+  a093=(a118*a046);
+  a093=(a056*a093);
+  a028=(a028-a093);
+  a028=(a082*a028);
+  a090=(a090*a056);
+  a093=(a090*a072);
+  a028=(a028+a093);
+  a151=(a151+a028);
+  a093=(a118*a131);
+  a093=(a065*a093);
+  a118=(a118*a133);
+  a036=(a118*a141);
+  a093=(a093+a036);
+  a093=(a145*a093);
+  a118=(a118*a065);
+  a036=(a118*a138);
+  a093=(a093+a036);
+  a151=(a151+a093);
+  a093=(a038*a052);
+  a036=(a056*a046);
+  a093=(a093-a036);
+  a036=(a086*a141);
+  a041=(a065*a144);
+  a036=(a036-a041);
+  a041=(a093+a036);
+  a091=(a043*a041);
+  a153=(a038*a056);
+  a088=(a087+a153);
+  a059=(a086*a065);
+  a088=(a088+a059);
+  a042=(a088*a023);
+  a091=(a091+a042);
+  a151=(a151-a091);
+  a091=(a057*a053);
+  a042=(a026*a077);
+  a162=(a042*a145);
+  a162=(a091+a162);
+  a175=(a039*a056);
+  a162=(a162+a175);
+  a135=(a059*a033);
+  a162=(a162+a135);
+  a116=(a162*a116);
+  a135=(a053*a095);
+  a159=(a057*a048);
+  a135=(a135+a159);
+  a159=(a026*a143);
+  a159=(a145*a159);
+  a042=(a042*a138);
+  a159=(a159+a042);
+  a159=(a135+a159);
+  a058=(a056*a058);
+  a039=(a039*a052);
+  a058=(a058+a039);
+  a159=(a159+a058);
+  a039=(a033*a036);
+  a042=(a059*a049);
+  a039=(a039+a042);
+  a159=(a159+a039);
+  a039=(a112*a159);
+  a116=(a116+a039);
+  a151=(a151+a116);
+  a116=(a129*a151);
+  a039=(a061*a116);
+  a042=(a038*a032);
+  a150=(a027*a150);
+  a150=(a042+a150);
+  a174=(a086*a060);
+  a150=(a150+a174);
+  a140=(a140*a053);
+  a150=(a150-a140);
+  a174=(a154*a033);
+  a150=(a150-a174);
+  a139=(a139*a051);
+  a150=(a150+a139);
+  a090=(a090*a082);
+  a150=(a150+a090);
+  a118=(a118*a145);
+  a150=(a150+a118);
+  a118=(a088*a043);
+  a150=(a150-a118);
+  a112=(a112*a162);
+  a150=(a150+a112);
+  a112=(a129*a150);
+  a118=(a112*a117);
+  a039=(a039+a118);
+  a116=(a116+a039);
+  a039=(a038*a057);
+  a118=(a086*a077);
+  a118=(a039+a118);
+  a139=(a037*a056);
+  a174=(a139*a053);
+  a118=(a118+a174);
+  a067=(a149*a033);
+  a118=(a118+a067);
+  a067=(a118+a007);
+  a173=(a056*a053);
+  a119=(a096*a119);
+  a155=(a119*a145);
+  a155=(a173+a155);
+  a172=(a022*a155);
+  a067=(a067-a172);
+  a067=(a067-a011);
+  a172=(a142*a067);
+  a162=(a162+a084);
+  a106=(a022*a088);
+  a162=(a162+a106);
+  a162=(a162-a111);
+  a106=(a145*a162);
+  a172=(a172+a106);
+  a106=casadi_fabs(a172);
+  a105=1.1340000000000001e+00;
+  a125=(a105*a125);
+  a125=(a172*a125);
+  a105=(a105*a079);
+  a079=(a038*a095);
+  a124=(a057*a046);
+  a079=(a079-a124);
+  a086=(a086*a143);
+  a144=(a077*a144);
+  a086=(a086-a144);
+  a086=(a079+a086);
+  a055=(a056*a055);
+  a037=(a037*a052);
+  a055=(a055+a037);
+  a055=(a053*a055);
+  a139=(a139*a048);
+  a055=(a055+a139);
+  a086=(a086+a055);
+  a139=(a033*a008);
+  a037=(a149*a049);
+  a139=(a139+a037);
+  a086=(a086+a139);
+  a139=(a086+a017);
+  a037=(a155*a002);
+  a052=(a053*a052);
+  a056=(a056*a048);
+  a052=(a052+a056);
+  a096=(a096*a094);
+  a096=(a145*a096);
+  a119=(a119*a138);
+  a096=(a096+a119);
+  a096=(a052+a096);
+  a119=(a022*a096);
+  a037=(a037+a119);
+  a139=(a139-a037);
+  a139=(a139-a019);
+  a037=(a142*a139);
+  a119=(a067*a148);
+  a037=(a037-a119);
+  a119=(a162*a138);
+  a159=(a159+a001);
+  a094=(a088*a002);
+  a056=(a022*a041);
+  a094=(a094+a056);
+  a159=(a159+a094);
+  a159=(a159-a021);
+  a094=(a145*a159);
+  a119=(a119+a094);
+  a037=(a037+a119);
+  a119=(a105*a037);
+  a125=(a125+a119);
+  a125=(a106*a125);
+  a105=(a105*a172);
+  a172=casadi_sign(a172);
+  a172=(a172*a037);
+  a172=(a105*a172);
+  a125=(a125+a172);
+  a172=(a142*a125);
+  a105=(a105*a106);
+  a106=(a105*a148);
+  a172=(a172-a106);
+  a116=(a116+a172);
+  a172=(a142*a162);
+  a106=(a145*a067);
+  a172=(a172-a106);
+  a106=casadi_fabs(a172);
+  a037=2.1600000000000006e+00;
+  a081=(a037*a081);
+  a081=(a172*a081);
+  a037=(a037*a010);
+  a159=(a142*a159);
+  a162=(a162*a148);
+  a159=(a159-a162);
+  a067=(a067*a138);
+  a139=(a145*a139);
+  a067=(a067+a139);
+  a159=(a159-a067);
+  a067=(a037*a159);
+  a081=(a081+a067);
+  a081=(a106*a081);
+  a037=(a037*a172);
+  a172=casadi_sign(a172);
+  a172=(a172*a159);
+  a172=(a037*a172);
+  a081=(a081+a172);
+  a172=(a145*a081);
+  a037=(a037*a106);
+  a106=(a037*a138);
+  a172=(a172+a106);
+  a116=(a116-a172);
+  a172=(a129*a114);
+  a106=(a172*a145);
+  a159=(a029+a059);
+  a067=(a159*a073);
+  a139=(a076+a036);
+  a139=(a027*a139);
+  a067=(a067+a139);
+  a075=(a053*a075);
+  a139=(a032*a048);
+  a075=(a075+a139);
+  a067=(a067+a075);
+  a139=(a026*a164);
+  a139=(a145*a139);
+  a026=(a026*a060);
+  a162=(a026*a138);
+  a139=(a139+a162);
+  a067=(a067+a139);
+  a139=(a038*a062);
+  a162=(a071*a046);
+  a139=(a139-a162);
+  a139=(a057*a139);
+  a162=(a038*a071);
+  a095=(a162*a095);
+  a139=(a139+a095);
+  a067=(a067+a139);
+  a095=(a142*a143);
+  a010=(a077*a148);
+  a095=(a095-a010);
+  a010=(a033*a095);
+  a119=(a142*a077);
+  a094=(a119*a049);
+  a010=(a010+a094);
+  a067=(a067+a010);
+  a010=(a051*a008);
+  a094=(a149*a054);
+  a010=(a010+a094);
+  a067=(a067+a010);
+  a010=-2.0000000000000000e-02;
+  a040=(a010*a040);
+  a040=(a053*a040);
+  a010=(a010*a035);
+  a035=(a010*a048);
+  a040=(a040+a035);
+  a040=(a082*a040);
+  a010=(a010*a053);
+  a072=(a010*a072);
+  a040=(a040+a072);
+  a067=(a067+a040);
+  a072=(a098*a142);
+  a035=(a072*a131);
+  a098=(a098*a148);
+  a098=(a133*a098);
+  a035=(a035-a098);
+  a035=(a065*a035);
+  a072=(a072*a133);
+  a098=(a072*a141);
+  a035=(a035+a098);
+  a067=(a067+a035);
+  a035=(a043*a096);
+  a098=(a155*a023);
+  a035=(a035+a098);
+  a067=(a067-a035);
+  a035=(a118*a012);
+  a086=(a000*a086);
+  a035=(a035+a086);
+  a067=(a067+a035);
+  a035=(a142*a067);
+  a159=(a027*a159);
+  a032=(a032*a053);
+  a159=(a159+a032);
+  a026=(a026*a145);
+  a159=(a159+a026);
+  a162=(a162*a057);
+  a159=(a159+a162);
+  a057=(a119*a033);
+  a159=(a159+a057);
+  a057=(a149*a051);
+  a159=(a159+a057);
+  a010=(a010*a082);
+  a159=(a159+a010);
+  a072=(a072*a065);
+  a159=(a159+a072);
+  a072=(a155*a043);
+  a159=(a159-a072);
+  a118=(a000*a118);
+  a159=(a159+a118);
+  a118=(a159*a148);
+  a035=(a035-a118);
+  a151=(a145*a151);
+  a118=(a150*a138);
+  a151=(a151+a118);
+  a035=(a035-a151);
+  a151=(a106*a035);
+  a118=(a159*a142);
+  a150=(a150*a145);
+  a118=(a118-a150);
+  a150=(a129*a064);
+  a072=(a145*a150);
+  a082=(a172*a138);
+  a072=(a072+a082);
+  a082=(a118*a072);
+  a151=(a151+a082);
+  a116=(a116-a151);
+  a100=(a100+a116);
+  a151=6.1499999999999999e-02;
+  a082=(a142*a164);
+  a057=(a060*a148);
+  a082=(a082-a057);
+  a006=(a006+a082);
+  a082=-6.7699999999999996e-02;
+  a057=arg[0]? arg[0][3] : 0;
+  a026=cos(a057);
+  a086=(a026*a145);
+  a098=sin(a057);
+  a094=(a142*a098);
+  a086=(a086+a094);
+  a094=(a082*a086);
+  a056=(a065*a145);
+  a144=(a094-a056);
+  a144=(a144+a132);
+  a132=(a144*a073);
+  a124=(a026*a138);
+  a104=sin(a057);
+  a171=arg[3]? arg[3][3] : 0;
+  a104=(a104*a171);
+  a063=(a145*a104);
+  a124=(a124-a063);
+  a063=cos(a057);
+  a063=(a063*a171);
+  a168=(a142*a063);
+  a170=(a098*a148);
+  a168=(a168-a170);
+  a124=(a124+a168);
+  a168=(a082*a124);
+  a170=(a145*a141);
+  a109=(a065*a138);
+  a170=(a170+a109);
+  a109=(a168-a170);
+  a109=(a109+a152);
+  a109=(a027*a109);
+  a132=(a132+a109);
+  a006=(a006+a132);
+  a132=-3.3849999999999998e-02;
+  a109=(a132*a086);
+  a109=(a109+a149);
+  a149=(a109*a131);
+  a152=(a132*a124);
+  a152=(a152+a008);
+  a152=(a133*a152);
+  a149=(a149+a152);
+  a006=(a006+a149);
+  a149=(a132*a163);
+  a152=arg[0]? arg[0][7] : 0;
+  a008=(a082*a152);
+  a149=(a149+a008);
+  a008=(a082*a071);
+  a149=(a149+a008);
+  a008=(a026*a142);
+  a107=(a098*a145);
+  a008=(a008-a107);
+  a107=(a003+a062);
+  a107=(a107+a045);
+  a045=(a008*a107);
+  a161=(a152+a071);
+  a161=(a161+a092);
+  a104=(a142*a104);
+  a026=(a026*a148);
+  a104=(a104+a026);
+  a063=(a145*a063);
+  a098=(a098*a138);
+  a063=(a063+a098);
+  a104=(a104+a063);
+  a063=(a161*a104);
+  a045=(a045-a063);
+  a045=(a149*a045);
+  a063=(a008*a161);
+  a132=(a132*a160);
+  a098=(a082*a003);
+  a132=(a132+a098);
+  a082=(a082*a062);
+  a132=(a132+a082);
+  a132=(a063*a132);
+  a045=(a045+a132);
+  a006=(a006+a045);
+  a141=(a142*a141);
+  a045=(a065*a148);
+  a141=(a141-a045);
+  a045=(a051*a141);
+  a065=(a142*a065);
+  a132=(a065*a054);
+  a045=(a045+a132);
+  a006=(a006-a045);
+  a006=(a006-a097);
+  a097=(a113*a143);
+  a097=(a145*a097);
+  a113=(a113*a077);
+  a045=(a113*a138);
+  a097=(a097+a045);
+  a097=(a033*a097);
+  a113=(a113*a145);
+  a045=(a113*a049);
+  a097=(a097+a045);
+  a006=(a006+a097);
+  a006=(a006+a028);
+  a028=6.7699999999999996e-02;
+  a097=(a028*a104);
+  a093=(a093-a097);
+  a093=(a093+a141);
+  a045=(a043*a093);
+  a132=(a028*a008);
+  a087=(a087+a132);
+  a087=(a087+a153);
+  a087=(a087+a065);
+  a153=(a087*a023);
+  a045=(a045+a153);
+  a006=(a006-a045);
+  a091=(a091+a154);
+  a154=(a132*a033);
+  a091=(a091+a154);
+  a154=(a065*a033);
+  a091=(a091+a154);
+  a091=(a091+a175);
+  a175=(a132*a152);
+  a154=(a091+a175);
+  a045=(a154*a012);
+  a135=(a135+a137);
+  a137=(a132*a049);
+  a153=(a033*a097);
+  a137=(a137-a153);
+  a135=(a135+a137);
+  a137=(a033*a141);
+  a153=(a065*a049);
+  a137=(a137+a153);
+  a135=(a135+a137);
+  a135=(a135+a058);
+  a058=(a132*a003);
+  a137=(a152*a097);
+  a058=(a058-a137);
+  a137=(a135+a058);
+  a137=(a000*a137);
+  a045=(a045+a137);
+  a006=(a006-a045);
+  a045=(a151*a006);
+  a137=(a061*a045);
+  a153=(a142*a060);
+  a042=(a042+a153);
+  a144=(a027*a144);
+  a042=(a042+a144);
+  a109=(a133*a109);
+  a042=(a042+a109);
+  a063=(a063*a149);
+  a042=(a042+a063);
+  a063=(a065*a051);
+  a042=(a042-a063);
+  a042=(a042-a140);
+  a113=(a113*a033);
+  a042=(a042+a113);
+  a042=(a042+a090);
+  a090=(a087*a043);
+  a042=(a042-a090);
+  a154=(a000*a154);
+  a042=(a042-a154);
+  a154=(a151*a042);
+  a090=(a154*a117);
+  a137=(a137+a090);
+  a045=(a045+a137);
+  a039=(a039+a119);
+  a119=(a094*a033);
+  a039=(a039+a119);
+  a119=(a056*a033);
+  a039=(a039-a119);
+  a039=(a039+a174);
+  a007=(a039+a007);
+  a174=(a094*a152);
+  a007=(a007+a174);
+  a119=(a028*a086);
+  a119=(a119+a173);
+  a119=(a119+a056);
+  a173=(a022*a119);
+  a007=(a007-a173);
+  a007=(a007-a011);
+  a011=(a008*a007);
+  a091=(a091+a084);
+  a091=(a091+a175);
+  a175=(a022*a087);
+  a091=(a091+a175);
+  a091=(a091-a111);
+  a175=(a086*a091);
+  a011=(a011+a175);
+  a175=casadi_fabs(a011);
+  a173=6.4000000000000001e-01;
+  a137=arg[4]? arg[4][3] : 0;
+  a137=(a173*a137);
+  a137=(a011*a137);
+  a090=arg[1]? arg[1][3] : 0;
+  a173=(a173*a090);
+  a079=(a079+a095);
+  a095=(a033*a168);
+  a090=(a094*a049);
+  a095=(a095+a090);
+  a079=(a079+a095);
+  a095=(a033*a170);
+  a090=(a056*a049);
+  a095=(a095+a090);
+  a079=(a079-a095);
+  a079=(a079+a055);
+  a017=(a079+a017);
+  a055=(a152*a168);
+  a095=(a094*a003);
+  a055=(a055+a095);
+  a017=(a017+a055);
+  a095=(a119*a002);
+  a090=(a028*a124);
+  a090=(a090+a052);
+  a090=(a090+a170);
+  a052=(a022*a090);
+  a095=(a095+a052);
+  a017=(a017-a095);
+  a017=(a017-a019);
+  a019=(a008*a017);
+  a095=(a007*a104);
+  a019=(a019-a095);
+  a095=(a091*a124);
+  a135=(a135+a001);
+  a135=(a135+a058);
+  a058=(a087*a002);
+  a052=(a022*a093);
+  a058=(a058+a052);
+  a135=(a135+a058);
+  a135=(a135-a021);
+  a058=(a086*a135);
+  a095=(a095+a058);
+  a019=(a019+a095);
+  a095=(a173*a019);
+  a137=(a137+a095);
+  a137=(a175*a137);
+  a173=(a173*a011);
+  a095=casadi_sign(a011);
+  a095=(a095*a019);
+  a095=(a173*a095);
+  a137=(a137+a095);
+  a095=(a008*a137);
+  a173=(a173*a175);
+  a175=(a173*a104);
+  a095=(a095-a175);
+  a045=(a045+a095);
+  a095=arg[1]? arg[1][6] : 0;
+  a175=(a008*a091);
+  a058=(a086*a007);
+  a175=(a175-a058);
+  a058=casadi_fabs(a175);
+  a052=(a095*a058);
+  a113=2.6699999999999999e+00;
+  a135=(a008*a135);
+  a091=(a091*a104);
+  a135=(a135-a091);
+  a007=(a007*a124);
+  a017=(a086*a017);
+  a007=(a007+a017);
+  a135=(a135-a007);
+  a007=(a113*a135);
+  a017=(a086*a007);
+  a113=(a113*a175);
+  a091=(a113*a124);
+  a017=(a017+a091);
+  a091=(a052*a017);
+  a140=(a113*a086);
+  a063=arg[4]? arg[4][6] : 0;
+  a058=(a058*a063);
+  a063=casadi_sign(a175);
+  a063=(a063*a135);
+  a095=(a095*a063);
+  a058=(a058+a095);
+  a095=(a140*a058);
+  a091=(a091+a095);
+  a045=(a045-a091);
+  a091=arg[1]? arg[1][8] : 0;
+  a095=9.9999999999999998e-13;
+  a063=casadi_sq(a011);
+  a095=(a095+a063);
+  a063=casadi_sq(a175);
+  a095=(a095+a063);
+  a095=sqrt(a095);
+  a063=(a091*a095);
+  a017=(a063*a017);
+  a149=arg[4]? arg[4][8] : 0;
+  a149=(a095*a149);
+  a011=(2.*a011);
+  a011=(a011*a019);
+  a175=(2.*a175);
+  a175=(a175*a135);
+  a011=(a011+a175);
+  a095=(2.*a095);
+  a011=(a011/a095);
+  a091=(a091*a011);
+  a149=(a149+a091);
+  a091=(a140*a149);
+  a017=(a017+a091);
+  a045=(a045-a017);
+  a017=(a151*a114);
+  a091=(a017*a086);
+  a065=(a132+a065);
+  a065=(a065+a029);
+  a029=(a065*a073);
+  a141=(a141-a097);
+  a141=(a141+a076);
+  a141=(a027*a141);
+  a029=(a029+a141);
+  a141=3.3849999999999998e-02;
+  a011=(a141*a008);
+  a011=(a011+a059);
+  a059=(a011*a131);
+  a095=(a141*a104);
+  a036=(a036-a095);
+  a036=(a133*a036);
+  a059=(a059+a036);
+  a029=(a029+a059);
+  a029=(a029+a075);
+  a164=(a145*a164);
+  a075=(a060*a138);
+  a164=(a164+a075);
+  a029=(a029+a164);
+  a029=(a029+a139);
+  a170=(a051*a170);
+  a054=(a056*a054);
+  a170=(a170+a054);
+  a029=(a029-a170);
+  a170=(a141*a163);
+  a054=(a028*a152);
+  a170=(a170+a054);
+  a071=(a028*a071);
+  a170=(a170+a071);
+  a071=(a161*a124);
+  a107=(a086*a107);
+  a071=(a071+a107);
+  a071=(a170*a071);
+  a161=(a086*a161);
+  a141=(a141*a160);
+  a107=(a028*a003);
+  a141=(a141+a107);
+  a028=(a028*a062);
+  a141=(a141+a028);
+  a141=(a161*a141);
+  a071=(a071+a141);
+  a029=(a029-a071);
+  a071=(-a148);
+  a071=(2.*a071);
+  a071=(a077*a071);
+  a141=(2.*a142);
+  a143=(a141*a143);
+  a071=(a071+a143);
+  a071=(a033*a071);
+  a141=(a141*a077);
+  a049=(a141*a049);
+  a071=(a071+a049);
+  a029=(a029+a071);
+  a029=(a029+a040);
+  a040=(a043*a090);
+  a023=(a119*a023);
+  a040=(a040+a023);
+  a029=(a029-a040);
+  a039=(a039+a174);
+  a012=(a039*a012);
+  a079=(a079+a055);
+  a079=(a000*a079);
+  a012=(a012+a079);
+  a029=(a029+a012);
+  a012=(a008*a029);
+  a065=(a027*a065);
+  a011=(a133*a011);
+  a065=(a065+a011);
+  a065=(a065+a032);
+  a060=(a060*a145);
+  a065=(a065+a060);
+  a065=(a065+a162);
+  a056=(a056*a051);
+  a065=(a065-a056);
+  a161=(a161*a170);
+  a065=(a065-a161);
+  a141=(a141*a033);
+  a065=(a065+a141);
+  a065=(a065+a010);
+  a010=(a119*a043);
+  a065=(a065-a010);
+  a000=(a000*a039);
+  a065=(a065+a000);
+  a000=(a065*a104);
+  a012=(a012-a000);
+  a006=(a086*a006);
+  a000=(a042*a124);
+  a006=(a006+a000);
+  a012=(a012-a006);
+  a006=(a091*a012);
+  a000=(a065*a008);
+  a042=(a042*a086);
+  a000=(a000-a042);
+  a042=(a151*a064);
+  a039=(a086*a042);
+  a010=(a017*a124);
+  a039=(a039+a010);
+  a010=(a000*a039);
+  a006=(a006+a010);
+  a045=(a045-a006);
+  a100=(a100+a045);
+  a024=(a061*a024);
+  a013=(a013*a043);
+  a043=(a013*a117);
+  a024=(a024+a043);
+  a100=(a100+a024);
+  a016=(a016-a100);
+  a100=2.4600000000000000e+00;
+  a024=(a100*a061);
+  a024=(a100+a024);
+  a043=casadi_sq(a145);
+  a006=(a172*a043);
+  a006=(a024+a006);
+  a010=casadi_sq(a086);
+  a141=(a017*a010);
+  a006=(a006+a141);
+  a141=(a085*a147);
+  a006=(a006+a141);
+  a141=(a016/a006);
+  a015=(a015*a014);
+  a014=(a044*a061);
+  a044=(a044+a014);
+  a014=(a110*a038);
+  a044=(a044+a014);
+  a014=(a069*a053);
+  a044=(a044-a014);
+  a014=(a080*a115);
+  a044=(a044-a014);
+  a014=(a013+a044);
+  a033=(a112*a061);
+  a112=(a112+a033);
+  a033=(a105*a142);
+  a112=(a112+a033);
+  a033=(a037*a145);
+  a112=(a112-a033);
+  a033=(a118*a106);
+  a112=(a112-a033);
+  a014=(a014+a112);
+  a033=(a154*a061);
+  a154=(a154+a033);
+  a033=(a173*a008);
+  a154=(a154+a033);
+  a033=(a140*a052);
+  a154=(a154-a033);
+  a140=(a140*a063);
+  a154=(a154-a140);
+  a140=(a000*a091);
+  a154=(a154-a140);
+  a014=(a014+a154);
+  a013=(a013*a061);
+  a014=(a014+a013);
+  a015=(a015-a014);
+  a014=(a015/a006);
+  a013=(a014/a006);
+  a100=(a100*a117);
+  a043=(a043*a150);
+  a140=(2.*a145);
+  a140=(a140*a138);
+  a140=(a172*a140);
+  a043=(a043+a140);
+  a043=(a100+a043);
+  a010=(a010*a042);
+  a140=(2.*a086);
+  a140=(a140*a124);
+  a140=(a017*a140);
+  a010=(a010+a140);
+  a043=(a043+a010);
+  a147=(a147*a070);
+  a123=(a085*a123);
+  a147=(a147+a123);
+  a043=(a043+a147);
+  a013=(a013*a043);
+  a141=(a141-a013);
+  a013=-4.9672140625000009e-05;
+  a147=(a013*a133);
+  a123=-9.9344281250000018e-05;
+  a010=(a123*a027);
+  a147=(a147+a010);
+  a010=(a094*a154);
+  a147=(a147-a010);
+  a065=(a151*a065);
+  a010=(a017*a008);
+  a140=(a010*a000);
+  a140=(a065+a140);
+  a033=(a113*a008);
+  a161=(a052*a033);
+  a140=(a140+a161);
+  a161=(a173*a086);
+  a140=(a140+a161);
+  a161=(a063*a033);
+  a140=(a140+a161);
+  a161=(a065*a061);
+  a140=(a140+a161);
+  a161=(a132*a140);
+  a147=(a147-a161);
+  a161=arg[1]? arg[1][11] : 0;
+  a163=(a089*a163);
+  a152=(a152+a163);
+  a163=(a161*a152);
+  a147=(a147-a163);
+  a163=arg[1]? arg[1][7] : 0;
+  a163=(a089*a163);
+  a057=(2.*a057);
+  a057=(a057-a136);
+  a136=(a163*a057);
+  a147=(a147+a136);
+  a136=-4.1635499999999994e-03;
+  a170=(a136*a086);
+  a056=(a170*a061);
+  a056=(a170+a056);
+  a051=(a132*a008);
+  a162=(a094*a086);
+  a051=(a051-a162);
+  a162=(a051*a091);
+  a056=(a056-a162);
+  a162=(a056/a006);
+  a060=(a162*a015);
+  a032=4.1635499999999994e-03;
+  a011=(a032*a008);
+  a079=(a051*a010);
+  a079=(a011+a079);
+  a055=(a011*a061);
+  a079=(a079+a055);
+  a055=(a115*a038);
+  a174=(a106*a142);
+  a055=(a055+a174);
+  a174=(a091*a008);
+  a055=(a055+a174);
+  a055=(a055/a006);
+  a174=(a162*a055);
+  a040=(a174*a006);
+  a040=(a079+a040);
+  a023=2.2841999999999998e+00;
+  a071=(a023*a114);
+  a024=(a024+a071);
+  a071=casadi_sq(a142);
+  a049=(a172*a071);
+  a024=(a024+a049);
+  a049=casadi_sq(a008);
+  a077=(a017*a049);
+  a024=(a024+a077);
+  a077=(a085*a146);
+  a024=(a024+a077);
+  a077=casadi_sq(a055);
+  a143=(a077*a006);
+  a024=(a024-a143);
+  a040=(a040/a024);
+  a143=-1.7100000000000001e+01;
+  a028=arg[1]? arg[1][4] : 0;
+  a062=1.3150000000000001e-01;
+  a107=(a062*a022);
+  a084=(a084+a107);
+  a084=(a084-a111);
+  a111=(a028*a084);
+  a107=casadi_fabs(a084);
+  a054=(a111*a107);
+  a139=(a143*a054);
+  a130=(a025*a130);
+  a164=(a085*a038);
+  a075=(a164*a080);
+  a075=(a130+a075);
+  a059=(a069*a038);
+  a075=(a075+a059);
+  a059=(a110*a053);
+  a075=(a075+a059);
+  a059=(a130*a061);
+  a075=(a075+a059);
+  a159=(a129*a159);
+  a059=(a172*a142);
+  a036=(a059*a118);
+  a036=(a159+a036);
+  a095=(a037*a142);
+  a036=(a036+a095);
+  a095=(a105*a145);
+  a036=(a036+a095);
+  a095=(a159*a061);
+  a036=(a036+a095);
+  a095=(a075+a036);
+  a095=(a095+a140);
+  a139=(a139-a095);
+  a095=(a055*a015);
+  a139=(a139+a095);
+  a095=(a040*a139);
+  a060=(a060+a095);
+  a095=9.9344281250000018e-05;
+  a175=(a079*a087);
+  a175=(a095+a175);
+  a135=(a056*a119);
+  a175=(a175-a135);
+  a135=3.0037229999999998e-01;
+  a019=(a025*a120);
+  a109=(a019*a061);
+  a109=(a019+a109);
+  a144=(a038*a120);
+  a153=(a068*a053);
+  a144=(a144+a153);
+  a153=(a164*a144);
+  a109=(a109+a153);
+  a153=(a135+a109);
+  a082=(a129*a088);
+  a098=(a142*a088);
+  a026=(a155*a145);
+  a098=(a098+a026);
+  a026=(a098*a059);
+  a026=(a082+a026);
+  a092=(a082*a061);
+  a026=(a026+a092);
+  a153=(a153+a026);
+  a092=(a151*a087);
+  a126=(a008*a087);
+  a167=(a119*a086);
+  a126=(a126+a167);
+  a167=(a126*a010);
+  a167=(a092+a167);
+  a034=(a092*a061);
+  a167=(a167+a034);
+  a153=(a153+a167);
+  a034=(a135*a061);
+  a153=(a153+a034);
+  a034=(a135*a114);
+  a153=(a153+a034);
+  a034=(a129*a155);
+  a169=(a034*a061);
+  a169=(a034+a169);
+  a127=(a098*a106);
+  a169=(a169+a127);
+  a127=(a151*a119);
+  a166=(a127*a061);
+  a166=(a127+a166);
+  a128=(a126*a091);
+  a166=(a166+a128);
+  a128=(a169+a166);
+  a156=(a025*a068);
+  a157=(a115*a144);
+  a157=(a156+a157);
+  a047=(a156*a061);
+  a157=(a157+a047);
+  a128=(a128+a157);
+  a128=(a128/a006);
+  a047=(a128*a055);
+  a099=(a047*a006);
+  a153=(a153-a099);
+  a153=(a153/a024);
+  a099=(a040*a153);
+  a122=(a099*a024);
+  a121=(a162*a128);
+  a176=(a121*a006);
+  a122=(a122-a176);
+  a175=(a175-a122);
+  a122=5.4398792981249992e-02;
+  a176=3.9498957449999997e-02;
+  a177=(a176*a061);
+  a122=(a122+a177);
+  a114=(a176*a114);
+  a122=(a122+a114);
+  a114=(a169*a155);
+  a122=(a122+a114);
+  a114=(a166*a119);
+  a122=(a122+a114);
+  a114=(a109*a120);
+  a122=(a122+a114);
+  a114=(a026*a088);
+  a122=(a122+a114);
+  a114=(a167*a087);
+  a122=(a122+a114);
+  a114=(a157*a068);
+  a122=(a122+a114);
+  a114=casadi_sq(a128);
+  a177=(a114*a006);
+  a178=casadi_sq(a153);
+  a179=(a178*a024);
+  a177=(a177+a179);
+  a122=(a122-a177);
+  a175=(a175/a122);
+  a177=-1.5888138125000003e-04;
+  a027=(a177*a027);
+  a179=-2.2486500000000005e+00;
+  a054=(a179*a054);
+  a027=(a027+a054);
+  a054=-6.3040690625000011e-05;
+  a133=(a054*a133);
+  a027=(a027+a133);
+  a133=(a044*a068);
+  a027=(a027+a133);
+  a133=(a112*a155);
+  a027=(a027+a133);
+  a133=(a154*a119);
+  a027=(a027+a133);
+  a133=(a075*a120);
+  a027=(a027-a133);
+  a133=(a036*a088);
+  a027=(a027-a133);
+  a133=(a140*a087);
+  a027=(a027-a133);
+  a133=arg[1]? arg[1][9] : 0;
+  a180=(a133*a022);
+  a181=casadi_fabs(a022);
+  a182=(a180*a181);
+  a027=(a027-a182);
+  a182=(a153*a139);
+  a183=(a128*a015);
+  a182=(a182-a183);
+  a027=(a027-a182);
+  a182=(a175*a027);
+  a060=(a060+a182);
+  a147=(a147-a060);
+  a060=(a094*a056);
+  a095=(a095+a060);
+  a060=(a132*a079);
+  a095=(a095+a060);
+  a060=casadi_sq(a162);
+  a182=(a060*a006);
+  a183=casadi_sq(a040);
+  a184=(a183*a024);
+  a182=(a182+a184);
+  a184=casadi_sq(a175);
+  a185=(a184*a122);
+  a182=(a182+a185);
+  a095=(a095-a182);
+  a147=(a147/a095);
+  a136=(a136*a124);
+  a182=(a061*a136);
+  a170=(a170*a117);
+  a182=(a182+a170);
+  a136=(a136+a182);
+  a182=(a051*a039);
+  a170=(a008*a097);
+  a185=(a132*a104);
+  a170=(a170+a185);
+  a185=(a086*a168);
+  a186=(a094*a124);
+  a185=(a185+a186);
+  a170=(a170+a185);
+  a185=(a091*a170);
+  a182=(a182-a185);
+  a136=(a136-a182);
+  a182=(a136/a006);
+  a185=(a162/a006);
+  a185=(a185*a043);
+  a182=(a182-a185);
+  a185=(a147*a182);
+  a013=(a013*a131);
+  a123=(a123*a073);
+  a013=(a013+a123);
+  a123=(a154*a168);
+  a186=(a094*a045);
+  a123=(a123+a186);
+  a013=(a013-a123);
+  a029=(a151*a029);
+  a123=(a008*a042);
+  a186=(a017*a104);
+  a123=(a123-a186);
+  a000=(a000*a123);
+  a012=(a010*a012);
+  a000=(a000+a012);
+  a000=(a029+a000);
+  a058=(a033*a058);
+  a007=(a008*a007);
+  a113=(a113*a104);
+  a007=(a007-a113);
+  a052=(a052*a007);
+  a058=(a058+a052);
+  a000=(a000+a058);
+  a137=(a086*a137);
+  a173=(a173*a124);
+  a137=(a137+a173);
+  a000=(a000+a137);
+  a033=(a033*a149);
+  a063=(a063*a007);
+  a033=(a033+a063);
+  a000=(a000+a033);
+  a029=(a061*a029);
+  a065=(a065*a117);
+  a029=(a029+a065);
+  a000=(a000+a029);
+  a029=(a132*a000);
+  a065=(a140*a097);
+  a029=(a029-a065);
+  a013=(a013-a029);
+  a029=arg[4]? arg[4][11] : 0;
+  a152=(a152*a029);
+  a160=(a089*a160);
+  a003=(a003+a160);
+  a161=(a161*a003);
+  a152=(a152+a161);
+  a013=(a013-a152);
+  a152=arg[4]? arg[4][7] : 0;
+  a089=(a089*a152);
+  a057=(a057*a089);
+  a171=(2.*a171);
+  a171=(a171-a134);
+  a163=(a163*a171);
+  a057=(a057+a163);
+  a013=(a013+a057);
+  a057=(a015*a182);
+  a163=(a162*a016);
+  a057=(a057+a163);
+  a051=(a051*a123);
+  a170=(a010*a170);
+  a051=(a051-a170);
+  a032=(a032*a104);
+  a051=(a051-a032);
+  a011=(a011*a117);
+  a032=(a061*a032);
+  a011=(a011-a032);
+  a051=(a051+a011);
+  a011=(a055*a182);
+  a032=(a038*a103);
+  a170=(a115*a046);
+  a032=(a032-a170);
+  a170=(a142*a072);
+  a163=(a106*a148);
+  a170=(a170-a163);
+  a032=(a032+a170);
+  a170=(a008*a039);
+  a163=(a091*a104);
+  a170=(a170-a163);
+  a032=(a032+a170);
+  a032=(a032/a006);
+  a170=(a055/a006);
+  a170=(a170*a043);
+  a032=(a032-a170);
+  a170=(a162*a032);
+  a011=(a011+a170);
+  a011=(a006*a011);
+  a174=(a174*a043);
+  a011=(a011+a174);
+  a011=(a051+a011);
+  a011=(a011/a024);
+  a174=(a040/a024);
+  a023=(a023*a064);
+  a100=(a100+a023);
+  a071=(a071*a150);
+  a023=(2.*a142);
+  a023=(a023*a148);
+  a023=(a172*a023);
+  a071=(a071-a023);
+  a100=(a100+a071);
+  a049=(a049*a042);
+  a042=(2.*a008);
+  a042=(a042*a104);
+  a017=(a017*a042);
+  a049=(a049-a017);
+  a100=(a100+a049);
+  a146=(a146*a070);
+  a031=(a085*a031);
+  a146=(a146-a031);
+  a100=(a100+a146);
+  a146=(2.*a055);
+  a146=(a146*a032);
+  a146=(a006*a146);
+  a077=(a077*a043);
+  a146=(a146+a077);
+  a100=(a100-a146);
+  a174=(a174*a100);
+  a011=(a011-a174);
+  a174=(a139*a011);
+  a146=arg[4]? arg[4][4] : 0;
+  a146=(a084*a146);
+  a062=(a062*a002);
+  a001=(a001+a062);
+  a001=(a001-a021);
+  a028=(a028*a001);
+  a146=(a146+a028);
+  a107=(a107*a146);
+  a084=casadi_sign(a084);
+  a084=(a084*a001);
+  a111=(a111*a084);
+  a107=(a107+a111);
+  a143=(a143*a107);
+  a083=(a025*a083);
+  a070=(a038*a070);
+  a085=(a085*a046);
+  a070=(a070-a085);
+  a080=(a080*a070);
+  a066=(a164*a066);
+  a080=(a080+a066);
+  a080=(a083+a080);
+  a020=(a038*a020);
+  a069=(a069*a046);
+  a020=(a020-a069);
+  a080=(a080+a020);
+  a108=(a053*a108);
+  a110=(a110*a048);
+  a108=(a108+a110);
+  a080=(a080+a108);
+  a083=(a061*a083);
+  a130=(a130*a117);
+  a083=(a083+a130);
+  a080=(a080+a083);
+  a067=(a129*a067);
+  a150=(a142*a150);
+  a172=(a172*a148);
+  a150=(a150-a172);
+  a118=(a118*a150);
+  a035=(a059*a035);
+  a118=(a118+a035);
+  a118=(a067+a118);
+  a081=(a142*a081);
+  a037=(a037*a148);
+  a081=(a081-a037);
+  a118=(a118+a081);
+  a125=(a145*a125);
+  a105=(a105*a138);
+  a125=(a125+a105);
+  a118=(a118+a125);
+  a067=(a061*a067);
+  a159=(a159*a117);
+  a067=(a067+a159);
+  a118=(a118+a067);
+  a067=(a080+a118);
+  a067=(a067+a000);
+  a143=(a143-a067);
+  a067=(a015*a032);
+  a159=(a055*a016);
+  a067=(a067+a159);
+  a143=(a143+a067);
+  a067=(a040*a143);
+  a174=(a174+a067);
+  a057=(a057+a174);
+  a174=(a087*a051);
+  a067=(a079*a093);
+  a174=(a174+a067);
+  a067=(a119*a136);
+  a159=(a056*a090);
+  a067=(a067+a159);
+  a174=(a174-a067);
+  a067=(a153*a011);
+  a159=(a025*a076);
+  a125=(a061*a159);
+  a019=(a019*a117);
+  a125=(a125+a019);
+  a159=(a159+a125);
+  a070=(a144*a070);
+  a038=(a038*a076);
+  a046=(a120*a046);
+  a038=(a038-a046);
+  a053=(a053*a050);
+  a048=(a068*a048);
+  a053=(a053+a048);
+  a038=(a038+a053);
+  a164=(a164*a038);
+  a070=(a070+a164);
+  a159=(a159+a070);
+  a070=(a129*a041);
+  a142=(a142*a041);
+  a148=(a088*a148);
+  a142=(a142-a148);
+  a145=(a145*a096);
+  a138=(a155*a138);
+  a145=(a145+a138);
+  a142=(a142+a145);
+  a059=(a059*a142);
+  a150=(a098*a150);
+  a059=(a059+a150);
+  a059=(a070+a059);
+  a070=(a061*a070);
+  a082=(a082*a117);
+  a070=(a070+a082);
+  a059=(a059+a070);
+  a070=(a159+a059);
+  a082=(a151*a093);
+  a008=(a008*a093);
+  a104=(a087*a104);
+  a008=(a008-a104);
+  a086=(a086*a090);
+  a124=(a119*a124);
+  a086=(a086+a124);
+  a008=(a008+a086);
+  a010=(a010*a008);
+  a123=(a126*a123);
+  a010=(a010+a123);
+  a010=(a082+a010);
+  a082=(a061*a082);
+  a092=(a092*a117);
+  a082=(a082+a092);
+  a010=(a010+a082);
+  a070=(a070+a010);
+  a082=(a135*a117);
+  a070=(a070+a082);
+  a135=(a135*a064);
+  a070=(a070+a135);
+  a129=(a129*a096);
+  a135=(a061*a129);
+  a034=(a034*a117);
+  a135=(a135+a034);
+  a129=(a129+a135);
+  a106=(a106*a142);
+  a098=(a098*a072);
+  a106=(a106+a098);
+  a129=(a129+a106);
+  a151=(a151*a090);
+  a106=(a061*a151);
+  a127=(a127*a117);
+  a106=(a106+a127);
+  a151=(a151+a106);
+  a091=(a091*a008);
+  a126=(a126*a039);
+  a091=(a091+a126);
+  a151=(a151+a091);
+  a091=(a129+a151);
+  a025=(a025*a050);
+  a144=(a144*a103);
+  a115=(a115*a038);
+  a144=(a144+a115);
+  a144=(a025+a144);
+  a061=(a061*a025);
+  a156=(a156*a117);
+  a061=(a061+a156);
+  a144=(a144+a061);
+  a091=(a091+a144);
+  a091=(a091/a006);
+  a061=(a128/a006);
+  a061=(a061*a043);
+  a091=(a091-a061);
+  a061=(a055*a091);
+  a156=(a128*a032);
+  a061=(a061+a156);
+  a061=(a006*a061);
+  a047=(a047*a043);
+  a061=(a061+a047);
+  a070=(a070-a061);
+  a070=(a070/a024);
+  a061=(a153/a024);
+  a061=(a061*a100);
+  a070=(a070-a061);
+  a061=(a040*a070);
+  a067=(a067+a061);
+  a067=(a024*a067);
+  a099=(a099*a100);
+  a067=(a067+a099);
+  a099=(a128*a182);
+  a061=(a162*a091);
+  a099=(a099+a061);
+  a099=(a006*a099);
+  a121=(a121*a043);
+  a099=(a099+a121);
+  a067=(a067-a099);
+  a174=(a174-a067);
+  a174=(a174/a122);
+  a067=(a175/a122);
+  a117=(a176*a117);
+  a176=(a176*a064);
+  a117=(a117+a176);
+  a129=(a155*a129);
+  a169=(a169*a096);
+  a129=(a129+a169);
+  a117=(a117+a129);
+  a151=(a119*a151);
+  a166=(a166*a090);
+  a151=(a151+a166);
+  a117=(a117+a151);
+  a159=(a120*a159);
+  a109=(a109*a076);
+  a159=(a159+a109);
+  a117=(a117+a159);
+  a059=(a088*a059);
+  a026=(a026*a041);
+  a059=(a059+a026);
+  a117=(a117+a059);
+  a010=(a087*a010);
+  a167=(a167*a093);
+  a010=(a010+a167);
+  a117=(a117+a010);
+  a144=(a068*a144);
+  a157=(a157*a050);
+  a144=(a144+a157);
+  a117=(a117+a144);
+  a144=(2.*a128);
+  a144=(a144*a091);
+  a144=(a006*a144);
+  a114=(a114*a043);
+  a144=(a144+a114);
+  a114=(2.*a153);
+  a114=(a114*a070);
+  a114=(a024*a114);
+  a178=(a178*a100);
+  a114=(a114+a178);
+  a144=(a144+a114);
+  a117=(a117-a144);
+  a067=(a067*a117);
+  a174=(a174-a067);
+  a067=(a027*a174);
+  a177=(a177*a073);
+  a179=(a179*a107);
+  a177=(a177+a179);
+  a054=(a054*a131);
+  a177=(a177+a054);
+  a068=(a068*a102);
+  a044=(a044*a050);
+  a068=(a068+a044);
+  a177=(a177+a068);
+  a155=(a155*a116);
+  a112=(a112*a096);
+  a155=(a155+a112);
+  a177=(a177+a155);
+  a119=(a119*a045);
+  a154=(a154*a090);
+  a119=(a119+a154);
+  a177=(a177+a119);
+  a120=(a120*a080);
+  a075=(a075*a076);
+  a120=(a120+a075);
+  a177=(a177-a120);
+  a088=(a088*a118);
+  a036=(a036*a041);
+  a088=(a088+a036);
+  a177=(a177-a088);
+  a087=(a087*a000);
+  a140=(a140*a093);
+  a087=(a087+a140);
+  a177=(a177-a087);
+  a087=arg[4]? arg[4][9] : 0;
+  a087=(a022*a087);
+  a133=(a133*a002);
+  a087=(a087+a133);
+  a181=(a181*a087);
+  a022=casadi_sign(a022);
+  a022=(a022*a002);
+  a180=(a180*a022);
+  a181=(a181+a180);
+  a177=(a177-a181);
+  a181=(a139*a070);
+  a180=(a153*a143);
+  a181=(a181+a180);
+  a015=(a015*a091);
+  a016=(a128*a016);
+  a015=(a015+a016);
+  a181=(a181-a015);
+  a177=(a177-a181);
+  a181=(a175*a177);
+  a067=(a067+a181);
+  a057=(a057+a067);
+  a013=(a013-a057);
+  a013=(a013/a095);
+  a095=(a147/a095);
+  a056=(a056*a168);
+  a094=(a094*a136);
+  a056=(a056+a094);
+  a132=(a132*a051);
+  a079=(a079*a097);
+  a132=(a132-a079);
+  a056=(a056+a132);
+  a132=(2.*a162);
+  a132=(a132*a182);
+  a006=(a006*a132);
+  a060=(a060*a043);
+  a006=(a006+a060);
+  a060=(2.*a040);
+  a060=(a060*a011);
+  a060=(a024*a060);
+  a183=(a183*a100);
+  a060=(a060+a183);
+  a006=(a006+a060);
+  a060=(2.*a175);
+  a060=(a060*a174);
+  a060=(a122*a060);
+  a184=(a184*a117);
+  a060=(a060+a184);
+  a006=(a006+a060);
+  a056=(a056-a006);
+  a095=(a095*a056);
+  a013=(a013-a095);
+  a095=(a162*a013);
+  a185=(a185+a095);
+  a139=(a139/a024);
+  a027=(a027/a122);
+  a095=(a175*a147);
+  a095=(a027-a095);
+  a056=(a153*a095);
+  a006=(a040*a147);
+  a056=(a056+a006);
+  a056=(a139-a056);
+  a032=(a056*a032);
+  a143=(a143/a024);
+  a139=(a139/a024);
+  a139=(a139*a100);
+  a143=(a143-a139);
+  a070=(a095*a070);
+  a177=(a177/a122);
+  a027=(a027/a122);
+  a027=(a027*a117);
+  a177=(a177-a027);
+  a174=(a147*a174);
+  a175=(a175*a013);
+  a174=(a174+a175);
+  a177=(a177-a174);
+  a153=(a153*a177);
+  a070=(a070+a153);
+  a011=(a147*a011);
+  a040=(a040*a013);
+  a011=(a011+a040);
+  a070=(a070+a011);
+  a143=(a143-a070);
+  a070=(a055*a143);
+  a032=(a032+a070);
+  a091=(a095*a091);
+  a070=(a128*a177);
+  a091=(a091+a070);
+  a032=(a032+a091);
+  a185=(a185-a032);
+  a141=(a141-a185);
+  a185=(a005*a141);
+  a162=(a162*a147);
+  a055=(a055*a056);
+  a128=(a128*a095);
+  a055=(a055+a128);
+  a162=(a162-a055);
+  a014=(a014-a162);
+  a162=(a014*a018);
+  a185=(a185-a162);
+  a162=(a056*a004);
+  a055=(a009*a143);
+  a162=(a162+a055);
+  a185=(a185-a162);
+  if (res[0]!=0) res[0][4]=a185;
+  a014=(a014*a004);
+  a009=(a009*a141);
+  a014=(a014+a009);
+  a005=(a005*a143);
+  a056=(a056*a018);
+  a005=(a005-a056);
+  a014=(a014+a005);
+  if (res[0]!=0) res[0][5]=a014;
+  if (res[0]!=0) res[0][6]=a177;
+  if (res[0]!=0) res[0][7]=a013;
+  if (res[0]!=0) res[0][8]=a078;
+  if (res[0]!=0) res[0][9]=a030;
+  if (res[0]!=0) res[0][10]=a074;
+  if (res[0]!=0) res[0][11]=a165;
+  if (res[0]!=0) res[0][12]=a101;
+  if (res[0]!=0) res[0][13]=a158;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_ode_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_ode_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_ode_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_ode_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_ode_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_ode_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_ode_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    case 2: return "out_xdot";
+    case 3: return "fwd_x";
+    case 4: return "fwd_p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_ode_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "fwd_xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_ode_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s9;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_ode_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* werofi_casadi_fwd1_servo:(x[14],p[32],out_Q_beta[2x1,0nz],out_tau[2x1,0nz],out_P[2x1,0nz],out_A[2x1,0nz],out_dA[2x1,0nz],out_P_water[1x1,0nz],fwd_x[14],fwd_p[32])->(fwd_Q_beta[2],fwd_tau[2],fwd_P[2],fwd_A[2],fwd_dA[2],fwd_P_water) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
+  casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
+  casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
+  casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
+  casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166, a167;
+  casadi_real a168, a169, a170, a171, a172, a173, a174, a175, a176, a177, a178, a179;
+  casadi_real a180, a181, a182, a183, a184, a185, a186, a187, a188, a189, a190, a191;
+  casadi_real a192, a193, a194, a195, a196, a197, a198, a199, a200, a201, a202, a203;
+  casadi_real a204, a205, a206, a207, a208, a209, a210, a211, a212, a213, a214, a215;
+  casadi_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
+  casadi_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237, a238, a239;
+  casadi_real a240, a241, a242, a243, a244, a245, a246, a247, a248, a249, a250, a251;
+  casadi_real a252, a253, a254, a255;
+  a000=1.5888138125000003e-04;
+  a001=-1.5888138125000003e-04;
+  a002=arg[1]? arg[1][23] : 0;
+  a003=2.5000000000000000e-01;
+  a004=(a003*a002);
+  a005=arg[1]? arg[1][21] : 0;
+  a006=arg[0]? arg[0][10] : 0;
+  a005=(a005-a006);
+  a007=(a004*a005);
+  a008=arg[0]? arg[0][12] : 0;
+  a007=(a007-a008);
+  a009=(a002*a007);
+  a010=6.2831853071795862e+00;
+  a011=arg[1]? arg[1][12] : 0;
+  a011=(a010*a011);
+  a012=arg[1]? arg[1][15] : 0;
+  a013=(a011*a012);
+  a014=arg[0]? arg[0][8] : 0;
+  a013=(a013-a014);
+  a015=cos(a013);
+  a016=(a009*a015);
+  a017=arg[1]? arg[1][16] : 0;
+  a018=(a010*a017);
+  a019=arg[0]? arg[0][11] : 0;
+  a020=arg[1]? arg[1][18] : 0;
+  a021=(a019*a020);
+  a022=arg[1]? arg[1][20] : 0;
+  a023=arg[0]? arg[0][9] : 0;
+  a022=(a022+a023);
+  a022=(a022-a014);
+  a024=sin(a022);
+  a025=(a021*a024);
+  a018=(a018-a025);
+  a025=(a006*a018);
+  a026=arg[1]? arg[1][17] : 0;
+  a027=(a025*a026);
+  a028=arg[1]? arg[1][19] : 0;
+  a028=(a028+a014);
+  a028=(a028-a023);
+  a014=cos(a028);
+  a029=(a027*a014);
+  a030=(a008*a026);
+  a031=sin(a028);
+  a032=(a030*a031);
+  a029=(a029-a032);
+  a032=(a010*a012);
+  a033=(a006*a026);
+  a034=(a033*a031);
+  a032=(a032-a034);
+  a034=(a006*a032);
+  a035=(a034*a026);
+  a036=(a035*a014);
+  a029=(a029-a036);
+  a036=(a006*a029);
+  a037=sin(a013);
+  a038=(a036*a037);
+  a016=(a016+a038);
+  a038=casadi_sq(a032);
+  a039=(a006*a038);
+  a040=(a039*a015);
+  a016=(a016-a040);
+  a040=(2.*a032);
+  a041=(a040*a008);
+  a042=(a041*a037);
+  a016=(a016+a042);
+  a042=arg[9]? arg[9][26] : 0;
+  a043=(a016*a042);
+  a044=arg[1]? arg[1][26] : 0;
+  a045=arg[9]? arg[9][23] : 0;
+  a007=(a007*a045);
+  a046=(a003*a045);
+  a005=(a005*a046);
+  a047=arg[9]? arg[9][21] : 0;
+  a048=arg[8]? arg[8][10] : 0;
+  a047=(a047-a048);
+  a047=(a004*a047);
+  a005=(a005+a047);
+  a047=arg[8]? arg[8][12] : 0;
+  a005=(a005-a047);
+  a005=(a002*a005);
+  a007=(a007+a005);
+  a007=(a015*a007);
+  a005=sin(a013);
+  a049=arg[9]? arg[9][12] : 0;
+  a049=(a010*a049);
+  a012=(a012*a049);
+  a050=arg[9]? arg[9][15] : 0;
+  a051=(a011*a050);
+  a012=(a012+a051);
+  a051=arg[8]? arg[8][8] : 0;
+  a012=(a012-a051);
+  a005=(a005*a012);
+  a009=(a009*a005);
+  a007=(a007-a009);
+  a029=(a029*a048);
+  a009=(a018*a048);
+  a052=arg[9]? arg[9][16] : 0;
+  a053=(a010*a052);
+  a054=arg[8]? arg[8][11] : 0;
+  a055=(a020*a054);
+  a056=arg[9]? arg[9][18] : 0;
+  a057=(a019*a056);
+  a055=(a055+a057);
+  a055=(a024*a055);
+  a057=cos(a022);
+  a058=arg[9]? arg[9][20] : 0;
+  a059=arg[8]? arg[8][9] : 0;
+  a058=(a058+a059);
+  a058=(a058-a051);
+  a057=(a057*a058);
+  a021=(a021*a057);
+  a055=(a055+a021);
+  a053=(a053-a055);
+  a055=(a006*a053);
+  a009=(a009+a055);
+  a009=(a026*a009);
+  a055=arg[9]? arg[9][17] : 0;
+  a025=(a025*a055);
+  a009=(a009+a025);
+  a009=(a014*a009);
+  a025=sin(a028);
+  a021=arg[9]? arg[9][19] : 0;
+  a021=(a021+a051);
+  a021=(a021-a059);
+  a025=(a025*a021);
+  a027=(a027*a025);
+  a009=(a009-a027);
+  a027=(a026*a047);
+  a051=(a008*a055);
+  a027=(a027+a051);
+  a027=(a031*a027);
+  a028=cos(a028);
+  a028=(a028*a021);
+  a030=(a030*a028);
+  a027=(a027+a030);
+  a009=(a009-a027);
+  a027=(a032*a048);
+  a010=(a010*a050);
+  a050=(a026*a048);
+  a030=(a006*a055);
+  a050=(a050+a030);
+  a031=(a031*a050);
+  a033=(a033*a028);
+  a031=(a031+a033);
+  a010=(a010-a031);
+  a031=(a006*a010);
+  a027=(a027+a031);
+  a026=(a026*a027);
+  a055=(a034*a055);
+  a026=(a026+a055);
+  a014=(a014*a026);
+  a035=(a035*a025);
+  a014=(a014-a035);
+  a009=(a009-a014);
+  a009=(a006*a009);
+  a029=(a029+a009);
+  a029=(a037*a029);
+  a013=cos(a013);
+  a013=(a013*a012);
+  a036=(a036*a013);
+  a029=(a029+a036);
+  a007=(a007+a029);
+  a038=(a038*a048);
+  a029=(2.*a032);
+  a029=(a029*a010);
+  a029=(a006*a029);
+  a038=(a038+a029);
+  a038=(a015*a038);
+  a039=(a039*a005);
+  a038=(a038-a039);
+  a007=(a007-a038);
+  a038=(2.*a010);
+  a038=(a008*a038);
+  a040=(a040*a047);
+  a038=(a038+a040);
+  a038=(a037*a038);
+  a041=(a041*a013);
+  a038=(a038+a041);
+  a007=(a007+a038);
+  a007=(a044*a007);
+  a043=(a043+a007);
+  a007=(a001*a043);
+  a038=-2.2486500000000005e+00;
+  a041=arg[0]? arg[0][5] : 0;
+  a040=arg[0]? arg[0][2] : 0;
+  a039=cos(a040);
+  a029=(a041*a039);
+  a036=arg[0]? arg[0][4] : 0;
+  a012=sin(a040);
+  a009=(a036*a012);
+  a029=(a029-a009);
+  a009=1.3150000000000001e-01;
+  a014=arg[0]? arg[0][6] : 0;
+  a035=(a009*a014);
+  a035=(a029+a035);
+  a025=arg[1]? arg[1][14] : 0;
+  a026=(a025*a039);
+  a055=arg[1]? arg[1][13] : 0;
+  a031=(a055*a012);
+  a026=(a026-a031);
+  a031=(a035-a026);
+  a033=casadi_fabs(a031);
+  a028=arg[9]? arg[9][4] : 0;
+  a050=(a031*a028);
+  a030=arg[1]? arg[1][4] : 0;
+  a021=arg[8]? arg[8][5] : 0;
+  a051=(a039*a021);
+  a060=sin(a040);
+  a061=arg[8]? arg[8][2] : 0;
+  a060=(a060*a061);
+  a062=(a041*a060);
+  a051=(a051-a062);
+  a062=arg[8]? arg[8][4] : 0;
+  a063=(a012*a062);
+  a040=cos(a040);
+  a040=(a040*a061);
+  a061=(a036*a040);
+  a063=(a063+a061);
+  a051=(a051-a063);
+  a063=arg[8]? arg[8][6] : 0;
+  a061=(a009*a063);
+  a061=(a051+a061);
+  a064=arg[9]? arg[9][14] : 0;
+  a065=(a039*a064);
+  a066=(a025*a060);
+  a065=(a065-a066);
+  a066=arg[9]? arg[9][13] : 0;
+  a067=(a012*a066);
+  a068=(a055*a040);
+  a067=(a067+a068);
+  a065=(a065-a067);
+  a067=(a061-a065);
+  a068=(a030*a067);
+  a050=(a050+a068);
+  a050=(a033*a050);
+  a068=(a030*a031);
+  a069=casadi_sign(a031);
+  a069=(a069*a067);
+  a070=(a068*a069);
+  a050=(a050+a070);
+  a070=(a038*a050);
+  a007=(a007+a070);
+  a070=-6.3040690625000011e-05;
+  a071=arg[1]? arg[1][22] : 0;
+  a071=(a071-a019);
+  a072=(a004*a071);
+  a073=arg[0]? arg[0][13] : 0;
+  a072=(a072-a073);
+  a074=(a002*a072);
+  a075=(a011*a017);
+  a075=(a075-a023);
+  a023=cos(a075);
+  a076=(a074*a023);
+  a077=(a019*a032);
+  a078=(a077*a020);
+  a079=cos(a022);
+  a080=(a078*a079);
+  a081=(a073*a020);
+  a082=(a081*a024);
+  a080=(a080-a082);
+  a082=(a019*a018);
+  a083=(a082*a020);
+  a084=(a083*a079);
+  a080=(a080-a084);
+  a084=(a019*a080);
+  a085=sin(a075);
+  a086=(a084*a085);
+  a076=(a076+a086);
+  a086=casadi_sq(a018);
+  a087=(a019*a086);
+  a088=(a087*a023);
+  a076=(a076-a088);
+  a088=(2.*a018);
+  a089=(a088*a073);
+  a090=(a089*a085);
+  a076=(a076+a090);
+  a090=arg[9]? arg[9][27] : 0;
+  a091=(a076*a090);
+  a092=arg[1]? arg[1][27] : 0;
+  a072=(a072*a045);
+  a071=(a071*a046);
+  a046=arg[9]? arg[9][22] : 0;
+  a046=(a046-a054);
+  a004=(a004*a046);
+  a071=(a071+a004);
+  a004=arg[8]? arg[8][13] : 0;
+  a071=(a071-a004);
+  a002=(a002*a071);
+  a072=(a072+a002);
+  a072=(a023*a072);
+  a002=sin(a075);
+  a017=(a017*a049);
+  a011=(a011*a052);
+  a017=(a017+a011);
+  a017=(a017-a059);
+  a002=(a002*a017);
+  a074=(a074*a002);
+  a072=(a072-a074);
+  a080=(a080*a054);
+  a032=(a032*a054);
+  a010=(a019*a010);
+  a032=(a032+a010);
+  a032=(a020*a032);
+  a077=(a077*a056);
+  a032=(a032+a077);
+  a032=(a079*a032);
+  a022=sin(a022);
+  a022=(a022*a058);
+  a078=(a078*a022);
+  a032=(a032-a078);
+  a078=(a020*a004);
+  a058=(a073*a056);
+  a078=(a078+a058);
+  a024=(a024*a078);
+  a081=(a081*a057);
+  a024=(a024+a081);
+  a032=(a032-a024);
+  a024=(a018*a054);
+  a081=(a019*a053);
+  a024=(a024+a081);
+  a020=(a020*a024);
+  a056=(a082*a056);
+  a020=(a020+a056);
+  a079=(a079*a020);
+  a083=(a083*a022);
+  a079=(a079-a083);
+  a032=(a032-a079);
+  a032=(a019*a032);
+  a080=(a080+a032);
+  a080=(a085*a080);
+  a075=cos(a075);
+  a075=(a075*a017);
+  a084=(a084*a075);
+  a080=(a080+a084);
+  a072=(a072+a080);
+  a086=(a086*a054);
+  a018=(2.*a018);
+  a018=(a018*a053);
+  a018=(a019*a018);
+  a086=(a086+a018);
+  a086=(a023*a086);
+  a087=(a087*a002);
+  a086=(a086-a087);
+  a072=(a072-a086);
+  a053=(2.*a053);
+  a053=(a073*a053);
+  a088=(a088*a004);
+  a053=(a053+a088);
+  a053=(a085*a053);
+  a089=(a089*a075);
+  a053=(a053+a089);
+  a072=(a072+a053);
+  a072=(a092*a072);
+  a091=(a091+a072);
+  a091=(a091-a043);
+  a072=(a070*a091);
+  a007=(a007+a072);
+  a072=4.0000000000000001e-02;
+  a053=5.0000000000000000e-01;
+  a089=arg[1]? arg[1][24] : 0;
+  a088=(a006*a015);
+  a089=(a089+a088);
+  a088=(a044*a089);
+  a086=(a053*a088);
+  a087=casadi_fabs(a086);
+  a018=5.0000000000000003e-02;
+  a087=(a087<a018);
+  a080=-2.5052108385441720e-08;
+  a084=casadi_sq(a086);
+  a017=(a080*a084);
+  a032=2.7557319223985893e-06;
+  a017=(a017+a032);
+  a079=(a017*a084);
+  a083=-1.9841269841269841e-04;
+  a079=(a079+a083);
+  a022=(a079*a084);
+  a020=8.3333333333333332e-03;
+  a022=(a022+a020);
+  a056=(a022*a084);
+  a081=-1.6666666666666666e-01;
+  a056=(a056+a081);
+  a057=(a056*a084);
+  a078=1.;
+  a057=(a057+a078);
+  a057=(a087?a057:0);
+  a058=(!a087);
+  a077=sin(a086);
+  a010=(a087?a078:0);
+  a074=(a058?a086:0);
+  a010=(a010+a074);
+  a074=(a077/a010);
+  a059=(a058?a074:0);
+  a057=(a057+a059);
+  a059=(a072*a057);
+  a011=(a059*a077);
+  a052=7.4999999999999997e-02;
+  a049=cos(a086);
+  a071=(a053*a049);
+  a046=-2.2546897546897547e-06;
+  a045=(a046*a084);
+  a093=1.5432098765432101e-04;
+  a045=(a045+a093);
+  a094=(a045*a084);
+  a095=-5.9523809523809521e-03;
+  a094=(a094+a095);
+  a096=(a094*a084);
+  a097=1.0000000000000001e-01;
+  a096=(a096+a097);
+  a098=(a096*a084);
+  a099=-3.3333333333333331e-01;
+  a098=(a098+a099);
+  a098=(a087?a098:0);
+  a100=(a049-a074);
+  a101=(2.*a100);
+  a101=(a101/a010);
+  a102=(a077+a101);
+  a102=(a102/a010);
+  a103=(-a102);
+  a103=(a058?a103:0);
+  a098=(a098+a103);
+  a103=2.0000000000000000e-02;
+  a104=(a008*a015);
+  a105=(a034*a037);
+  a104=(a104+a105);
+  a106=(a044*a104);
+  a107=(2.*a106);
+  a104=(a104*a042);
+  a108=(a015*a047);
+  a109=(a008*a005);
+  a108=(a108-a109);
+  a037=(a037*a027);
+  a034=(a034*a013);
+  a037=(a037+a034);
+  a108=(a108+a037);
+  a108=(a044*a108);
+  a104=(a104+a108);
+  a107=(a107*a104);
+  a108=(a103*a107);
+  a108=(a098*a108);
+  a034=casadi_sq(a106);
+  a013=(a103*a034);
+  a089=(a089*a042);
+  a027=arg[9]? arg[9][24] : 0;
+  a109=(a015*a048);
+  a110=(a006*a005);
+  a109=(a109-a110);
+  a109=(a027+a109);
+  a109=(a044*a109);
+  a089=(a089+a109);
+  a109=(a053*a089);
+  a110=(a088*a109);
+  a111=(a046*a110);
+  a111=(a084*a111);
+  a045=(a045*a110);
+  a111=(a111+a045);
+  a111=(a084*a111);
+  a094=(a094*a110);
+  a111=(a111+a094);
+  a111=(a084*a111);
+  a096=(a096*a110);
+  a111=(a111+a096);
+  a111=(a087?a111:0);
+  a096=cos(a086);
+  a096=(a096*a109);
+  a094=sin(a086);
+  a094=(a094*a109);
+  a045=(a096/a010);
+  a074=(a074/a010);
+  a074=(a074*a109);
+  a074=(-a074);
+  a074=(a058?a074:0);
+  a045=(a045+a074);
+  a074=(a094+a045);
+  a112=(-a074);
+  a112=(2.*a112);
+  a112=(a112/a010);
+  a101=(a101/a010);
+  a101=(a101*a109);
+  a101=(-a101);
+  a101=(a058?a101:0);
+  a112=(a112+a101);
+  a112=(a096+a112);
+  a112=(a112/a010);
+  a102=(a102/a010);
+  a102=(a102*a109);
+  a102=(-a102);
+  a102=(a058?a102:0);
+  a112=(a112+a102);
+  a112=(-a112);
+  a112=(a058?a112:0);
+  a111=(a111+a112);
+  a111=(a013*a111);
+  a108=(a108+a111);
+  a111=-2.5052108385441718e-07;
+  a112=(a111*a084);
+  a102=2.2045855379188714e-05;
+  a112=(a112+a102);
+  a101=(a112*a084);
+  a113=-1.1904761904761906e-03;
+  a101=(a101+a113);
+  a114=(a101*a084);
+  a115=3.3333333333333333e-02;
+  a114=(a114+a115);
+  a116=(a114*a084);
+  a116=(a116+a099);
+  a117=(a086*a116);
+  a117=(a087?a117:0);
+  a100=(a100/a010);
+  a118=(a058?a100:0);
+  a117=(a117+a118);
+  a118=(a072*a043);
+  a118=(a117*a118);
+  a016=(a044*a016);
+  a119=(a072*a016);
+  a116=(a116*a109);
+  a120=(a111*a110);
+  a120=(a084*a120);
+  a112=(a112*a110);
+  a120=(a120+a112);
+  a120=(a084*a120);
+  a101=(a101*a110);
+  a120=(a120+a101);
+  a120=(a084*a120);
+  a114=(a114*a110);
+  a120=(a120+a114);
+  a086=(a086*a120);
+  a116=(a116+a086);
+  a116=(a087?a116:0);
+  a100=(a100/a010);
+  a100=(a100*a109);
+  a100=(-a100);
+  a100=(a058?a100:0);
+  a074=(a074/a010);
+  a100=(a100-a074);
+  a100=(a058?a100:0);
+  a116=(a116+a100);
+  a100=(a119*a116);
+  a118=(a118+a100);
+  a108=(a108+a118);
+  a118=(a071*a108);
+  a013=(a013*a098);
+  a119=(a119*a117);
+  a013=(a013+a119);
+  a119=(a053*a094);
+  a098=(a013*a119);
+  a118=(a118-a098);
+  a098=(a072*a106);
+  a100=(a098*a117);
+  a074=-5.0000000000000000e-01;
+  a010=(a074*a104);
+  a109=(a100*a010);
+  a086=(a074*a106);
+  a120=(a072*a104);
+  a120=(a117*a120);
+  a098=(a098*a116);
+  a120=(a120+a098);
+  a098=(a086*a120);
+  a109=(a109+a098);
+  a109=(a077*a109);
+  a098=(a086*a100);
+  a114=(a098*a096);
+  a109=(a109+a114);
+  a118=(a118+a109);
+  a109=8.0000000000000002e-02;
+  a114=(a109*a057);
+  a101=-2.5000000000000000e-01;
+  a112=(a101*a043);
+  a112=(a114*a112);
+  a121=(a101*a016);
+  a122=(a080*a110);
+  a122=(a084*a122);
+  a017=(a017*a110);
+  a122=(a122+a017);
+  a122=(a084*a122);
+  a079=(a079*a110);
+  a122=(a122+a079);
+  a122=(a084*a122);
+  a022=(a022*a110);
+  a122=(a122+a022);
+  a084=(a084*a122);
+  a056=(a056*a110);
+  a084=(a084+a056);
+  a087=(a087?a084:0);
+  a058=(a058?a045:0);
+  a087=(a087+a058);
+  a058=(a109*a087);
+  a045=(a121*a058);
+  a112=(a112+a045);
+  a112=(a077*a112);
+  a121=(a121*a114);
+  a045=(a121*a096);
+  a112=(a112+a045);
+  a118=(a118+a112);
+  a112=-1.2500000000000000e-01;
+  a045=(a112*a049);
+  a084=(a045*a058);
+  a112=(a112*a094);
+  a112=(a114*a112);
+  a084=(a084-a112);
+  a084=(a034*a084);
+  a045=(a045*a114);
+  a112=(a045*a107);
+  a084=(a084+a112);
+  a118=(a118+a084);
+  a084=casadi_sq(a014);
+  a112=(a071*a058);
+  a056=(a114*a119);
+  a112=(a112-a056);
+  a056=(a084*a112);
+  a110=2.6300000000000001e-01;
+  a122=(a071*a114);
+  a022=(a110+a122);
+  a079=(2.*a014);
+  a079=(a079*a063);
+  a017=(a022*a079);
+  a056=(a056+a017);
+  a118=(a118-a056);
+  a056=(a053*a100);
+  a017=(a056*a077);
+  a123=(a003*a049);
+  a124=(a123*a106);
+  a125=(a124*a114);
+  a017=(a017+a125);
+  a125=-2.;
+  a126=(a125*a063);
+  a127=(a017*a126);
+  a128=(a125*a014);
+  a129=(a053*a120);
+  a129=(a077*a129);
+  a056=(a056*a096);
+  a129=(a129+a056);
+  a056=(a123*a104);
+  a130=(a003*a094);
+  a131=(a106*a130);
+  a056=(a056-a131);
+  a056=(a114*a056);
+  a124=(a124*a058);
+  a056=(a056+a124);
+  a129=(a129+a056);
+  a056=(a128*a129);
+  a127=(a127+a056);
+  a118=(a118+a127);
+  a127=(a052*a118);
+  a056=arg[1]? arg[1][0] : 0;
+  a124=(a056*a127);
+  a131=(a071*a013);
+  a098=(a098*a077);
+  a131=(a131+a098);
+  a121=(a121*a077);
+  a131=(a131+a121);
+  a045=(a045*a034);
+  a131=(a131+a045);
+  a045=(a022*a084);
+  a131=(a131-a045);
+  a045=(a128*a017);
+  a131=(a131+a045);
+  a045=(a052*a131);
+  a121=arg[9]? arg[9][0] : 0;
+  a098=(a045*a121);
+  a124=(a124+a098);
+  a124=(a127+a124);
+  a098=(a071*a100);
+  a132=(a101*a106);
+  a133=(a132*a114);
+  a134=(a133*a077);
+  a098=(a098+a134);
+  a134=(a036*a039);
+  a135=(a041*a012);
+  a134=(a134+a135);
+  a135=(a098+a134);
+  a136=(a014*a011);
+  a135=(a135-a136);
+  a136=(a055*a039);
+  a137=(a025*a012);
+  a136=(a136+a137);
+  a137=(a135-a136);
+  a138=(a049*a137);
+  a017=(a017+a029);
+  a139=(a014*a022);
+  a017=(a017+a139);
+  a139=(a017-a026);
+  a140=(a077*a139);
+  a138=(a138+a140);
+  a140=casadi_fabs(a138);
+  a141=2.6879999999999997e+00;
+  a142=arg[9]? arg[9][2] : 0;
+  a143=(a141*a142);
+  a143=(a138*a143);
+  a144=arg[1]? arg[1][2] : 0;
+  a141=(a141*a144);
+  a145=(a071*a120);
+  a146=(a100*a119);
+  a145=(a145-a146);
+  a146=(a101*a104);
+  a146=(a114*a146);
+  a132=(a132*a058);
+  a146=(a146+a132);
+  a146=(a077*a146);
+  a133=(a133*a096);
+  a146=(a146+a133);
+  a145=(a145+a146);
+  a062=(a039*a062);
+  a036=(a036*a060);
+  a062=(a062-a036);
+  a021=(a012*a021);
+  a041=(a041*a040);
+  a021=(a021+a041);
+  a062=(a062+a021);
+  a021=(a145+a062);
+  a041=(a011*a063);
+  a036=(a072*a087);
+  a146=(a077*a036);
+  a133=(a059*a096);
+  a146=(a146+a133);
+  a133=(a014*a146);
+  a041=(a041+a133);
+  a021=(a021-a041);
+  a039=(a039*a066);
+  a055=(a055*a060);
+  a039=(a039-a055);
+  a012=(a012*a064);
+  a025=(a025*a040);
+  a012=(a012+a025);
+  a039=(a039+a012);
+  a012=(a021-a039);
+  a025=(a049*a012);
+  a040=(a137*a094);
+  a025=(a025-a040);
+  a040=(a139*a096);
+  a129=(a129+a051);
+  a064=(a022*a063);
+  a055=(a014*a112);
+  a064=(a064+a055);
+  a129=(a129+a064);
+  a064=(a129-a065);
+  a055=(a077*a064);
+  a040=(a040+a055);
+  a025=(a025+a040);
+  a040=(a141*a025);
+  a143=(a143+a040);
+  a143=(a140*a143);
+  a141=(a141*a138);
+  a138=casadi_sign(a138);
+  a138=(a138*a025);
+  a138=(a141*a138);
+  a143=(a143+a138);
+  a138=(a049*a143);
+  a141=(a141*a140);
+  a140=(a141*a094);
+  a138=(a138-a140);
+  a124=(a124+a138);
+  a140=(a049*a139);
+  a025=(a077*a137);
+  a140=(a140-a025);
+  a025=casadi_fabs(a140);
+  a040=3.3600000000000003e+00;
+  a055=arg[9]? arg[9][5] : 0;
+  a060=(a040*a055);
+  a060=(a140*a060);
+  a066=arg[1]? arg[1][5] : 0;
+  a040=(a040*a066);
+  a064=(a049*a064);
+  a139=(a139*a094);
+  a064=(a064-a139);
+  a137=(a137*a096);
+  a012=(a077*a012);
+  a137=(a137+a012);
+  a064=(a064-a137);
+  a137=(a040*a064);
+  a060=(a060+a137);
+  a060=(a025*a060);
+  a040=(a040*a140);
+  a140=casadi_sign(a140);
+  a140=(a140*a064);
+  a140=(a040*a140);
+  a060=(a060+a140);
+  a140=(a077*a060);
+  a040=(a040*a025);
+  a025=(a040*a096);
+  a140=(a140+a025);
+  a124=(a124-a140);
+  a025=arg[1]? arg[1][10] : 0;
+  a064=(a052*a025);
+  a137=(a064*a077);
+  a012=(a053*a108);
+  a012=(a077*a012);
+  a139=(a053*a013);
+  a041=(a139*a096);
+  a012=(a012+a041);
+  a041=(a071*a104);
+  a119=(a106*a119);
+  a041=(a041-a119);
+  a119=(a100*a041);
+  a071=(a071*a106);
+  a133=(a071*a120);
+  a119=(a119+a133);
+  a012=(a012+a119);
+  a119=-1.0000000000000000e-02;
+  a133=(a119*a087);
+  a133=(a077*a133);
+  a119=(a119*a057);
+  a132=(a119*a096);
+  a133=(a133+a132);
+  a133=(a034*a133);
+  a119=(a119*a077);
+  a132=(a119*a107);
+  a133=(a133+a132);
+  a012=(a012+a133);
+  a133=(a123*a043);
+  a130=(a016*a130);
+  a133=(a133-a130);
+  a133=(a114*a133);
+  a123=(a123*a016);
+  a130=(a123*a058);
+  a133=(a133+a130);
+  a012=(a012+a133);
+  a133=(a084*a146);
+  a130=(a011*a079);
+  a133=(a133+a130);
+  a012=(a012-a133);
+  a133=(2.*a063);
+  a130=(a098*a133);
+  a132=(2.*a014);
+  a145=(a132*a145);
+  a130=(a130+a145);
+  a012=(a012+a130);
+  a130=(a049*a012);
+  a139=(a139*a077);
+  a145=(a071*a100);
+  a139=(a139+a145);
+  a119=(a119*a034);
+  a139=(a139+a119);
+  a123=(a123*a114);
+  a139=(a139+a123);
+  a123=(a011*a084);
+  a139=(a139-a123);
+  a098=(a132*a098);
+  a139=(a139+a098);
+  a098=(a139*a094);
+  a130=(a130-a098);
+  a098=(a077*a118);
+  a123=(a131*a096);
+  a098=(a098+a123);
+  a130=(a130-a098);
+  a098=(a137*a130);
+  a123=(a139*a049);
+  a119=(a131*a077);
+  a123=(a123-a119);
+  a119=arg[9]? arg[9][10] : 0;
+  a145=(a052*a119);
+  a147=(a077*a145);
+  a148=(a064*a096);
+  a147=(a147+a148);
+  a148=(a123*a147);
+  a098=(a098+a148);
+  a124=(a124-a098);
+  a098=(a011*a124);
+  a148=(a045*a056);
+  a148=(a045+a148);
+  a149=(a141*a049);
+  a148=(a148+a149);
+  a150=(a040*a077);
+  a148=(a148-a150);
+  a151=(a123*a137);
+  a148=(a148-a151);
+  a151=(a148*a146);
+  a098=(a098+a151);
+  a007=(a007+a098);
+  a098=(a114*a077);
+  a151=arg[1]? arg[1][25] : 0;
+  a152=(a019*a023);
+  a151=(a151+a152);
+  a152=(a092*a151);
+  a152=(a152-a088);
+  a153=(a053*a152);
+  a154=casadi_fabs(a153);
+  a154=(a154<a018);
+  a018=casadi_sq(a153);
+  a155=(a080*a018);
+  a155=(a155+a032);
+  a032=(a155*a018);
+  a032=(a032+a083);
+  a083=(a032*a018);
+  a083=(a083+a020);
+  a020=(a083*a018);
+  a020=(a020+a081);
+  a081=(a020*a018);
+  a081=(a081+a078);
+  a081=(a154?a081:0);
+  a156=(!a154);
+  a157=sin(a153);
+  a078=(a154?a078:0);
+  a158=(a156?a153:0);
+  a078=(a078+a158);
+  a158=(a157/a078);
+  a159=(a156?a158:0);
+  a081=(a081+a159);
+  a159=(a072*a081);
+  a160=cos(a153);
+  a161=(a049*a077);
+  a161=(2.*a161);
+  a162=(a160*a161);
+  a163=casadi_sq(a049);
+  a164=casadi_sq(a077);
+  a165=(a163-a164);
+  a166=(a157*a165);
+  a162=(a162+a166);
+  a166=(a159*a162);
+  a166=(a098+a166);
+  a167=3.9300000000000002e-02;
+  a168=(a049*a108);
+  a169=(a013*a094);
+  a168=(a168-a169);
+  a169=-4.0000000000000001e-02;
+  a170=(a169*a057);
+  a171=(a170*a077);
+  a172=(a169*a081);
+  a173=(a172*a162);
+  a174=(a171+a173);
+  a175=(a174*a043);
+  a176=(a169*a087);
+  a176=(a077*a176);
+  a170=(a170*a096);
+  a176=(a176+a170);
+  a151=(a151*a090);
+  a170=arg[9]? arg[9][25] : 0;
+  a177=(a023*a054);
+  a178=(a019*a002);
+  a177=(a177-a178);
+  a177=(a170+a177);
+  a177=(a092*a177);
+  a151=(a151+a177);
+  a151=(a151-a089);
+  a177=(a053*a151);
+  a178=(a152*a177);
+  a080=(a080*a178);
+  a080=(a018*a080);
+  a155=(a155*a178);
+  a080=(a080+a155);
+  a080=(a018*a080);
+  a032=(a032*a178);
+  a080=(a080+a032);
+  a080=(a018*a080);
+  a083=(a083*a178);
+  a080=(a080+a083);
+  a080=(a018*a080);
+  a020=(a020*a178);
+  a080=(a080+a020);
+  a080=(a154?a080:0);
+  a020=cos(a153);
+  a020=(a020*a177);
+  a083=(a020/a078);
+  a032=(a158/a078);
+  a032=(a032*a177);
+  a032=(-a032);
+  a032=(a156?a032:0);
+  a083=(a083+a032);
+  a032=(a156?a083:0);
+  a080=(a080+a032);
+  a032=(a169*a080);
+  a032=(a162*a032);
+  a155=(a049*a096);
+  a179=(a077*a094);
+  a155=(a155-a179);
+  a155=(2.*a155);
+  a179=(a160*a155);
+  a180=sin(a153);
+  a180=(a180*a177);
+  a181=(a161*a180);
+  a179=(a179-a181);
+  a181=(a165*a020);
+  a182=(2.*a049);
+  a182=(a182*a094);
+  a183=(2.*a077);
+  a183=(a183*a096);
+  a184=(a182+a183);
+  a185=(a157*a184);
+  a181=(a181-a185);
+  a179=(a179+a181);
+  a172=(a172*a179);
+  a032=(a032+a172);
+  a172=(a176+a032);
+  a172=(a016*a172);
+  a175=(a175+a172);
+  a175=(a168+a175);
+  a172=(a160*a165);
+  a181=(a157*a161);
+  a172=(a172-a181);
+  a181=(a053*a172);
+  a185=(a046*a018);
+  a185=(a185+a093);
+  a093=(a185*a018);
+  a093=(a093+a095);
+  a095=(a093*a018);
+  a095=(a095+a097);
+  a097=(a095*a018);
+  a097=(a097+a099);
+  a097=(a154?a097:0);
+  a158=(a160-a158);
+  a186=(2.*a158);
+  a186=(a186/a078);
+  a187=(a157+a186);
+  a187=(a187/a078);
+  a188=(-a187);
+  a188=(a156?a188:0);
+  a097=(a097+a188);
+  a188=(a073*a023);
+  a189=(a082*a085);
+  a188=(a188+a189);
+  a190=(a092*a188);
+  a190=(a190-a106);
+  a191=(2.*a190);
+  a188=(a188*a090);
+  a192=(a023*a004);
+  a193=(a073*a002);
+  a192=(a192-a193);
+  a085=(a085*a024);
+  a082=(a082*a075);
+  a085=(a085+a082);
+  a192=(a192+a085);
+  a192=(a092*a192);
+  a188=(a188+a192);
+  a188=(a188-a104);
+  a191=(a191*a188);
+  a191=(a103*a191);
+  a191=(a097*a191);
+  a192=casadi_sq(a190);
+  a192=(a103*a192);
+  a046=(a046*a178);
+  a046=(a018*a046);
+  a185=(a185*a178);
+  a046=(a046+a185);
+  a046=(a018*a046);
+  a093=(a093*a178);
+  a046=(a046+a093);
+  a046=(a018*a046);
+  a095=(a095*a178);
+  a046=(a046+a095);
+  a046=(a154?a046:0);
+  a083=(a180+a083);
+  a095=(-a083);
+  a095=(2.*a095);
+  a095=(a095/a078);
+  a186=(a186/a078);
+  a186=(a186*a177);
+  a186=(-a186);
+  a186=(a156?a186:0);
+  a095=(a095+a186);
+  a095=(a020+a095);
+  a095=(a095/a078);
+  a187=(a187/a078);
+  a187=(a187*a177);
+  a187=(-a187);
+  a187=(a156?a187:0);
+  a095=(a095+a187);
+  a095=(-a095);
+  a095=(a156?a095:0);
+  a046=(a046+a095);
+  a046=(a192*a046);
+  a191=(a191+a046);
+  a046=(a111*a018);
+  a046=(a046+a102);
+  a102=(a046*a018);
+  a102=(a102+a113);
+  a113=(a102*a018);
+  a113=(a113+a115);
+  a115=(a113*a018);
+  a115=(a115+a099);
+  a099=(a153*a115);
+  a099=(a154?a099:0);
+  a158=(a158/a078);
+  a095=(a156?a158:0);
+  a099=(a099+a095);
+  a095=(a072*a091);
+  a095=(a099*a095);
+  a076=(a092*a076);
+  a076=(a076-a016);
+  a187=(a072*a076);
+  a115=(a115*a177);
+  a111=(a111*a178);
+  a111=(a018*a111);
+  a046=(a046*a178);
+  a111=(a111+a046);
+  a111=(a018*a111);
+  a102=(a102*a178);
+  a111=(a111+a102);
+  a018=(a018*a111);
+  a113=(a113*a178);
+  a018=(a018+a113);
+  a018=(a153*a018);
+  a115=(a115+a018);
+  a154=(a154?a115:0);
+  a158=(a158/a078);
+  a158=(a158*a177);
+  a158=(-a158);
+  a158=(a156?a158:0);
+  a083=(a083/a078);
+  a158=(a158-a083);
+  a156=(a156?a158:0);
+  a154=(a154+a156);
+  a156=(a187*a154);
+  a095=(a095+a156);
+  a191=(a191+a095);
+  a095=(a181*a191);
+  a192=(a192*a097);
+  a187=(a187*a099);
+  a192=(a192+a187);
+  a165=(a165*a180);
+  a160=(a160*a184);
+  a165=(a165+a160);
+  a161=(a161*a020);
+  a157=(a157*a155);
+  a161=(a161+a157);
+  a165=(a165+a161);
+  a161=(a053*a165);
+  a157=(a192*a161);
+  a095=(a095-a157);
+  a175=(a175+a095);
+  a095=(a100*a104);
+  a157=(a106*a120);
+  a095=(a095+a157);
+  a095=(a077*a095);
+  a157=(a106*a100);
+  a155=(a157*a096);
+  a095=(a095+a155);
+  a175=(a175-a095);
+  a155=(a053*a190);
+  a020=(a106+a155);
+  a160=(a072*a188);
+  a160=(a099*a160);
+  a184=(a072*a190);
+  a180=(a184*a154);
+  a160=(a160+a180);
+  a180=(a162*a160);
+  a184=(a184*a099);
+  a187=(a184*a179);
+  a180=(a180+a187);
+  a187=(a020*a180);
+  a097=(a184*a162);
+  a156=(a053*a188);
+  a158=(a104+a156);
+  a083=(a097*a158);
+  a187=(a187+a083);
+  a175=(a175-a187);
+  a187=casadi_sq(a020);
+  a083=(a074*a172);
+  a078=(a109*a080);
+  a115=(a083*a078);
+  a109=(a109*a081);
+  a081=(a074*a165);
+  a081=(a109*a081);
+  a115=(a115-a081);
+  a115=(a187*a115);
+  a083=(a083*a109);
+  a081=(2.*a020);
+  a081=(a081*a158);
+  a018=(a083*a081);
+  a115=(a115+a018);
+  a175=(a175+a115);
+  a115=(a101*a049);
+  a018=(a115*a058);
+  a113=(a101*a094);
+  a113=(a114*a113);
+  a018=(a018-a113);
+  a018=(a034*a018);
+  a115=(a115*a114);
+  a113=(a115*a107);
+  a018=(a018+a113);
+  a175=(a175+a018);
+  a113=(a101*a091);
+  a113=(a109*a113);
+  a178=(a101*a076);
+  a111=(a178*a078);
+  a113=(a113+a111);
+  a113=(a162*a113);
+  a178=(a178*a109);
+  a111=(a178*a179);
+  a113=(a113+a111);
+  a175=(a175+a113);
+  a113=(a049*a058);
+  a111=(a114*a094);
+  a113=(a113-a111);
+  a111=(a181*a078);
+  a102=(a109*a161);
+  a111=(a111-a102);
+  a102=(a113+a111);
+  a046=(a084*a102);
+  a186=(a049*a114);
+  a093=(a110+a186);
+  a185=(a181*a109);
+  a093=(a093+a185);
+  a082=(a093*a079);
+  a046=(a046+a082);
+  a175=(a175-a046);
+  a046=(a100*a077);
+  a082=(a053*a184);
+  a075=(a082*a162);
+  a075=(a046+a075);
+  a024=(a071*a114);
+  a075=(a075+a024);
+  a193=(a185*a020);
+  a075=(a075+a193);
+  a126=(a075*a126);
+  a193=(a077*a120);
+  a194=(a100*a096);
+  a193=(a193+a194);
+  a194=(a053*a160);
+  a194=(a162*a194);
+  a082=(a082*a179);
+  a194=(a194+a082);
+  a194=(a193+a194);
+  a041=(a114*a041);
+  a071=(a071*a058);
+  a041=(a041+a071);
+  a194=(a194+a041);
+  a071=(a020*a111);
+  a082=(a185*a158);
+  a071=(a071+a082);
+  a194=(a194+a071);
+  a071=(a128*a194);
+  a126=(a126+a071);
+  a175=(a175+a126);
+  a126=(a167*a175);
+  a071=(a056*a126);
+  a082=(a049*a013);
+  a174=(a016*a174);
+  a174=(a082+a174);
+  a195=(a181*a192);
+  a174=(a174+a195);
+  a157=(a157*a077);
+  a174=(a174-a157);
+  a195=(a097*a020);
+  a174=(a174-a195);
+  a083=(a083*a187);
+  a174=(a174+a083);
+  a115=(a115*a034);
+  a174=(a174+a115);
+  a178=(a178*a162);
+  a174=(a174+a178);
+  a178=(a093*a084);
+  a174=(a174-a178);
+  a128=(a128*a075);
+  a174=(a174+a128);
+  a128=(a167*a174);
+  a178=(a128*a121);
+  a071=(a071+a178);
+  a071=(a126+a071);
+  a178=(a049*a100);
+  a083=(a181*a184);
+  a083=(a178+a083);
+  a195=(a086*a114);
+  a196=(a195*a077);
+  a083=(a083+a196);
+  a197=(a173*a020);
+  a083=(a083+a197);
+  a197=(a083+a134);
+  a198=(a014*a166);
+  a197=(a197-a198);
+  a198=(a197-a136);
+  a199=(a172*a198);
+  a075=(a075+a029);
+  a200=(a014*a093);
+  a075=(a075+a200);
+  a200=(a075-a026);
+  a201=(a162*a200);
+  a199=(a199+a201);
+  a201=casadi_fabs(a199);
+  a202=1.1340000000000001e+00;
+  a142=(a202*a142);
+  a142=(a199*a142);
+  a202=(a202*a144);
+  a144=(a049*a120);
+  a203=(a100*a094);
+  a144=(a144-a203);
+  a181=(a181*a160);
+  a161=(a184*a161);
+  a181=(a181-a161);
+  a181=(a144+a181);
+  a010=(a114*a010);
+  a086=(a086*a058);
+  a010=(a010+a086);
+  a010=(a077*a010);
+  a195=(a195*a096);
+  a010=(a010+a195);
+  a181=(a181+a010);
+  a195=(a020*a032);
+  a086=(a173*a158);
+  a195=(a195+a086);
+  a181=(a181+a195);
+  a195=(a181+a062);
+  a086=(a166*a063);
+  a058=(a077*a058);
+  a114=(a114*a096);
+  a058=(a058+a114);
+  a080=(a072*a080);
+  a080=(a162*a080);
+  a159=(a159*a179);
+  a080=(a080+a159);
+  a080=(a058+a080);
+  a159=(a014*a080);
+  a086=(a086+a159);
+  a195=(a195-a086);
+  a086=(a195-a039);
+  a159=(a172*a086);
+  a114=(a198*a165);
+  a159=(a159-a114);
+  a114=(a200*a179);
+  a194=(a194+a051);
+  a161=(a093*a063);
+  a203=(a014*a102);
+  a161=(a161+a203);
+  a194=(a194+a161);
+  a161=(a194-a065);
+  a203=(a162*a161);
+  a114=(a114+a203);
+  a159=(a159+a114);
+  a114=(a202*a159);
+  a142=(a142+a114);
+  a142=(a201*a142);
+  a202=(a202*a199);
+  a199=casadi_sign(a199);
+  a199=(a199*a159);
+  a199=(a202*a199);
+  a142=(a142+a199);
+  a199=(a172*a142);
+  a202=(a202*a201);
+  a201=(a202*a165);
+  a199=(a199-a201);
+  a071=(a071+a199);
+  a201=(a172*a200);
+  a159=(a162*a198);
+  a201=(a201-a159);
+  a159=casadi_fabs(a201);
+  a114=2.1600000000000006e+00;
+  a055=(a114*a055);
+  a055=(a201*a055);
+  a114=(a114*a066);
+  a161=(a172*a161);
+  a200=(a200*a165);
+  a161=(a161-a200);
+  a198=(a198*a179);
+  a086=(a162*a086);
+  a198=(a198+a086);
+  a161=(a161-a198);
+  a198=(a114*a161);
+  a055=(a055+a198);
+  a055=(a159*a055);
+  a114=(a114*a201);
+  a201=casadi_sign(a201);
+  a201=(a201*a161);
+  a201=(a114*a201);
+  a055=(a055+a201);
+  a201=(a162*a055);
+  a114=(a114*a159);
+  a159=(a114*a179);
+  a201=(a201+a159);
+  a071=(a071-a201);
+  a159=(a167*a025);
+  a161=(a159*a162);
+  a198=(a122+a185);
+  a086=(a198*a043);
+  a200=(a112+a111);
+  a200=(a016*a200);
+  a086=(a086+a200);
+  a108=(a077*a108);
+  a200=(a013*a096);
+  a108=(a108+a200);
+  a086=(a086+a108);
+  a200=(a053*a191);
+  a200=(a162*a200);
+  a066=(a053*a192);
+  a203=(a066*a179);
+  a200=(a200+a203);
+  a086=(a086+a200);
+  a200=(a049*a104);
+  a203=(a106*a094);
+  a200=(a200-a203);
+  a200=(a100*a200);
+  a203=(a049*a106);
+  a120=(a203*a120);
+  a200=(a200+a120);
+  a086=(a086+a200);
+  a120=(a172*a160);
+  a204=(a184*a165);
+  a120=(a120-a204);
+  a204=(a020*a120);
+  a205=(a172*a184);
+  a206=(a205*a158);
+  a204=(a204+a206);
+  a086=(a086+a204);
+  a204=(a187*a032);
+  a206=(a173*a081);
+  a204=(a204+a206);
+  a086=(a086+a204);
+  a204=-2.0000000000000000e-02;
+  a206=(a204*a087);
+  a206=(a077*a206);
+  a204=(a204*a057);
+  a207=(a204*a096);
+  a206=(a206+a207);
+  a206=(a034*a206);
+  a204=(a204*a077);
+  a107=(a204*a107);
+  a206=(a206+a107);
+  a086=(a086+a206);
+  a107=(a003*a172);
+  a207=(a107*a091);
+  a208=(a003*a165);
+  a208=(a076*a208);
+  a207=(a207-a208);
+  a207=(a109*a207);
+  a107=(a107*a076);
+  a208=(a107*a078);
+  a207=(a207+a208);
+  a086=(a086+a207);
+  a207=(a084*a080);
+  a208=(a166*a079);
+  a207=(a207+a208);
+  a086=(a086-a207);
+  a207=(a083*a133);
+  a181=(a132*a181);
+  a207=(a207+a181);
+  a086=(a086+a207);
+  a207=(a172*a086);
+  a198=(a016*a198);
+  a013=(a013*a077);
+  a198=(a198+a013);
+  a066=(a066*a162);
+  a198=(a198+a066);
+  a203=(a203*a100);
+  a198=(a198+a203);
+  a100=(a205*a020);
+  a198=(a198+a100);
+  a100=(a173*a187);
+  a198=(a198+a100);
+  a204=(a204*a034);
+  a198=(a198+a204);
+  a107=(a107*a109);
+  a198=(a198+a107);
+  a107=(a166*a084);
+  a198=(a198-a107);
+  a083=(a132*a083);
+  a198=(a198+a083);
+  a083=(a198*a165);
+  a207=(a207-a083);
+  a083=(a162*a175);
+  a107=(a174*a179);
+  a083=(a083+a107);
+  a207=(a207-a083);
+  a083=(a161*a207);
+  a107=(a198*a172);
+  a034=(a174*a162);
+  a107=(a107-a034);
+  a034=(a167*a119);
+  a100=(a162*a034);
+  a066=(a159*a179);
+  a100=(a100+a066);
+  a066=(a107*a100);
+  a083=(a083+a066);
+  a071=(a071-a083);
+  a083=(a166*a071);
+  a066=(a128*a056);
+  a066=(a128+a066);
+  a181=(a202*a172);
+  a066=(a066+a181);
+  a208=(a114*a162);
+  a066=(a066-a208);
+  a209=(a107*a161);
+  a066=(a066-a209);
+  a209=(a066*a080);
+  a083=(a083+a209);
+  a007=(a007+a083);
+  a083=6.7699999999999996e-02;
+  a209=arg[0]? arg[0][3] : 0;
+  a210=cos(a209);
+  a211=(a210*a162);
+  a212=sin(a209);
+  a213=(a172*a212);
+  a211=(a211+a213);
+  a213=(a083*a211);
+  a213=(a213+a098);
+  a098=(a109*a162);
+  a213=(a213+a098);
+  a214=6.1499999999999999e-02;
+  a215=(a172*a191);
+  a216=(a192*a165);
+  a215=(a215-a216);
+  a168=(a168+a215);
+  a215=-6.7699999999999996e-02;
+  a216=(a215*a211);
+  a217=(a216-a098);
+  a217=(a217+a171);
+  a171=(a217*a043);
+  a218=(a210*a179);
+  a219=sin(a209);
+  a220=arg[8]? arg[8][3] : 0;
+  a219=(a219*a220);
+  a221=(a162*a219);
+  a218=(a218-a221);
+  a221=cos(a209);
+  a221=(a221*a220);
+  a222=(a172*a221);
+  a223=(a212*a165);
+  a222=(a222-a223);
+  a218=(a218+a222);
+  a222=(a215*a218);
+  a223=(a162*a078);
+  a224=(a109*a179);
+  a223=(a223+a224);
+  a224=(a222-a223);
+  a224=(a224+a176);
+  a224=(a016*a224);
+  a171=(a171+a224);
+  a168=(a168+a171);
+  a171=-3.3849999999999998e-02;
+  a224=(a171*a211);
+  a173=(a224+a173);
+  a176=(a173*a091);
+  a225=(a171*a218);
+  a032=(a225+a032);
+  a032=(a076*a032);
+  a176=(a176+a032);
+  a168=(a168+a176);
+  a176=(a171*a190);
+  a032=arg[0]? arg[0][7] : 0;
+  a226=(a215*a032);
+  a176=(a176+a226);
+  a226=(a215*a106);
+  a176=(a176+a226);
+  a226=(a210*a172);
+  a227=(a212*a162);
+  a226=(a226-a227);
+  a227=arg[8]? arg[8][7] : 0;
+  a228=(a227+a104);
+  a228=(a228+a156);
+  a156=(a226*a228);
+  a229=(a032+a106);
+  a229=(a229+a155);
+  a219=(a172*a219);
+  a210=(a210*a165);
+  a219=(a219+a210);
+  a221=(a162*a221);
+  a212=(a212*a179);
+  a221=(a221+a212);
+  a219=(a219+a221);
+  a221=(a229*a219);
+  a156=(a156-a221);
+  a156=(a176*a156);
+  a221=(a226*a229);
+  a171=(a171*a188);
+  a212=(a215*a227);
+  a171=(a171+a212);
+  a215=(a215*a104);
+  a171=(a171+a215);
+  a171=(a221*a171);
+  a156=(a156+a171);
+  a168=(a168+a156);
+  a078=(a172*a078);
+  a156=(a109*a165);
+  a078=(a078-a156);
+  a156=(a187*a078);
+  a109=(a172*a109);
+  a171=(a109*a081);
+  a156=(a156+a171);
+  a168=(a168-a156);
+  a168=(a168-a095);
+  a095=(a125*a160);
+  a095=(a162*a095);
+  a125=(a125*a184);
+  a156=(a125*a179);
+  a095=(a095+a156);
+  a095=(a020*a095);
+  a125=(a125*a162);
+  a156=(a125*a158);
+  a095=(a095+a156);
+  a168=(a168+a095);
+  a168=(a168+a018);
+  a018=(a083*a219);
+  a113=(a113-a018);
+  a113=(a113+a078);
+  a095=(a084*a113);
+  a156=(a083*a226);
+  a110=(a110+a156);
+  a110=(a110+a186);
+  a110=(a110+a109);
+  a186=(a110*a079);
+  a095=(a095+a186);
+  a168=(a168-a095);
+  a046=(a046+a097);
+  a097=(a156*a020);
+  a046=(a046+a097);
+  a097=(a109*a020);
+  a046=(a046+a097);
+  a046=(a046+a024);
+  a024=(a156*a032);
+  a097=(a046+a024);
+  a095=(a097*a133);
+  a193=(a193+a180);
+  a180=(a156*a158);
+  a186=(a020*a018);
+  a180=(a180-a186);
+  a193=(a193+a180);
+  a180=(a020*a078);
+  a186=(a109*a158);
+  a180=(a180+a186);
+  a193=(a193+a180);
+  a193=(a193+a041);
+  a041=(a156*a227);
+  a180=(a032*a018);
+  a041=(a041-a180);
+  a180=(a193+a041);
+  a180=(a132*a180);
+  a095=(a095+a180);
+  a168=(a168-a095);
+  a095=(a214*a168);
+  a180=(a056*a095);
+  a186=(a172*a192);
+  a082=(a082+a186);
+  a217=(a016*a217);
+  a082=(a082+a217);
+  a173=(a076*a173);
+  a082=(a082+a173);
+  a221=(a221*a176);
+  a082=(a082+a221);
+  a221=(a109*a187);
+  a082=(a082-a221);
+  a082=(a082-a157);
+  a125=(a125*a020);
+  a082=(a082+a125);
+  a082=(a082+a115);
+  a115=(a110*a084);
+  a082=(a082-a115);
+  a097=(a132*a097);
+  a082=(a082-a097);
+  a097=(a214*a082);
+  a115=(a097*a121);
+  a180=(a180+a115);
+  a180=(a095+a180);
+  a178=(a178+a205);
+  a205=(a216*a020);
+  a178=(a178+a205);
+  a205=(a098*a020);
+  a178=(a178-a205);
+  a178=(a178+a196);
+  a196=(a178+a134);
+  a205=(a216*a032);
+  a196=(a196+a205);
+  a115=(a014*a213);
+  a196=(a196-a115);
+  a115=(a196-a136);
+  a125=(a226*a115);
+  a046=(a046+a029);
+  a046=(a046+a024);
+  a024=(a014*a110);
+  a046=(a046+a024);
+  a026=(a046-a026);
+  a024=(a211*a026);
+  a125=(a125+a024);
+  a024=casadi_fabs(a125);
+  a029=6.4000000000000001e-01;
+  a157=arg[9]? arg[9][3] : 0;
+  a157=(a029*a157);
+  a157=(a125*a157);
+  a221=arg[1]? arg[1][3] : 0;
+  a029=(a029*a221);
+  a144=(a144+a120);
+  a120=(a020*a222);
+  a221=(a216*a158);
+  a120=(a120+a221);
+  a144=(a144+a120);
+  a120=(a020*a223);
+  a221=(a098*a158);
+  a120=(a120+a221);
+  a144=(a144-a120);
+  a144=(a144+a010);
+  a010=(a144+a062);
+  a120=(a032*a222);
+  a221=(a216*a227);
+  a120=(a120+a221);
+  a010=(a010+a120);
+  a221=(a213*a063);
+  a176=(a083*a218);
+  a176=(a176+a058);
+  a176=(a176+a223);
+  a058=(a014*a176);
+  a221=(a221+a058);
+  a010=(a010-a221);
+  a221=(a010-a039);
+  a058=(a226*a221);
+  a173=(a115*a219);
+  a058=(a058-a173);
+  a173=(a026*a218);
+  a193=(a193+a051);
+  a193=(a193+a041);
+  a041=(a110*a063);
+  a051=(a014*a113);
+  a041=(a041+a051);
+  a193=(a193+a041);
+  a065=(a193-a065);
+  a041=(a211*a065);
+  a173=(a173+a041);
+  a058=(a058+a173);
+  a173=(a029*a058);
+  a157=(a157+a173);
+  a157=(a024*a157);
+  a029=(a029*a125);
+  a173=casadi_sign(a125);
+  a173=(a173*a058);
+  a173=(a029*a173);
+  a157=(a157+a173);
+  a173=(a226*a157);
+  a029=(a029*a024);
+  a024=(a029*a219);
+  a173=(a173-a024);
+  a180=(a180+a173);
+  a024=arg[1]? arg[1][6] : 0;
+  a041=(a226*a026);
+  a051=(a211*a115);
+  a041=(a041-a051);
+  a051=casadi_fabs(a041);
+  a217=(a024*a051);
+  a186=2.6699999999999999e+00;
+  a065=(a226*a065);
+  a026=(a026*a219);
+  a065=(a065-a026);
+  a115=(a115*a218);
+  a221=(a211*a221);
+  a115=(a115+a221);
+  a065=(a065-a115);
+  a115=(a186*a065);
+  a221=(a211*a115);
+  a186=(a186*a041);
+  a026=(a186*a218);
+  a221=(a221+a026);
+  a026=(a217*a221);
+  a171=(a186*a211);
+  a215=arg[9]? arg[9][6] : 0;
+  a051=(a051*a215);
+  a215=casadi_sign(a041);
+  a215=(a215*a065);
+  a024=(a024*a215);
+  a051=(a051+a024);
+  a024=(a171*a051);
+  a026=(a026+a024);
+  a180=(a180-a026);
+  a026=arg[1]? arg[1][8] : 0;
+  a024=9.9999999999999998e-13;
+  a215=casadi_sq(a125);
+  a024=(a024+a215);
+  a215=casadi_sq(a041);
+  a024=(a024+a215);
+  a024=sqrt(a024);
+  a215=(a026*a024);
+  a212=(a215*a221);
+  a210=arg[9]? arg[9][8] : 0;
+  a210=(a024*a210);
+  a125=(2.*a125);
+  a125=(a125*a058);
+  a041=(2.*a041);
+  a041=(a041*a065);
+  a125=(a125+a041);
+  a024=(2.*a024);
+  a125=(a125/a024);
+  a026=(a026*a125);
+  a210=(a210+a026);
+  a026=(a171*a210);
+  a212=(a212+a026);
+  a180=(a180-a212);
+  a212=(a214*a025);
+  a026=(a212*a211);
+  a125=(a156+a109);
+  a125=(a125+a122);
+  a122=(a125*a043);
+  a024=(a078-a018);
+  a024=(a024+a112);
+  a024=(a016*a024);
+  a122=(a122+a024);
+  a024=3.3849999999999998e-02;
+  a041=(a024*a226);
+  a185=(a041+a185);
+  a065=(a185*a091);
+  a058=(a024*a219);
+  a111=(a111-a058);
+  a111=(a076*a111);
+  a065=(a065+a111);
+  a122=(a122+a065);
+  a122=(a122+a108);
+  a191=(a162*a191);
+  a108=(a192*a179);
+  a191=(a191+a108);
+  a122=(a122+a191);
+  a122=(a122+a200);
+  a200=(a187*a223);
+  a081=(a098*a081);
+  a200=(a200+a081);
+  a122=(a122-a200);
+  a200=(a024*a190);
+  a081=(a083*a032);
+  a200=(a200+a081);
+  a106=(a083*a106);
+  a200=(a200+a106);
+  a106=(a229*a218);
+  a228=(a211*a228);
+  a106=(a106+a228);
+  a106=(a200*a106);
+  a229=(a211*a229);
+  a024=(a024*a188);
+  a228=(a083*a227);
+  a024=(a024+a228);
+  a083=(a083*a104);
+  a024=(a024+a083);
+  a024=(a229*a024);
+  a106=(a106+a024);
+  a122=(a122-a106);
+  a106=(-a165);
+  a106=(2.*a106);
+  a106=(a184*a106);
+  a024=(2.*a172);
+  a160=(a024*a160);
+  a106=(a106+a160);
+  a106=(a020*a106);
+  a024=(a024*a184);
+  a158=(a024*a158);
+  a106=(a106+a158);
+  a122=(a122+a106);
+  a122=(a122+a206);
+  a206=(a084*a176);
+  a106=(a213*a079);
+  a206=(a206+a106);
+  a122=(a122-a206);
+  a178=(a178+a205);
+  a133=(a178*a133);
+  a144=(a144+a120);
+  a144=(a132*a144);
+  a133=(a133+a144);
+  a122=(a122+a133);
+  a133=(a226*a122);
+  a125=(a016*a125);
+  a185=(a076*a185);
+  a125=(a125+a185);
+  a125=(a125+a013);
+  a192=(a192*a162);
+  a125=(a125+a192);
+  a125=(a125+a203);
+  a187=(a098*a187);
+  a125=(a125-a187);
+  a229=(a229*a200);
+  a125=(a125-a229);
+  a024=(a024*a020);
+  a125=(a125+a024);
+  a125=(a125+a204);
+  a204=(a213*a084);
+  a125=(a125-a204);
+  a132=(a132*a178);
+  a125=(a125+a132);
+  a132=(a125*a219);
+  a133=(a133-a132);
+  a132=(a211*a168);
+  a178=(a082*a218);
+  a132=(a132+a178);
+  a133=(a133-a132);
+  a132=(a026*a133);
+  a178=(a125*a226);
+  a204=(a082*a211);
+  a178=(a178-a204);
+  a204=(a214*a119);
+  a024=(a211*a204);
+  a020=(a212*a218);
+  a024=(a024+a020);
+  a020=(a178*a024);
+  a132=(a132+a020);
+  a180=(a180-a132);
+  a132=(a213*a180);
+  a020=(a097*a056);
+  a020=(a097+a020);
+  a229=(a029*a226);
+  a020=(a020+a229);
+  a200=(a171*a217);
+  a020=(a020-a200);
+  a200=(a171*a215);
+  a020=(a020-a200);
+  a200=(a178*a026);
+  a020=(a020-a200);
+  a200=(a020*a176);
+  a132=(a132+a200);
+  a007=(a007+a132);
+  a132=(a052*a012);
+  a200=(a049*a145);
+  a187=(a064*a094);
+  a200=(a200-a187);
+  a187=(a123*a200);
+  a203=(a064*a049);
+  a130=(a203*a130);
+  a187=(a187+a130);
+  a187=(a132+a187);
+  a060=(a049*a060);
+  a130=(a040*a094);
+  a060=(a060-a130);
+  a187=(a187+a060);
+  a143=(a077*a143);
+  a130=(a141*a096);
+  a143=(a143+a130);
+  a187=(a187+a143);
+  a130=(a056*a132);
+  a192=(a052*a139);
+  a013=(a192*a121);
+  a130=(a130+a013);
+  a187=(a187+a130);
+  a130=(a022*a187);
+  a123=(a203*a123);
+  a123=(a192+a123);
+  a040=(a040*a049);
+  a123=(a123+a040);
+  a141=(a141*a077);
+  a123=(a123+a141);
+  a013=(a192*a056);
+  a123=(a123+a013);
+  a013=(a123*a112);
+  a130=(a130+a013);
+  a007=(a007-a130);
+  a130=(a167*a086);
+  a013=(a172*a034);
+  a185=(a159*a165);
+  a013=(a013-a185);
+  a185=(a107*a013);
+  a144=(a159*a172);
+  a207=(a144*a207);
+  a185=(a185+a207);
+  a185=(a130+a185);
+  a055=(a172*a055);
+  a207=(a114*a165);
+  a055=(a055-a207);
+  a185=(a185+a055);
+  a142=(a162*a142);
+  a207=(a202*a179);
+  a142=(a142+a207);
+  a185=(a185+a142);
+  a207=(a056*a130);
+  a120=(a167*a198);
+  a205=(a120*a121);
+  a207=(a207+a205);
+  a185=(a185+a207);
+  a207=(a093*a185);
+  a107=(a144*a107);
+  a107=(a120+a107);
+  a114=(a114*a172);
+  a107=(a107+a114);
+  a202=(a202*a162);
+  a107=(a107+a202);
+  a205=(a120*a056);
+  a107=(a107+a205);
+  a205=(a107*a102);
+  a207=(a207+a205);
+  a007=(a007-a207);
+  a207=(a214*a122);
+  a205=(a226*a204);
+  a206=(a212*a219);
+  a205=(a205-a206);
+  a206=(a178*a205);
+  a106=(a212*a226);
+  a133=(a106*a133);
+  a206=(a206+a133);
+  a206=(a207+a206);
+  a133=(a186*a226);
+  a158=(a133*a051);
+  a115=(a226*a115);
+  a186=(a186*a219);
+  a115=(a115-a186);
+  a186=(a217*a115);
+  a158=(a158+a186);
+  a206=(a206+a158);
+  a157=(a211*a157);
+  a158=(a029*a218);
+  a157=(a157+a158);
+  a206=(a206+a157);
+  a158=(a133*a210);
+  a186=(a215*a115);
+  a158=(a158+a186);
+  a206=(a206+a158);
+  a158=(a056*a207);
+  a186=(a214*a125);
+  a184=(a186*a121);
+  a158=(a158+a184);
+  a206=(a206+a158);
+  a158=(a110*a206);
+  a178=(a106*a178);
+  a178=(a186+a178);
+  a184=(a217*a133);
+  a178=(a178+a184);
+  a029=(a029*a211);
+  a178=(a178+a029);
+  a184=(a215*a133);
+  a178=(a178+a184);
+  a184=(a186*a056);
+  a178=(a178+a184);
+  a184=(a178*a113);
+  a158=(a158+a184);
+  a007=(a007-a158);
+  a158=casadi_fabs(a014);
+  a184=arg[9]? arg[9][9] : 0;
+  a160=(a014*a184);
+  a083=arg[1]? arg[1][9] : 0;
+  a104=(a083*a063);
+  a160=(a160+a104);
+  a160=(a158*a160);
+  a104=(a083*a014);
+  a014=casadi_sign(a014);
+  a014=(a014*a063);
+  a063=(a104*a014);
+  a160=(a160+a063);
+  a007=(a007-a160);
+  a160=-1.7100000000000001e+01;
+  a068=(a068*a033);
+  a063=(a160*a068);
+  a228=(a123+a107);
+  a228=(a228+a178);
+  a063=(a063-a228);
+  a228=(a137*a049);
+  a081=(a161*a172);
+  a228=(a228+a081);
+  a081=(a026*a226);
+  a228=(a228+a081);
+  a081=2.4600000000000000e+00;
+  a191=(a081*a056);
+  a191=(a081+a191);
+  a108=casadi_sq(a162);
+  a065=(a159*a108);
+  a065=(a191+a065);
+  a111=casadi_sq(a211);
+  a155=(a212*a111);
+  a065=(a065+a155);
+  a155=(a064*a164);
+  a065=(a065+a155);
+  a228=(a228/a065);
+  a155=-5.8500000000000005e+00;
+  a230=arg[1]? arg[1][1] : 0;
+  a231=(a155*a230);
+  a136=(a134-a136);
+  a232=(a231*a136);
+  a233=casadi_fabs(a136);
+  a234=(a232*a233);
+  a235=-3.0037229999999998e-01;
+  a236=(a235*a084);
+  a237=(a236+a148);
+  a237=(a237+a066);
+  a237=(a237+a020);
+  a238=(a236*a056);
+  a237=(a237+a238);
+  a234=(a234-a237);
+  a237=(a228*a234);
+  a063=(a063+a237);
+  a237=(a052*a112);
+  a238=(a056*a237);
+  a239=(a052*a022);
+  a240=(a239*a121);
+  a238=(a238+a240);
+  a237=(a237+a238);
+  a238=(a049*a022);
+  a240=(a011*a077);
+  a238=(a238+a240);
+  a200=(a238*a200);
+  a240=(a049*a112);
+  a241=(a022*a094);
+  a240=(a240-a241);
+  a241=(a077*a146);
+  a242=(a011*a096);
+  a241=(a241+a242);
+  a240=(a240+a241);
+  a241=(a203*a240);
+  a200=(a200+a241);
+  a237=(a237+a200);
+  a200=(a167*a102);
+  a241=(a172*a102);
+  a242=(a093*a165);
+  a241=(a241-a242);
+  a242=(a162*a080);
+  a243=(a166*a179);
+  a242=(a242+a243);
+  a241=(a241+a242);
+  a242=(a144*a241);
+  a243=(a172*a093);
+  a244=(a166*a162);
+  a243=(a243+a244);
+  a013=(a243*a013);
+  a242=(a242+a013);
+  a242=(a200+a242);
+  a200=(a056*a200);
+  a013=(a167*a093);
+  a244=(a013*a121);
+  a200=(a200+a244);
+  a242=(a242+a200);
+  a200=(a237+a242);
+  a244=(a214*a113);
+  a245=(a226*a113);
+  a246=(a110*a219);
+  a245=(a245-a246);
+  a246=(a211*a176);
+  a247=(a213*a218);
+  a246=(a246+a247);
+  a245=(a245+a246);
+  a246=(a106*a245);
+  a247=(a226*a110);
+  a248=(a213*a211);
+  a247=(a247+a248);
+  a248=(a247*a205);
+  a246=(a246+a248);
+  a246=(a244+a246);
+  a244=(a056*a244);
+  a248=(a214*a110);
+  a249=(a248*a121);
+  a244=(a244+a249);
+  a246=(a246+a244);
+  a200=(a200+a246);
+  a244=3.0037229999999998e-01;
+  a249=(a244*a121);
+  a200=(a200+a249);
+  a249=(a244*a119);
+  a200=(a200+a249);
+  a249=(a167*a080);
+  a250=(a056*a249);
+  a251=(a167*a166);
+  a252=(a251*a121);
+  a250=(a250+a252);
+  a249=(a249+a250);
+  a241=(a161*a241);
+  a250=(a243*a100);
+  a241=(a241+a250);
+  a249=(a249+a241);
+  a241=(a214*a176);
+  a250=(a056*a241);
+  a252=(a214*a213);
+  a253=(a252*a121);
+  a250=(a250+a253);
+  a241=(a241+a250);
+  a245=(a026*a245);
+  a250=(a247*a024);
+  a245=(a245+a250);
+  a241=(a241+a245);
+  a245=(a249+a241);
+  a250=(a052*a146);
+  a253=(a238*a147);
+  a240=(a137*a240);
+  a253=(a253+a240);
+  a253=(a250+a253);
+  a250=(a056*a250);
+  a240=(a052*a011);
+  a254=(a240*a121);
+  a250=(a250+a254);
+  a253=(a253+a250);
+  a245=(a245+a253);
+  a245=(a245/a065);
+  a250=(a251*a056);
+  a251=(a251+a250);
+  a250=(a243*a161);
+  a251=(a251+a250);
+  a250=(a252*a056);
+  a252=(a252+a250);
+  a250=(a247*a026);
+  a252=(a252+a250);
+  a250=(a251+a252);
+  a254=(a137*a238);
+  a254=(a240+a254);
+  a240=(a240*a056);
+  a254=(a254+a240);
+  a250=(a250+a254);
+  a250=(a250/a065);
+  a240=(a250/a065);
+  a081=(a081*a121);
+  a108=(a108*a034);
+  a255=(2.*a162);
+  a255=(a255*a179);
+  a255=(a159*a255);
+  a108=(a108+a255);
+  a108=(a081+a108);
+  a111=(a111*a204);
+  a255=(2.*a211);
+  a255=(a255*a218);
+  a255=(a212*a255);
+  a111=(a111+a255);
+  a108=(a108+a111);
+  a164=(a164*a145);
+  a183=(a064*a183);
+  a164=(a164+a183);
+  a108=(a108+a164);
+  a240=(a240*a108);
+  a245=(a245-a240);
+  a240=(a228*a245);
+  a147=(a049*a147);
+  a137=(a137*a094);
+  a147=(a147-a137);
+  a100=(a172*a100);
+  a161=(a161*a165);
+  a100=(a100-a161);
+  a147=(a147+a100);
+  a100=(a226*a024);
+  a161=(a026*a219);
+  a100=(a100-a161);
+  a147=(a147+a100);
+  a147=(a147/a065);
+  a100=(a228/a065);
+  a100=(a100*a108);
+  a147=(a147-a100);
+  a100=(a250*a147);
+  a240=(a240+a100);
+  a240=(a065*a240);
+  a100=(a250*a228);
+  a161=(a100*a108);
+  a240=(a240+a161);
+  a200=(a200-a240);
+  a240=2.2841999999999998e+00;
+  a161=(a240*a025);
+  a191=(a191+a161);
+  a161=casadi_sq(a172);
+  a137=(a159*a161);
+  a191=(a191+a137);
+  a137=casadi_sq(a226);
+  a164=(a212*a137);
+  a191=(a191+a164);
+  a164=(a064*a163);
+  a191=(a191+a164);
+  a164=casadi_sq(a228);
+  a183=(a164*a065);
+  a191=(a191-a183);
+  a200=(a200/a191);
+  a183=(a239*a056);
+  a239=(a239+a183);
+  a203=(a203*a238);
+  a239=(a239+a203);
+  a203=(a244+a239);
+  a243=(a243*a144);
+  a243=(a013+a243);
+  a013=(a013*a056);
+  a243=(a243+a013);
+  a203=(a203+a243);
+  a247=(a247*a106);
+  a247=(a248+a247);
+  a248=(a248*a056);
+  a247=(a247+a248);
+  a203=(a203+a247);
+  a248=(a244*a056);
+  a203=(a203+a248);
+  a244=(a244*a025);
+  a203=(a203+a244);
+  a100=(a100*a065);
+  a203=(a203-a100);
+  a203=(a203/a191);
+  a100=(a203/a191);
+  a244=(a240*a119);
+  a081=(a081+a244);
+  a161=(a161*a034);
+  a244=(2.*a172);
+  a244=(a244*a165);
+  a244=(a159*a244);
+  a161=(a161-a244);
+  a081=(a081+a161);
+  a137=(a137*a204);
+  a161=(2.*a226);
+  a161=(a161*a219);
+  a161=(a212*a161);
+  a137=(a137-a161);
+  a081=(a081+a137);
+  a163=(a163*a145);
+  a182=(a064*a182);
+  a163=(a163-a182);
+  a081=(a081+a163);
+  a163=(2.*a228);
+  a163=(a163*a147);
+  a163=(a065*a163);
+  a164=(a164*a108);
+  a163=(a163+a164);
+  a081=(a081-a163);
+  a100=(a100*a081);
+  a200=(a200-a100);
+  a100=(a063*a200);
+  a160=(a160*a050);
+  a187=(a187+a185);
+  a187=(a187+a206);
+  a160=(a160-a187);
+  a187=(a234*a147);
+  a185=arg[9]? arg[9][1] : 0;
+  a155=(a155*a185);
+  a155=(a136*a155);
+  a039=(a062-a039);
+  a231=(a231*a039);
+  a155=(a155+a231);
+  a155=(a233*a155);
+  a231=casadi_sign(a136);
+  a231=(a231*a039);
+  a232=(a232*a231);
+  a155=(a155+a232);
+  a235=(a235*a079);
+  a124=(a235+a124);
+  a124=(a124+a071);
+  a124=(a124+a180);
+  a235=(a056*a235);
+  a236=(a236*a121);
+  a235=(a235+a236);
+  a124=(a124+a235);
+  a155=(a155-a124);
+  a124=(a228*a155);
+  a187=(a187+a124);
+  a160=(a160+a187);
+  a187=(a203*a160);
+  a100=(a100+a187);
+  a187=(a234*a245);
+  a124=(a250*a155);
+  a187=(a187+a124);
+  a100=(a100-a187);
+  a007=(a007-a100);
+  a100=5.4398792981249992e-02;
+  a187=3.9498957449999997e-02;
+  a124=(a187*a056);
+  a100=(a100+a124);
+  a124=(a187*a025);
+  a100=(a100+a124);
+  a124=(a251*a166);
+  a100=(a100+a124);
+  a124=(a252*a213);
+  a100=(a100+a124);
+  a124=(a239*a022);
+  a100=(a100+a124);
+  a124=(a243*a093);
+  a100=(a100+a124);
+  a124=(a247*a110);
+  a100=(a100+a124);
+  a124=(a254*a011);
+  a100=(a100+a124);
+  a124=casadi_sq(a250);
+  a235=(a124*a065);
+  a236=casadi_sq(a203);
+  a071=(a236*a191);
+  a235=(a235+a071);
+  a100=(a100-a235);
+  a235=(a007/a100);
+  a001=(a001*a016);
+  a038=(a038*a068);
+  a001=(a001+a038);
+  a070=(a070*a076);
+  a001=(a001+a070);
+  a148=(a148*a011);
+  a001=(a001+a148);
+  a066=(a066*a166);
+  a001=(a001+a066);
+  a066=(a020*a213);
+  a001=(a001+a066);
+  a123=(a123*a022);
+  a001=(a001-a123);
+  a107=(a107*a093);
+  a001=(a001-a107);
+  a107=(a178*a110);
+  a001=(a001-a107);
+  a104=(a104*a158);
+  a001=(a001-a104);
+  a104=(a203*a063);
+  a107=(a250*a234);
+  a104=(a104-a107);
+  a001=(a001-a104);
+  a104=(a001/a100);
+  a107=(a104/a100);
+  a123=(a187*a121);
+  a187=(a187*a119);
+  a123=(a123+a187);
+  a249=(a166*a249);
+  a251=(a251*a080);
+  a249=(a249+a251);
+  a123=(a123+a249);
+  a241=(a213*a241);
+  a252=(a252*a176);
+  a241=(a241+a252);
+  a123=(a123+a241);
+  a237=(a022*a237);
+  a239=(a239*a112);
+  a237=(a237+a239);
+  a123=(a123+a237);
+  a242=(a093*a242);
+  a243=(a243*a102);
+  a242=(a242+a243);
+  a123=(a123+a242);
+  a246=(a110*a246);
+  a247=(a247*a113);
+  a246=(a246+a247);
+  a123=(a123+a246);
+  a253=(a011*a253);
+  a254=(a254*a146);
+  a253=(a253+a254);
+  a123=(a123+a253);
+  a253=(2.*a250);
+  a253=(a253*a245);
+  a253=(a065*a253);
+  a124=(a124*a108);
+  a253=(a253+a124);
+  a124=(2.*a203);
+  a124=(a124*a200);
+  a124=(a191*a124);
+  a236=(a236*a081);
+  a124=(a124+a236);
+  a253=(a253+a124);
+  a123=(a123-a253);
+  a107=(a107*a123);
+  a235=(a235-a107);
+  a107=-4.9672140625000009e-05;
+  a253=(a107*a076);
+  a124=-9.9344281250000018e-05;
+  a236=(a124*a016);
+  a253=(a253+a236);
+  a236=(a216*a020);
+  a253=(a253-a236);
+  a236=(a156*a178);
+  a253=(a253-a236);
+  a236=arg[1]? arg[1][11] : 0;
+  a190=(a074*a190);
+  a032=(a032+a190);
+  a190=(a236*a032);
+  a253=(a253-a190);
+  a190=arg[1]? arg[1][7] : 0;
+  a254=(a074*a190);
+  a246=(2.*a209);
+  a246=(a246-a152);
+  a247=(a254*a246);
+  a253=(a253+a247);
+  a247=-4.1635499999999994e-03;
+  a242=(a247*a211);
+  a243=(a242*a056);
+  a243=(a242+a243);
+  a237=(a156*a226);
+  a239=(a216*a211);
+  a237=(a237-a239);
+  a239=(a237*a026);
+  a243=(a243-a239);
+  a239=(a243/a065);
+  a241=(a239*a234);
+  a252=4.1635499999999994e-03;
+  a249=(a252*a226);
+  a251=(a237*a106);
+  a251=(a249+a251);
+  a187=(a249*a056);
+  a251=(a251+a187);
+  a187=(a239*a228);
+  a066=(a187*a065);
+  a066=(a251+a066);
+  a066=(a066/a191);
+  a148=(a066*a063);
+  a241=(a241+a148);
+  a148=9.9344281250000018e-05;
+  a070=(a251*a110);
+  a070=(a148+a070);
+  a038=(a243*a213);
+  a070=(a070-a038);
+  a038=(a066*a203);
+  a068=(a038*a191);
+  a071=(a239*a250);
+  a232=(a071*a065);
+  a068=(a068-a232);
+  a070=(a070-a068);
+  a070=(a070/a100);
+  a068=(a070*a001);
+  a241=(a241+a068);
+  a253=(a253-a241);
+  a241=(a216*a243);
+  a241=(a148+a241);
+  a068=(a156*a251);
+  a241=(a241+a068);
+  a068=casadi_sq(a239);
+  a232=(a068*a065);
+  a050=casadi_sq(a066);
+  a163=(a050*a191);
+  a232=(a232+a163);
+  a163=casadi_sq(a070);
+  a164=(a163*a100);
+  a232=(a232+a164);
+  a241=(a241-a232);
+  a253=(a253/a241);
+  a205=(a237*a205);
+  a232=(a226*a018);
+  a164=(a156*a219);
+  a232=(a232+a164);
+  a164=(a211*a222);
+  a182=(a216*a218);
+  a164=(a164+a182);
+  a232=(a232+a164);
+  a106=(a106*a232);
+  a205=(a205-a106);
+  a252=(a252*a219);
+  a205=(a205-a252);
+  a249=(a249*a121);
+  a252=(a056*a252);
+  a249=(a249-a252);
+  a205=(a205+a249);
+  a249=(a110*a205);
+  a252=(a251*a113);
+  a249=(a249+a252);
+  a247=(a247*a218);
+  a252=(a056*a247);
+  a242=(a242*a121);
+  a252=(a252+a242);
+  a247=(a247+a252);
+  a237=(a237*a024);
+  a026=(a026*a232);
+  a237=(a237-a026);
+  a247=(a247-a237);
+  a237=(a213*a247);
+  a026=(a243*a176);
+  a237=(a237+a026);
+  a249=(a249-a237);
+  a237=(a247/a065);
+  a026=(a239/a065);
+  a026=(a026*a108);
+  a237=(a237-a026);
+  a026=(a228*a237);
+  a232=(a239*a147);
+  a026=(a026+a232);
+  a026=(a065*a026);
+  a187=(a187*a108);
+  a026=(a026+a187);
+  a026=(a205+a026);
+  a026=(a026/a191);
+  a187=(a066/a191);
+  a187=(a187*a081);
+  a026=(a026-a187);
+  a187=(a203*a026);
+  a232=(a066*a200);
+  a187=(a187+a232);
+  a187=(a191*a187);
+  a038=(a038*a081);
+  a187=(a187+a038);
+  a038=(a250*a237);
+  a232=(a239*a245);
+  a038=(a038+a232);
+  a038=(a065*a038);
+  a071=(a071*a108);
+  a038=(a038+a071);
+  a187=(a187-a038);
+  a249=(a249-a187);
+  a249=(a249/a100);
+  a187=(a070/a100);
+  a187=(a187*a123);
+  a249=(a249-a187);
+  a187=(a253*a249);
+  a107=(a107*a091);
+  a124=(a124*a043);
+  a107=(a107+a124);
+  a020=(a020*a222);
+  a180=(a216*a180);
+  a020=(a020+a180);
+  a107=(a107-a020);
+  a206=(a156*a206);
+  a178=(a178*a018);
+  a206=(a206-a178);
+  a107=(a107-a206);
+  a206=arg[9]? arg[9][11] : 0;
+  a178=(a032*a206);
+  a188=(a074*a188);
+  a227=(a227+a188);
+  a188=(a236*a227);
+  a178=(a178+a188);
+  a107=(a107-a178);
+  a178=arg[9]? arg[9][7] : 0;
+  a188=(a074*a178);
+  a246=(a246*a188);
+  a188=(2.*a220);
+  a188=(a188-a151);
+  a254=(a254*a188);
+  a246=(a246+a254);
+  a107=(a107+a246);
+  a246=(a234*a237);
+  a254=(a239*a155);
+  a246=(a246+a254);
+  a254=(a063*a026);
+  a188=(a066*a160);
+  a254=(a254+a188);
+  a246=(a246+a254);
+  a001=(a001*a249);
+  a007=(a070*a007);
+  a001=(a001+a007);
+  a246=(a246+a001);
+  a107=(a107-a246);
+  a107=(a107/a241);
+  a241=(a253/a241);
+  a243=(a243*a222);
+  a247=(a216*a247);
+  a243=(a243+a247);
+  a205=(a156*a205);
+  a251=(a251*a018);
+  a205=(a205-a251);
+  a243=(a243+a205);
+  a205=(2.*a239);
+  a205=(a205*a237);
+  a205=(a065*a205);
+  a068=(a068*a108);
+  a205=(a205+a068);
+  a068=(2.*a066);
+  a068=(a068*a026);
+  a068=(a191*a068);
+  a050=(a050*a081);
+  a068=(a068+a050);
+  a205=(a205+a068);
+  a068=(2.*a070);
+  a068=(a068*a249);
+  a100=(a100*a068);
+  a163=(a163*a123);
+  a100=(a100+a163);
+  a205=(a205+a100);
+  a243=(a243-a205);
+  a241=(a241*a243);
+  a107=(a107-a241);
+  a241=(a070*a107);
+  a187=(a187+a241);
+  a235=(a235-a187);
+  a187=(a000*a235);
+  a241=1.4248138125000001e-04;
+  a243=(a241*a043);
+  a187=(a187+a243);
+  a243=6.3040690625000011e-05;
+  a205=(a243*a091);
+  a187=(a187+a205);
+  a205=(a148*a107);
+  a187=(a187+a205);
+  a205=(a053*a109);
+  a100=(a059*a049);
+  a163=(a072*a117);
+  a123=(a163*a077);
+  a100=(a100+a123);
+  a123=(a205+a100);
+  a063=(a063/a191);
+  a070=(a070*a253);
+  a104=(a104-a070);
+  a070=(a203*a104);
+  a068=(a066*a253);
+  a070=(a070+a068);
+  a070=(a063-a070);
+  a068=(a104*a093);
+  a249=(a070+a068);
+  a249=(a249+a198);
+  a198=(a249*a172);
+  a234=(a234/a065);
+  a050=(a239*a253);
+  a251=(a228*a070);
+  a247=(a250*a104);
+  a251=(a251+a247);
+  a050=(a050-a251);
+  a050=(a234-a050);
+  a174=(a050+a174);
+  a251=(a104*a166);
+  a174=(a174-a251);
+  a247=(a174*a162);
+  a198=(a198-a247);
+  a034=(a198*a034);
+  a160=(a160/a191);
+  a063=(a063/a191);
+  a063=(a063*a081);
+  a160=(a160-a063);
+  a200=(a104*a200);
+  a203=(a203*a235);
+  a200=(a200+a203);
+  a026=(a253*a026);
+  a066=(a066*a107);
+  a026=(a026+a066);
+  a200=(a200+a026);
+  a160=(a160-a200);
+  a093=(a093*a235);
+  a102=(a104*a102);
+  a093=(a093+a102);
+  a102=(a160+a093);
+  a102=(a102+a086);
+  a086=(a172*a102);
+  a200=(a249*a165);
+  a086=(a086-a200);
+  a155=(a155/a065);
+  a234=(a234/a065);
+  a234=(a234*a108);
+  a155=(a155-a234);
+  a237=(a253*a237);
+  a239=(a239*a107);
+  a237=(a237+a239);
+  a147=(a070*a147);
+  a228=(a228*a160);
+  a147=(a147+a228);
+  a245=(a104*a245);
+  a250=(a250*a235);
+  a245=(a245+a250);
+  a147=(a147+a245);
+  a237=(a237-a147);
+  a155=(a155-a237);
+  a175=(a155+a175);
+  a166=(a166*a235);
+  a080=(a104*a080);
+  a166=(a166+a080);
+  a175=(a175-a166);
+  a080=(a162*a175);
+  a237=(a174*a179);
+  a080=(a080+a237);
+  a086=(a086-a080);
+  a086=(a159*a086);
+  a034=(a034+a086);
+  a086=(a172*a034);
+  a159=(a159*a198);
+  a198=(a159*a165);
+  a086=(a086-a198);
+  a055=(a055+a142);
+  a142=(a086+a055);
+  a198=(a167*a160);
+  a142=(a142+a198);
+  a093=(a167*a093);
+  a142=(a142+a093);
+  a142=(a142+a130);
+  a130=(a167*a056);
+  a093=(a130*a102);
+  a198=(a167*a121);
+  a080=(a249*a198);
+  a093=(a093+a080);
+  a142=(a142+a093);
+  a093=(a123*a142);
+  a080=(a159*a172);
+  a114=(a114+a202);
+  a202=(a080+a114);
+  a237=(a167*a070);
+  a202=(a202+a237);
+  a068=(a167*a068);
+  a202=(a202+a068);
+  a202=(a202+a120);
+  a120=(a249*a130);
+  a202=(a202+a120);
+  a120=(a053*a078);
+  a036=(a049*a036);
+  a059=(a059*a094);
+  a036=(a036-a059);
+  a059=(a072*a116);
+  a059=(a077*a059);
+  a163=(a163*a096);
+  a059=(a059+a163);
+  a036=(a036+a059);
+  a059=(a120+a036);
+  a059=(a202*a059);
+  a093=(a093+a059);
+  a187=(a187+a093);
+  a093=(a053*a098);
+  a059=(a169*a117);
+  a163=(a059*a049);
+  a163=(a011+a163);
+  a068=(a093+a163);
+  a237=(a199-a201);
+  a034=(a162*a034);
+  a147=(a159*a179);
+  a034=(a034+a147);
+  a237=(a237-a034);
+  a147=(a167*a155);
+  a237=(a237+a147);
+  a237=(a237+a126);
+  a126=-3.9300000000000002e-02;
+  a166=(a126*a166);
+  a237=(a237+a166);
+  a166=(a174*a198);
+  a147=(a130*a175);
+  a166=(a166+a147);
+  a237=(a237+a166);
+  a166=(a068*a237);
+  a147=(a181-a208);
+  a159=(a159*a162);
+  a147=(a147-a159);
+  a167=(a167*a050);
+  a147=(a147+a167);
+  a147=(a147+a128);
+  a126=(a126*a251);
+  a147=(a147+a126);
+  a126=(a130*a174);
+  a147=(a147+a126);
+  a126=(a053*a223);
+  a169=(a169*a116);
+  a169=(a049*a169);
+  a059=(a059*a094);
+  a169=(a169-a059);
+  a169=(a146+a169);
+  a059=(a126+a169);
+  a059=(a147*a059);
+  a166=(a166+a059);
+  a187=(a187-a166);
+  a100=(a109+a100);
+  a100=(a100+a156);
+  a166=(a156*a253);
+  a059=(a070+a166);
+  a251=(a104*a110);
+  a059=(a059+a251);
+  a059=(a059+a125);
+  a125=(a059*a226);
+  a128=(a216*a253);
+  a167=(a050+a128);
+  a167=(a167+a082);
+  a082=(a104*a213);
+  a167=(a167-a082);
+  a245=(a167*a211);
+  a125=(a125-a245);
+  a204=(a125*a204);
+  a156=(a156*a107);
+  a245=(a253*a018);
+  a156=(a156-a245);
+  a245=(a160+a156);
+  a110=(a110*a235);
+  a113=(a104*a113);
+  a110=(a110+a113);
+  a245=(a245+a110);
+  a245=(a245+a122);
+  a122=(a226*a245);
+  a113=(a059*a219);
+  a122=(a122-a113);
+  a113=(a253*a222);
+  a250=(a216*a107);
+  a113=(a113+a250);
+  a250=(a155+a113);
+  a250=(a250+a168);
+  a213=(a213*a235);
+  a176=(a104*a176);
+  a213=(a213+a176);
+  a250=(a250-a213);
+  a176=(a211*a250);
+  a168=(a167*a218);
+  a176=(a176+a168);
+  a122=(a122-a176);
+  a122=(a212*a122);
+  a204=(a204+a122);
+  a122=(a226*a204);
+  a212=(a212*a125);
+  a219=(a212*a219);
+  a122=(a122-a219);
+  a219=(a215*a115);
+  a125=(a133*a210);
+  a219=(a219+a125);
+  a125=(a122+a219);
+  a115=(a217*a115);
+  a176=(a133*a051);
+  a115=(a115+a176);
+  a115=(a115+a157);
+  a125=(a125+a115);
+  a157=(a214*a160);
+  a125=(a125+a157);
+  a156=(a214*a156);
+  a125=(a125+a156);
+  a110=(a214*a110);
+  a125=(a125+a110);
+  a125=(a125+a207);
+  a207=(a214*a056);
+  a110=(a207*a245);
+  a156=(a214*a121);
+  a157=(a059*a156);
+  a110=(a110+a157);
+  a125=(a125+a110);
+  a110=(a100*a125);
+  a226=(a212*a226);
+  a157=(a133*a215);
+  a176=(a226+a157);
+  a133=(a133*a217);
+  a133=(a133+a029);
+  a176=(a176+a133);
+  a029=(a214*a070);
+  a176=(a176+a029);
+  a166=(a214*a166);
+  a176=(a176+a166);
+  a251=(a214*a251);
+  a176=(a176+a251);
+  a176=(a176+a186);
+  a186=(a059*a207);
+  a176=(a176+a186);
+  a036=(a078+a036);
+  a036=(a036-a018);
+  a036=(a176*a036);
+  a110=(a110+a036);
+  a187=(a187+a110);
+  a163=(a098+a163);
+  a216=(a216-a163);
+  a051=(a171*a051);
+  a163=(a217*a221);
+  a051=(a051+a163);
+  a163=(a173-a051);
+  a210=(a171*a210);
+  a221=(a215*a221);
+  a210=(a210+a221);
+  a163=(a163-a210);
+  a204=(a211*a204);
+  a218=(a212*a218);
+  a204=(a204+a218);
+  a163=(a163-a204);
+  a218=(a214*a155);
+  a163=(a163+a218);
+  a113=(a214*a113);
+  a163=(a163+a113);
+  a163=(a163+a095);
+  a095=-6.1499999999999999e-02;
+  a213=(a095*a213);
+  a163=(a163+a213);
+  a213=(a167*a156);
+  a113=(a207*a250);
+  a213=(a213+a113);
+  a163=(a163+a213);
+  a213=(a216*a163);
+  a217=(a217*a171);
+  a113=(a229-a217);
+  a215=(a215*a171);
+  a113=(a113-a215);
+  a212=(a212*a211);
+  a113=(a113-a212);
+  a211=(a214*a050);
+  a113=(a113+a211);
+  a214=(a214*a128);
+  a113=(a113+a214);
+  a113=(a113+a097);
+  a095=(a095*a082);
+  a113=(a113+a095);
+  a095=(a207*a167);
+  a113=(a113+a095);
+  a169=(a223+a169);
+  a222=(a222-a169);
+  a222=(a113*a222);
+  a213=(a213+a222);
+  a187=(a187+a213);
+  a040=(a040+a141);
+  a141=(a104*a022);
+  a213=(a070+a141);
+  a213=(a213+a139);
+  a139=(a213*a049);
+  a131=(a050+a131);
+  a222=(a104*a011);
+  a131=(a131-a222);
+  a169=(a131*a077);
+  a139=(a139-a169);
+  a169=(a064*a139);
+  a095=(a169*a049);
+  a082=(a040+a095);
+  a097=(a052*a070);
+  a082=(a082+a097);
+  a141=(a052*a141);
+  a082=(a082+a141);
+  a082=(a082+a192);
+  a192=(a052*a056);
+  a141=(a213*a192);
+  a082=(a082+a141);
+  a087=(a103*a087);
+  a141=(a049*a087);
+  a057=(a103*a057);
+  a097=(a057*a094);
+  a141=(a141-a097);
+  a116=(a103*a116);
+  a097=(a077*a116);
+  a117=(a103*a117);
+  a214=(a117*a096);
+  a097=(a097+a214);
+  a141=(a141+a097);
+  a141=(a082*a141);
+  a097=(a057*a049);
+  a214=(a117*a077);
+  a097=(a097+a214);
+  a060=(a060+a143);
+  a139=(a139*a145);
+  a022=(a022*a235);
+  a112=(a104*a112);
+  a022=(a022+a112);
+  a112=(a160+a022);
+  a112=(a112+a012);
+  a012=(a049*a112);
+  a145=(a213*a094);
+  a012=(a012-a145);
+  a118=(a155+a118);
+  a011=(a011*a235);
+  a146=(a104*a146);
+  a011=(a011+a146);
+  a118=(a118-a011);
+  a146=(a077*a118);
+  a145=(a131*a096);
+  a146=(a146+a145);
+  a012=(a012-a146);
+  a064=(a064*a012);
+  a139=(a139+a064);
+  a064=(a049*a139);
+  a012=(a169*a094);
+  a064=(a064-a012);
+  a012=(a060+a064);
+  a146=(a052*a160);
+  a012=(a012+a146);
+  a022=(a052*a022);
+  a012=(a012+a022);
+  a012=(a012+a132);
+  a132=(a192*a112);
+  a022=(a052*a121);
+  a146=(a213*a022);
+  a132=(a132+a146);
+  a012=(a012+a132);
+  a012=(a097*a012);
+  a141=(a141+a012);
+  a187=(a187+a141);
+  a141=(a149-a150);
+  a012=(a169*a077);
+  a141=(a141-a012);
+  a132=(a052*a050);
+  a141=(a141+a132);
+  a141=(a141+a045);
+  a045=-7.4999999999999997e-02;
+  a222=(a045*a222);
+  a141=(a141+a222);
+  a222=(a192*a131);
+  a141=(a141+a222);
+  a116=(a049*a116);
+  a094=(a117*a094);
+  a116=(a116-a094);
+  a087=(a077*a087);
+  a094=(a057*a096);
+  a087=(a087+a094);
+  a116=(a116-a087);
+  a116=(a141*a116);
+  a117=(a117*a049);
+  a057=(a057*a077);
+  a117=(a117-a057);
+  a057=(a138-a140);
+  a077=(a077*a139);
+  a169=(a169*a096);
+  a077=(a077+a169);
+  a057=(a057-a077);
+  a052=(a052*a155);
+  a057=(a057+a052);
+  a057=(a057+a127);
+  a045=(a045*a011);
+  a057=(a057+a045);
+  a045=(a131*a022);
+  a011=(a192*a118);
+  a045=(a045+a011);
+  a057=(a057+a045);
+  a057=(a117*a057);
+  a116=(a116+a057);
+  a187=(a187+a116);
+  a116=1.2500000000000000e+01;
+  a057=arg[9]? arg[9][30] : 0;
+  a057=(a116*a057);
+  a057=(a088*a057);
+  a045=arg[1]? arg[1][30] : 0;
+  a045=(a116*a045);
+  a089=(a045*a089);
+  a057=(a057+a089);
+  a187=(a187+a057);
+  if (res[0]!=0) res[0][0]=a187;
+  a057=3.1520345312500006e-05;
+  a091=(a057*a091);
+  a089=(a243*a235);
+  a091=(a091+a089);
+  a043=(a243*a043);
+  a091=(a091+a043);
+  a043=4.9672140625000009e-05;
+  a107=(a043*a107);
+  a091=(a091+a107);
+  a109=(a003*a109);
+  a107=(a103*a099);
+  a089=(a107*a162);
+  a109=(a109+a089);
+  a142=(a109*a142);
+  a003=(a003*a078);
+  a103=(a103*a154);
+  a078=(a162*a103);
+  a089=(a107*a179);
+  a078=(a078+a089);
+  a003=(a003+a078);
+  a003=(a202*a003);
+  a142=(a142+a003);
+  a091=(a091+a142);
+  a098=(a101*a098);
+  a142=(a107*a172);
+  a098=(a098+a142);
+  a237=(a098*a237);
+  a101=(a101*a223);
+  a103=(a172*a103);
+  a107=(a107*a165);
+  a103=(a103-a107);
+  a101=(a101+a103);
+  a101=(a147*a101);
+  a237=(a237+a101);
+  a091=(a091+a237);
+  a205=(a205+a041);
+  a099=(a072*a099);
+  a041=(a099*a162);
+  a205=(a205+a041);
+  a125=(a205*a125);
+  a120=(a120-a058);
+  a072=(a072*a154);
+  a162=(a162*a072);
+  a179=(a099*a179);
+  a162=(a162+a179);
+  a120=(a120+a162);
+  a120=(a176*a120);
+  a125=(a125+a120);
+  a091=(a091+a125);
+  a224=(a224-a093);
+  a093=(a099*a172);
+  a224=(a224+a093);
+  a163=(a224*a163);
+  a225=(a225-a126);
+  a172=(a172*a072);
+  a099=(a099*a165);
+  a172=(a172-a099);
+  a225=(a225+a172);
+  a225=(a113*a225);
+  a163=(a163+a225);
+  a091=(a091+a163);
+  a153=(a153-a209);
+  a178=(a053*a178);
+  a178=(a153*a178);
+  a053=(a053*a190);
+  a177=(a177-a220);
+  a177=(a053*a177);
+  a178=(a178+a177);
+  a091=(a091+a178);
+  a178=(a074*a227);
+  a178=(a236*a178);
+  a074=(a074*a032);
+  a177=(a074*a206);
+  a178=(a178+a177);
+  a091=(a091+a178);
+  a178=arg[9]? arg[9][31] : 0;
+  a178=(a116*a178);
+  a178=(a152*a178);
+  a177=arg[1]? arg[1][31] : 0;
+  a116=(a116*a177);
+  a151=(a116*a151);
+  a178=(a178+a151);
+  a091=(a091+a178);
+  if (res[0]!=0) res[0][1]=a091;
+  a000=(a000*a104);
+  a241=(a241*a016);
+  a000=(a000+a241);
+  a241=(a243*a076);
+  a000=(a000+a241);
+  a148=(a148*a253);
+  a000=(a000+a148);
+  a123=(a202*a123);
+  a000=(a000+a123);
+  a068=(a147*a068);
+  a000=(a000-a068);
+  a100=(a176*a100);
+  a000=(a000+a100);
+  a216=(a113*a216);
+  a000=(a000+a216);
+  a097=(a097*a082);
+  a000=(a000+a097);
+  a117=(a117*a141);
+  a000=(a000+a117);
+  a045=(a045*a088);
+  a000=(a000+a045);
+  a057=(a057*a076);
+  a076=(a243*a104);
+  a057=(a057+a076);
+  a243=(a243*a016);
+  a057=(a057+a243);
+  a043=(a043*a253);
+  a057=(a057+a043);
+  a202=(a202*a109);
+  a057=(a057+a202);
+  a147=(a147*a098);
+  a057=(a057+a147);
+  a176=(a176*a205);
+  a057=(a057+a176);
+  a113=(a113*a224);
+  a057=(a057+a113);
+  a053=(a053*a153);
+  a057=(a057+a053);
+  a074=(a074*a236);
+  a057=(a057+a074);
+  a116=(a116*a152);
+  a057=(a057+a116);
+  a000=(a000-a057);
+  a042=(a000*a042);
+  a187=(a187-a091);
+  a187=(a044*a187);
+  a042=(a042+a187);
+  if (res[1]!=0) res[1][0]=a042;
+  a090=(a057*a090);
+  a091=(a092*a091);
+  a090=(a090+a091);
+  if (res[1]!=0) res[1][1]=a090;
+  a091=(a015*a008);
+  a091=(a091+a105);
+  a091=(a091*a042);
+  a044=(a044*a000);
+  a047=(a015*a047);
+  a008=(a008*a005);
+  a047=(a047-a008);
+  a047=(a047+a037);
+  a044=(a044*a047);
+  a091=(a091+a044);
+  if (res[2]!=0) res[2][0]=a091;
+  a091=(a023*a073);
+  a091=(a091+a189);
+  a091=(a091*a090);
+  a092=(a092*a057);
+  a004=(a023*a004);
+  a073=(a073*a002);
+  a004=(a004-a073);
+  a004=(a004+a085);
+  a092=(a092*a004);
+  a091=(a091+a092);
+  if (res[2]!=0) res[2][1]=a091;
+  a015=(a015*a048);
+  a006=(a006*a005);
+  a015=(a015-a006);
+  a027=(a027+a015);
+  if (res[3]!=0) res[3][0]=a027;
+  a023=(a023*a054);
+  a019=(a019*a002);
+  a023=(a023-a019);
+  a170=(a170+a023);
+  if (res[3]!=0) res[3][1]=a170;
+  if (res[4]!=0) res[4][0]=a047;
+  if (res[4]!=0) res[4][1]=a004;
+  a060=(a017*a060);
+  a040=(a040*a129);
+  a060=(a060+a040);
+  a040=(a249*a075);
+  a004=(a040*a198);
+  a102=(a075*a102);
+  a249=(a249*a194);
+  a102=(a102+a249);
+  a249=(a130*a102);
+  a004=(a004+a249);
+  a060=(a060+a004);
+  a004=(a174*a197);
+  a249=(a004*a198);
+  a175=(a197*a175);
+  a174=(a174*a195);
+  a175=(a175+a174);
+  a174=(a130*a175);
+  a249=(a249+a174);
+  a060=(a060+a249);
+  a086=(a075*a086);
+  a080=(a080*a194);
+  a086=(a086+a080);
+  a060=(a060+a086);
+  a075=(a075*a055);
+  a114=(a114*a194);
+  a075=(a075+a114);
+  a060=(a060+a075);
+  a075=(a059*a046);
+  a114=(a075*a156);
+  a245=(a046*a245);
+  a059=(a059*a193);
+  a245=(a245+a059);
+  a059=(a207*a245);
+  a114=(a114+a059);
+  a060=(a060+a114);
+  a114=(a167*a196);
+  a059=(a114*a156);
+  a250=(a196*a250);
+  a167=(a167*a010);
+  a250=(a250+a167);
+  a167=(a207*a250);
+  a059=(a059+a167);
+  a060=(a060+a059);
+  a122=(a046*a122);
+  a226=(a226*a193);
+  a122=(a122+a226);
+  a060=(a060+a122);
+  a122=(a213*a017);
+  a226=(a122*a022);
+  a112=(a017*a112);
+  a213=(a213*a129);
+  a112=(a112+a213);
+  a213=(a192*a112);
+  a226=(a226+a213);
+  a060=(a060+a226);
+  a226=(a131*a135);
+  a213=(a226*a022);
+  a118=(a135*a118);
+  a131=(a131*a021);
+  a118=(a118+a131);
+  a131=(a192*a118);
+  a213=(a213+a131);
+  a060=(a060+a213);
+  a219=(a046*a219);
+  a157=(a157*a193);
+  a219=(a219+a157);
+  a060=(a060+a219);
+  a046=(a046*a115);
+  a133=(a133*a193);
+  a046=(a046+a133);
+  a060=(a060+a046);
+  a056=(a240*a056);
+  a046=-1.3150000000000001e-01;
+  a133=(a046*a084);
+  a050=(a050+a133);
+  a133=(a050*a062);
+  a046=(a046*a079);
+  a155=(a155+a046);
+  a155=(a134*a155);
+  a133=(a133+a155);
+  a155=(a056*a133);
+  a050=(a134*a050);
+  a121=(a240*a121);
+  a046=(a050*a121);
+  a155=(a155+a046);
+  a060=(a060+a155);
+  a104=(a009*a104);
+  a070=(a070+a104);
+  a104=(a035*a070);
+  a155=(a104*a121);
+  a070=(a070*a061);
+  a009=(a009*a235);
+  a160=(a160+a009);
+  a160=(a035*a160);
+  a070=(a070+a160);
+  a160=(a056*a070);
+  a155=(a155+a160);
+  a060=(a060+a155);
+  a017=(a017*a064);
+  a095=(a095*a129);
+  a017=(a017+a095);
+  a060=(a060+a017);
+  a017=casadi_sq(a032);
+  a017=(a017*a206);
+  a032=(2.*a032);
+  a032=(a032*a227);
+  a236=(a236*a032);
+  a017=(a017+a236);
+  a060=(a060+a017);
+  a077=(a135*a077);
+  a012=(a012*a021);
+  a077=(a077+a012);
+  a060=(a060-a077);
+  a040=(a040+a004);
+  a040=(a040*a198);
+  a102=(a102+a175);
+  a130=(a130*a102);
+  a040=(a040+a130);
+  a060=(a060-a040);
+  a034=(a197*a034);
+  a159=(a159*a195);
+  a034=(a034+a159);
+  a060=(a060-a034);
+  a075=(a075+a114);
+  a075=(a075*a156);
+  a245=(a245+a250);
+  a207=(a207*a245);
+  a075=(a075+a207);
+  a060=(a060-a075);
+  a122=(a122+a226);
+  a122=(a122*a022);
+  a112=(a112+a118);
+  a192=(a192*a112);
+  a122=(a122+a192);
+  a060=(a060-a122);
+  a210=(a196*a210);
+  a215=(a215*a010);
+  a210=(a210+a215);
+  a060=(a060-a210);
+  a204=(a196*a204);
+  a212=(a212*a010);
+  a204=(a204+a212);
+  a060=(a060-a204);
+  a050=(a050+a104);
+  a050=(a050*a121);
+  a133=(a133+a070);
+  a056=(a056*a133);
+  a050=(a050+a056);
+  a060=(a060-a050);
+  a150=(a150-a149);
+  a150=(a150*a021);
+  a140=(a140-a138);
+  a135=(a135*a140);
+  a150=(a150+a135);
+  a060=(a060-a150);
+  a208=(a208-a181);
+  a208=(a208*a195);
+  a201=(a201-a199);
+  a197=(a197*a201);
+  a208=(a208+a197);
+  a060=(a060-a208);
+  a217=(a217-a229);
+  a217=(a217*a010);
+  a051=(a051-a173);
+  a196=(a196*a051);
+  a217=(a217+a196);
+  a060=(a060-a217);
+  a070=(a240*a070);
+  a025=(a025*a070);
+  a240=(a240*a104);
+  a240=(a240*a119);
+  a025=(a025+a240);
+  a060=(a060+a025);
+  a184=(a084*a184);
+  a079=(a083*a079);
+  a184=(a184+a079);
+  a158=(a158*a184);
+  a083=(a083*a084);
+  a083=(a083*a014);
+  a158=(a158+a083);
+  a060=(a060+a158);
+  a158=1.7100000000000001e+01;
+  a028=(a158*a028);
+  a028=(a031*a028);
+  a158=(a158*a030);
+  a067=(a158*a067);
+  a028=(a028+a067);
+  a028=(a035*a028);
+  a158=(a158*a031);
+  a061=(a158*a061);
+  a028=(a028+a061);
+  a033=(a033*a028);
+  a158=(a158*a035);
+  a158=(a158*a069);
+  a033=(a033+a158);
+  a060=(a060+a033);
+  a033=5.8500000000000005e+00;
+  a185=(a033*a185);
+  a185=(a134*a185);
+  a033=(a033*a230);
+  a062=(a033*a062);
+  a185=(a185+a062);
+  a185=(a136*a185);
+  a033=(a033*a134);
+  a039=(a033*a039);
+  a185=(a185+a039);
+  a233=(a233*a185);
+  a033=(a033*a136);
+  a033=(a033*a231);
+  a233=(a233+a033);
+  a060=(a060+a233);
+  if (res[5]!=0) res[5][0]=a060;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f22(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_servo_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_servo_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_servo_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_servo_n_in(void) { return 10;}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_servo_n_out(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_servo_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_servo_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    case 2: return "out_Q_beta";
+    case 3: return "out_tau";
+    case 4: return "out_P";
+    case 5: return "out_A";
+    case 6: return "out_dA";
+    case 7: return "out_P_water";
+    case 8: return "fwd_x";
+    case 9: return "fwd_p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_servo_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "fwd_Q_beta";
+    case 1: return "fwd_tau";
+    case 2: return "fwd_P";
+    case 3: return "fwd_A";
+    case 4: return "fwd_dA";
+    case 5: return "fwd_P_water";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_servo_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s13;
+    case 3: return casadi_s13;
+    case 4: return casadi_s13;
+    case 5: return casadi_s13;
+    case 6: return casadi_s13;
+    case 7: return casadi_s14;
+    case 8: return casadi_s0;
+    case 9: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_servo_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s4;
+    case 2: return casadi_s4;
+    case 3: return casadi_s4;
+    case 4: return casadi_s4;
+    case 5: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 10;
+  if (sz_res) *sz_res = 6;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 10*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 6*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

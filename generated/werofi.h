@@ -21,297 +21,333 @@ extern "C" {
 #define casadi_int long long int
 #endif
 
-int ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int ode_checkout(void);
-void ode_release(int mem);
-void ode_incref(void);
-void ode_decref(void);
-casadi_int ode_n_in(void);
-casadi_int ode_n_out(void);
-casadi_real ode_default_in(casadi_int i);
-const char* ode_name_in(casadi_int i);
-const char* ode_name_out(casadi_int i);
-const casadi_int* ode_sparsity_in(casadi_int i);
-const casadi_int* ode_sparsity_out(casadi_int i);
-int ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define ode_SZ_ARG 2
-#define ode_SZ_RES 1
-#define ode_SZ_IW 0
-#define ode_SZ_W 0
-int eom(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int eom_checkout(void);
-void eom_release(int mem);
-void eom_incref(void);
-void eom_decref(void);
-casadi_int eom_n_in(void);
-casadi_int eom_n_out(void);
-casadi_real eom_default_in(casadi_int i);
-const char* eom_name_in(casadi_int i);
-const char* eom_name_out(casadi_int i);
-const casadi_int* eom_sparsity_in(casadi_int i);
-const casadi_int* eom_sparsity_out(casadi_int i);
-int eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define eom_SZ_ARG 2
-#define eom_SZ_RES 2
-#define eom_SZ_IW 0
-#define eom_SZ_W 0
-int marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int marker_checkout(void);
-void marker_release(int mem);
-void marker_incref(void);
-void marker_decref(void);
-casadi_int marker_n_in(void);
-casadi_int marker_n_out(void);
-casadi_real marker_default_in(casadi_int i);
-const char* marker_name_in(casadi_int i);
-const char* marker_name_out(casadi_int i);
-const casadi_int* marker_sparsity_in(casadi_int i);
-const casadi_int* marker_sparsity_out(casadi_int i);
-int marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define marker_SZ_ARG 2
-#define marker_SZ_RES 3
-#define marker_SZ_IW 0
-#define marker_SZ_W 0
-int energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int energy_checkout(void);
-void energy_release(int mem);
-void energy_incref(void);
-void energy_decref(void);
-casadi_int energy_n_in(void);
-casadi_int energy_n_out(void);
-casadi_real energy_default_in(casadi_int i);
-const char* energy_name_in(casadi_int i);
-const char* energy_name_out(casadi_int i);
-const casadi_int* energy_sparsity_in(casadi_int i);
-const casadi_int* energy_sparsity_out(casadi_int i);
-int energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define energy_SZ_ARG 2
-#define energy_SZ_RES 2
-#define energy_SZ_IW 0
-#define energy_SZ_W 0
-int momentum(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int momentum_checkout(void);
-void momentum_release(int mem);
-void momentum_incref(void);
-void momentum_decref(void);
-casadi_int momentum_n_in(void);
-casadi_int momentum_n_out(void);
-casadi_real momentum_default_in(casadi_int i);
-const char* momentum_name_in(casadi_int i);
-const char* momentum_name_out(casadi_int i);
-const casadi_int* momentum_sparsity_in(casadi_int i);
-const casadi_int* momentum_sparsity_out(casadi_int i);
-int momentum_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define momentum_SZ_ARG 2
-#define momentum_SZ_RES 2
-#define momentum_SZ_IW 0
-#define momentum_SZ_W 0
-int shape(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int shape_checkout(void);
-void shape_release(int mem);
-void shape_incref(void);
-void shape_decref(void);
-casadi_int shape_n_in(void);
-casadi_int shape_n_out(void);
-casadi_real shape_default_in(casadi_int i);
-const char* shape_name_in(casadi_int i);
-const char* shape_name_out(casadi_int i);
-const casadi_int* shape_sparsity_in(casadi_int i);
-const casadi_int* shape_sparsity_out(casadi_int i);
-int shape_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define shape_SZ_ARG 2
-#define shape_SZ_RES 3
-#define shape_SZ_IW 0
-#define shape_SZ_W 0
-int servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int servo_checkout(void);
-void servo_release(int mem);
-void servo_incref(void);
-void servo_decref(void);
-casadi_int servo_n_in(void);
-casadi_int servo_n_out(void);
-casadi_real servo_default_in(casadi_int i);
-const char* servo_name_in(casadi_int i);
-const char* servo_name_out(casadi_int i);
-const casadi_int* servo_sparsity_in(casadi_int i);
-const casadi_int* servo_sparsity_out(casadi_int i);
-int servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define servo_SZ_ARG 2
-#define servo_SZ_RES 6
-#define servo_SZ_IW 0
-#define servo_SZ_W 0
-int servo_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int servo_map256_checkout(void);
-void servo_map256_release(int mem);
-void servo_map256_incref(void);
-void servo_map256_decref(void);
-casadi_int servo_map256_n_in(void);
-casadi_int servo_map256_n_out(void);
-casadi_real servo_map256_default_in(casadi_int i);
-const char* servo_map256_name_in(casadi_int i);
-const char* servo_map256_name_out(casadi_int i);
-const casadi_int* servo_map256_sparsity_in(casadi_int i);
-const casadi_int* servo_map256_sparsity_out(casadi_int i);
-int servo_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define servo_map256_SZ_ARG 6
-#define servo_map256_SZ_RES 18
-#define servo_map256_SZ_IW 0
-#define servo_map256_SZ_W 11133
-int marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int marker_map256_checkout(void);
-void marker_map256_release(int mem);
-void marker_map256_incref(void);
-void marker_map256_decref(void);
-casadi_int marker_map256_n_in(void);
-casadi_int marker_map256_n_out(void);
-casadi_real marker_map256_default_in(casadi_int i);
-const char* marker_map256_name_in(casadi_int i);
-const char* marker_map256_name_out(casadi_int i);
-const casadi_int* marker_map256_sparsity_in(casadi_int i);
-const casadi_int* marker_map256_sparsity_out(casadi_int i);
-int marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define marker_map256_SZ_ARG 6
-#define marker_map256_SZ_RES 9
-#define marker_map256_SZ_IW 0
-#define marker_map256_SZ_W 9479
-int rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int rk4_checkout(void);
-void rk4_release(int mem);
-void rk4_incref(void);
-void rk4_decref(void);
-casadi_int rk4_n_in(void);
-casadi_int rk4_n_out(void);
-casadi_real rk4_default_in(casadi_int i);
-const char* rk4_name_in(casadi_int i);
-const char* rk4_name_out(casadi_int i);
-const casadi_int* rk4_sparsity_in(casadi_int i);
-const casadi_int* rk4_sparsity_out(casadi_int i);
-int rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rk4_SZ_ARG 5
-#define rk4_SZ_RES 2
-#define rk4_SZ_IW 0
-#define rk4_SZ_W 151
-int fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fwd1_rk4_checkout(void);
-void fwd1_rk4_release(int mem);
-void fwd1_rk4_incref(void);
-void fwd1_rk4_decref(void);
-casadi_int fwd1_rk4_n_in(void);
-casadi_int fwd1_rk4_n_out(void);
-casadi_real fwd1_rk4_default_in(casadi_int i);
-const char* fwd1_rk4_name_in(casadi_int i);
-const char* fwd1_rk4_name_out(casadi_int i);
-const casadi_int* fwd1_rk4_sparsity_in(casadi_int i);
-const casadi_int* fwd1_rk4_sparsity_out(casadi_int i);
-int fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fwd1_rk4_SZ_ARG 12
-#define fwd1_rk4_SZ_RES 2
-#define fwd1_rk4_SZ_IW 0
-#define fwd1_rk4_SZ_W 327
-int fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fwd8_rk4_checkout(void);
-void fwd8_rk4_release(int mem);
-void fwd8_rk4_incref(void);
-void fwd8_rk4_decref(void);
-casadi_int fwd8_rk4_n_in(void);
-casadi_int fwd8_rk4_n_out(void);
-casadi_real fwd8_rk4_default_in(casadi_int i);
-const char* fwd8_rk4_name_in(casadi_int i);
-const char* fwd8_rk4_name_out(casadi_int i);
-const casadi_int* fwd8_rk4_sparsity_in(casadi_int i);
-const casadi_int* fwd8_rk4_sparsity_out(casadi_int i);
-int fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fwd8_rk4_SZ_ARG 15
-#define fwd8_rk4_SZ_RES 9
-#define fwd8_rk4_SZ_IW 0
-#define fwd8_rk4_SZ_W 1607
-int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int adj1_rk4_checkout(void);
-void adj1_rk4_release(int mem);
-void adj1_rk4_incref(void);
-void adj1_rk4_decref(void);
-casadi_int adj1_rk4_n_in(void);
-casadi_int adj1_rk4_n_out(void);
-casadi_real adj1_rk4_default_in(casadi_int i);
-const char* adj1_rk4_name_in(casadi_int i);
-const char* adj1_rk4_name_out(casadi_int i);
-const casadi_int* adj1_rk4_sparsity_in(casadi_int i);
-const casadi_int* adj1_rk4_sparsity_out(casadi_int i);
-int adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define adj1_rk4_SZ_ARG 9
-#define adj1_rk4_SZ_RES 5
-#define adj1_rk4_SZ_IW 0
-#define adj1_rk4_SZ_W 713
-int fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fwd1_marker_checkout(void);
-void fwd1_marker_release(int mem);
-void fwd1_marker_incref(void);
-void fwd1_marker_decref(void);
-casadi_int fwd1_marker_n_in(void);
-casadi_int fwd1_marker_n_out(void);
-casadi_real fwd1_marker_default_in(casadi_int i);
-const char* fwd1_marker_name_in(casadi_int i);
-const char* fwd1_marker_name_out(casadi_int i);
-const casadi_int* fwd1_marker_sparsity_in(casadi_int i);
-const casadi_int* fwd1_marker_sparsity_out(casadi_int i);
-int fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fwd1_marker_SZ_ARG 7
-#define fwd1_marker_SZ_RES 3
-#define fwd1_marker_SZ_IW 0
-#define fwd1_marker_SZ_W 0
-int fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int fwd8_marker_checkout(void);
-void fwd8_marker_release(int mem);
-void fwd8_marker_incref(void);
-void fwd8_marker_decref(void);
-casadi_int fwd8_marker_n_in(void);
-casadi_int fwd8_marker_n_out(void);
-casadi_real fwd8_marker_default_in(casadi_int i);
-const char* fwd8_marker_name_in(casadi_int i);
-const char* fwd8_marker_name_out(casadi_int i);
-const casadi_int* fwd8_marker_sparsity_in(casadi_int i);
-const casadi_int* fwd8_marker_sparsity_out(casadi_int i);
-int fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define fwd8_marker_SZ_ARG 7
-#define fwd8_marker_SZ_RES 3
-#define fwd8_marker_SZ_IW 0
-#define fwd8_marker_SZ_W 0
-int adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int adj1_marker_checkout(void);
-void adj1_marker_release(int mem);
-void adj1_marker_incref(void);
-void adj1_marker_decref(void);
-casadi_int adj1_marker_n_in(void);
-casadi_int adj1_marker_n_out(void);
-casadi_real adj1_marker_default_in(casadi_int i);
-const char* adj1_marker_name_in(casadi_int i);
-const char* adj1_marker_name_out(casadi_int i);
-const casadi_int* adj1_marker_sparsity_in(casadi_int i);
-const casadi_int* adj1_marker_sparsity_out(casadi_int i);
-int adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int adj1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define adj1_marker_SZ_ARG 8
-#define adj1_marker_SZ_RES 2
-#define adj1_marker_SZ_IW 0
-#define adj1_marker_SZ_W 0
-void _casadi_version(int* major, int* minor, int* patch);
-int _casadi_int_size(void);
-int _casadi_real_size(void);
+int werofi_casadi_ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_ode_checkout(void);
+void werofi_casadi_ode_release(int mem);
+void werofi_casadi_ode_incref(void);
+void werofi_casadi_ode_decref(void);
+casadi_int werofi_casadi_ode_n_in(void);
+casadi_int werofi_casadi_ode_n_out(void);
+casadi_real werofi_casadi_ode_default_in(casadi_int i);
+const char* werofi_casadi_ode_name_in(casadi_int i);
+const char* werofi_casadi_ode_name_out(casadi_int i);
+const casadi_int* werofi_casadi_ode_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_ode_sparsity_out(casadi_int i);
+int werofi_casadi_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_ode_SZ_ARG 2
+#define werofi_casadi_ode_SZ_RES 1
+#define werofi_casadi_ode_SZ_IW 0
+#define werofi_casadi_ode_SZ_W 0
+int werofi_casadi_eom(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_eom_checkout(void);
+void werofi_casadi_eom_release(int mem);
+void werofi_casadi_eom_incref(void);
+void werofi_casadi_eom_decref(void);
+casadi_int werofi_casadi_eom_n_in(void);
+casadi_int werofi_casadi_eom_n_out(void);
+casadi_real werofi_casadi_eom_default_in(casadi_int i);
+const char* werofi_casadi_eom_name_in(casadi_int i);
+const char* werofi_casadi_eom_name_out(casadi_int i);
+const casadi_int* werofi_casadi_eom_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_eom_sparsity_out(casadi_int i);
+int werofi_casadi_eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_eom_SZ_ARG 2
+#define werofi_casadi_eom_SZ_RES 2
+#define werofi_casadi_eom_SZ_IW 0
+#define werofi_casadi_eom_SZ_W 0
+int werofi_casadi_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_marker_checkout(void);
+void werofi_casadi_marker_release(int mem);
+void werofi_casadi_marker_incref(void);
+void werofi_casadi_marker_decref(void);
+casadi_int werofi_casadi_marker_n_in(void);
+casadi_int werofi_casadi_marker_n_out(void);
+casadi_real werofi_casadi_marker_default_in(casadi_int i);
+const char* werofi_casadi_marker_name_in(casadi_int i);
+const char* werofi_casadi_marker_name_out(casadi_int i);
+const casadi_int* werofi_casadi_marker_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_marker_sparsity_out(casadi_int i);
+int werofi_casadi_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_marker_SZ_ARG 2
+#define werofi_casadi_marker_SZ_RES 3
+#define werofi_casadi_marker_SZ_IW 0
+#define werofi_casadi_marker_SZ_W 0
+int werofi_casadi_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_energy_checkout(void);
+void werofi_casadi_energy_release(int mem);
+void werofi_casadi_energy_incref(void);
+void werofi_casadi_energy_decref(void);
+casadi_int werofi_casadi_energy_n_in(void);
+casadi_int werofi_casadi_energy_n_out(void);
+casadi_real werofi_casadi_energy_default_in(casadi_int i);
+const char* werofi_casadi_energy_name_in(casadi_int i);
+const char* werofi_casadi_energy_name_out(casadi_int i);
+const casadi_int* werofi_casadi_energy_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_energy_sparsity_out(casadi_int i);
+int werofi_casadi_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_energy_SZ_ARG 2
+#define werofi_casadi_energy_SZ_RES 2
+#define werofi_casadi_energy_SZ_IW 0
+#define werofi_casadi_energy_SZ_W 0
+int werofi_casadi_momentum(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_momentum_checkout(void);
+void werofi_casadi_momentum_release(int mem);
+void werofi_casadi_momentum_incref(void);
+void werofi_casadi_momentum_decref(void);
+casadi_int werofi_casadi_momentum_n_in(void);
+casadi_int werofi_casadi_momentum_n_out(void);
+casadi_real werofi_casadi_momentum_default_in(casadi_int i);
+const char* werofi_casadi_momentum_name_in(casadi_int i);
+const char* werofi_casadi_momentum_name_out(casadi_int i);
+const casadi_int* werofi_casadi_momentum_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_momentum_sparsity_out(casadi_int i);
+int werofi_casadi_momentum_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_momentum_SZ_ARG 2
+#define werofi_casadi_momentum_SZ_RES 2
+#define werofi_casadi_momentum_SZ_IW 0
+#define werofi_casadi_momentum_SZ_W 0
+int werofi_casadi_shape(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_shape_checkout(void);
+void werofi_casadi_shape_release(int mem);
+void werofi_casadi_shape_incref(void);
+void werofi_casadi_shape_decref(void);
+casadi_int werofi_casadi_shape_n_in(void);
+casadi_int werofi_casadi_shape_n_out(void);
+casadi_real werofi_casadi_shape_default_in(casadi_int i);
+const char* werofi_casadi_shape_name_in(casadi_int i);
+const char* werofi_casadi_shape_name_out(casadi_int i);
+const casadi_int* werofi_casadi_shape_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_shape_sparsity_out(casadi_int i);
+int werofi_casadi_shape_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_shape_SZ_ARG 2
+#define werofi_casadi_shape_SZ_RES 3
+#define werofi_casadi_shape_SZ_IW 0
+#define werofi_casadi_shape_SZ_W 0
+int werofi_casadi_servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_servo_checkout(void);
+void werofi_casadi_servo_release(int mem);
+void werofi_casadi_servo_incref(void);
+void werofi_casadi_servo_decref(void);
+casadi_int werofi_casadi_servo_n_in(void);
+casadi_int werofi_casadi_servo_n_out(void);
+casadi_real werofi_casadi_servo_default_in(casadi_int i);
+const char* werofi_casadi_servo_name_in(casadi_int i);
+const char* werofi_casadi_servo_name_out(casadi_int i);
+const casadi_int* werofi_casadi_servo_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_servo_sparsity_out(casadi_int i);
+int werofi_casadi_servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_servo_SZ_ARG 2
+#define werofi_casadi_servo_SZ_RES 6
+#define werofi_casadi_servo_SZ_IW 0
+#define werofi_casadi_servo_SZ_W 0
+int werofi_casadi_servo_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_servo_map256_checkout(void);
+void werofi_casadi_servo_map256_release(int mem);
+void werofi_casadi_servo_map256_incref(void);
+void werofi_casadi_servo_map256_decref(void);
+casadi_int werofi_casadi_servo_map256_n_in(void);
+casadi_int werofi_casadi_servo_map256_n_out(void);
+casadi_real werofi_casadi_servo_map256_default_in(casadi_int i);
+const char* werofi_casadi_servo_map256_name_in(casadi_int i);
+const char* werofi_casadi_servo_map256_name_out(casadi_int i);
+const casadi_int* werofi_casadi_servo_map256_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_servo_map256_sparsity_out(casadi_int i);
+int werofi_casadi_servo_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_servo_map256_SZ_ARG 6
+#define werofi_casadi_servo_map256_SZ_RES 18
+#define werofi_casadi_servo_map256_SZ_IW 0
+#define werofi_casadi_servo_map256_SZ_W 11133
+int werofi_casadi_marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_marker_map256_checkout(void);
+void werofi_casadi_marker_map256_release(int mem);
+void werofi_casadi_marker_map256_incref(void);
+void werofi_casadi_marker_map256_decref(void);
+casadi_int werofi_casadi_marker_map256_n_in(void);
+casadi_int werofi_casadi_marker_map256_n_out(void);
+casadi_real werofi_casadi_marker_map256_default_in(casadi_int i);
+const char* werofi_casadi_marker_map256_name_in(casadi_int i);
+const char* werofi_casadi_marker_map256_name_out(casadi_int i);
+const casadi_int* werofi_casadi_marker_map256_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_marker_map256_sparsity_out(casadi_int i);
+int werofi_casadi_marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_marker_map256_SZ_ARG 6
+#define werofi_casadi_marker_map256_SZ_RES 9
+#define werofi_casadi_marker_map256_SZ_IW 0
+#define werofi_casadi_marker_map256_SZ_W 9479
+int werofi_casadi_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_rk4_checkout(void);
+void werofi_casadi_rk4_release(int mem);
+void werofi_casadi_rk4_incref(void);
+void werofi_casadi_rk4_decref(void);
+casadi_int werofi_casadi_rk4_n_in(void);
+casadi_int werofi_casadi_rk4_n_out(void);
+casadi_real werofi_casadi_rk4_default_in(casadi_int i);
+const char* werofi_casadi_rk4_name_in(casadi_int i);
+const char* werofi_casadi_rk4_name_out(casadi_int i);
+const casadi_int* werofi_casadi_rk4_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_rk4_sparsity_out(casadi_int i);
+int werofi_casadi_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_rk4_SZ_ARG 5
+#define werofi_casadi_rk4_SZ_RES 2
+#define werofi_casadi_rk4_SZ_IW 0
+#define werofi_casadi_rk4_SZ_W 151
+int werofi_casadi_fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_fwd1_rk4_checkout(void);
+void werofi_casadi_fwd1_rk4_release(int mem);
+void werofi_casadi_fwd1_rk4_incref(void);
+void werofi_casadi_fwd1_rk4_decref(void);
+casadi_int werofi_casadi_fwd1_rk4_n_in(void);
+casadi_int werofi_casadi_fwd1_rk4_n_out(void);
+casadi_real werofi_casadi_fwd1_rk4_default_in(casadi_int i);
+const char* werofi_casadi_fwd1_rk4_name_in(casadi_int i);
+const char* werofi_casadi_fwd1_rk4_name_out(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_rk4_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_rk4_sparsity_out(casadi_int i);
+int werofi_casadi_fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_fwd1_rk4_SZ_ARG 12
+#define werofi_casadi_fwd1_rk4_SZ_RES 2
+#define werofi_casadi_fwd1_rk4_SZ_IW 0
+#define werofi_casadi_fwd1_rk4_SZ_W 327
+int werofi_casadi_fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_fwd8_rk4_checkout(void);
+void werofi_casadi_fwd8_rk4_release(int mem);
+void werofi_casadi_fwd8_rk4_incref(void);
+void werofi_casadi_fwd8_rk4_decref(void);
+casadi_int werofi_casadi_fwd8_rk4_n_in(void);
+casadi_int werofi_casadi_fwd8_rk4_n_out(void);
+casadi_real werofi_casadi_fwd8_rk4_default_in(casadi_int i);
+const char* werofi_casadi_fwd8_rk4_name_in(casadi_int i);
+const char* werofi_casadi_fwd8_rk4_name_out(casadi_int i);
+const casadi_int* werofi_casadi_fwd8_rk4_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_fwd8_rk4_sparsity_out(casadi_int i);
+int werofi_casadi_fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_fwd8_rk4_SZ_ARG 15
+#define werofi_casadi_fwd8_rk4_SZ_RES 9
+#define werofi_casadi_fwd8_rk4_SZ_IW 0
+#define werofi_casadi_fwd8_rk4_SZ_W 1607
+int werofi_casadi_adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_adj1_rk4_checkout(void);
+void werofi_casadi_adj1_rk4_release(int mem);
+void werofi_casadi_adj1_rk4_incref(void);
+void werofi_casadi_adj1_rk4_decref(void);
+casadi_int werofi_casadi_adj1_rk4_n_in(void);
+casadi_int werofi_casadi_adj1_rk4_n_out(void);
+casadi_real werofi_casadi_adj1_rk4_default_in(casadi_int i);
+const char* werofi_casadi_adj1_rk4_name_in(casadi_int i);
+const char* werofi_casadi_adj1_rk4_name_out(casadi_int i);
+const casadi_int* werofi_casadi_adj1_rk4_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_adj1_rk4_sparsity_out(casadi_int i);
+int werofi_casadi_adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_adj1_rk4_SZ_ARG 9
+#define werofi_casadi_adj1_rk4_SZ_RES 5
+#define werofi_casadi_adj1_rk4_SZ_IW 0
+#define werofi_casadi_adj1_rk4_SZ_W 713
+int werofi_casadi_fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_fwd1_marker_checkout(void);
+void werofi_casadi_fwd1_marker_release(int mem);
+void werofi_casadi_fwd1_marker_incref(void);
+void werofi_casadi_fwd1_marker_decref(void);
+casadi_int werofi_casadi_fwd1_marker_n_in(void);
+casadi_int werofi_casadi_fwd1_marker_n_out(void);
+casadi_real werofi_casadi_fwd1_marker_default_in(casadi_int i);
+const char* werofi_casadi_fwd1_marker_name_in(casadi_int i);
+const char* werofi_casadi_fwd1_marker_name_out(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_marker_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_marker_sparsity_out(casadi_int i);
+int werofi_casadi_fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_fwd1_marker_SZ_ARG 7
+#define werofi_casadi_fwd1_marker_SZ_RES 3
+#define werofi_casadi_fwd1_marker_SZ_IW 0
+#define werofi_casadi_fwd1_marker_SZ_W 0
+int werofi_casadi_fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_fwd8_marker_checkout(void);
+void werofi_casadi_fwd8_marker_release(int mem);
+void werofi_casadi_fwd8_marker_incref(void);
+void werofi_casadi_fwd8_marker_decref(void);
+casadi_int werofi_casadi_fwd8_marker_n_in(void);
+casadi_int werofi_casadi_fwd8_marker_n_out(void);
+casadi_real werofi_casadi_fwd8_marker_default_in(casadi_int i);
+const char* werofi_casadi_fwd8_marker_name_in(casadi_int i);
+const char* werofi_casadi_fwd8_marker_name_out(casadi_int i);
+const casadi_int* werofi_casadi_fwd8_marker_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_fwd8_marker_sparsity_out(casadi_int i);
+int werofi_casadi_fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_fwd8_marker_SZ_ARG 7
+#define werofi_casadi_fwd8_marker_SZ_RES 3
+#define werofi_casadi_fwd8_marker_SZ_IW 0
+#define werofi_casadi_fwd8_marker_SZ_W 0
+int werofi_casadi_adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_adj1_marker_checkout(void);
+void werofi_casadi_adj1_marker_release(int mem);
+void werofi_casadi_adj1_marker_incref(void);
+void werofi_casadi_adj1_marker_decref(void);
+casadi_int werofi_casadi_adj1_marker_n_in(void);
+casadi_int werofi_casadi_adj1_marker_n_out(void);
+casadi_real werofi_casadi_adj1_marker_default_in(casadi_int i);
+const char* werofi_casadi_adj1_marker_name_in(casadi_int i);
+const char* werofi_casadi_adj1_marker_name_out(casadi_int i);
+const casadi_int* werofi_casadi_adj1_marker_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_adj1_marker_sparsity_out(casadi_int i);
+int werofi_casadi_adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_adj1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_adj1_marker_SZ_ARG 8
+#define werofi_casadi_adj1_marker_SZ_RES 2
+#define werofi_casadi_adj1_marker_SZ_IW 0
+#define werofi_casadi_adj1_marker_SZ_W 0
+int werofi_casadi_fwd1_ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_fwd1_ode_checkout(void);
+void werofi_casadi_fwd1_ode_release(int mem);
+void werofi_casadi_fwd1_ode_incref(void);
+void werofi_casadi_fwd1_ode_decref(void);
+casadi_int werofi_casadi_fwd1_ode_n_in(void);
+casadi_int werofi_casadi_fwd1_ode_n_out(void);
+casadi_real werofi_casadi_fwd1_ode_default_in(casadi_int i);
+const char* werofi_casadi_fwd1_ode_name_in(casadi_int i);
+const char* werofi_casadi_fwd1_ode_name_out(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_ode_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_ode_sparsity_out(casadi_int i);
+int werofi_casadi_fwd1_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_fwd1_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_fwd1_ode_SZ_ARG 5
+#define werofi_casadi_fwd1_ode_SZ_RES 1
+#define werofi_casadi_fwd1_ode_SZ_IW 0
+#define werofi_casadi_fwd1_ode_SZ_W 0
+int werofi_casadi_fwd1_servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_fwd1_servo_checkout(void);
+void werofi_casadi_fwd1_servo_release(int mem);
+void werofi_casadi_fwd1_servo_incref(void);
+void werofi_casadi_fwd1_servo_decref(void);
+casadi_int werofi_casadi_fwd1_servo_n_in(void);
+casadi_int werofi_casadi_fwd1_servo_n_out(void);
+casadi_real werofi_casadi_fwd1_servo_default_in(casadi_int i);
+const char* werofi_casadi_fwd1_servo_name_in(casadi_int i);
+const char* werofi_casadi_fwd1_servo_name_out(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_servo_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_fwd1_servo_sparsity_out(casadi_int i);
+int werofi_casadi_fwd1_servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_fwd1_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_fwd1_servo_SZ_ARG 10
+#define werofi_casadi_fwd1_servo_SZ_RES 6
+#define werofi_casadi_fwd1_servo_SZ_IW 0
+#define werofi_casadi_fwd1_servo_SZ_W 0
+void werofi_casadi_casadi_version(int* major, int* minor, int* patch);
+int werofi_casadi_casadi_int_size(void);
+int werofi_casadi_casadi_real_size(void);
 #ifdef __cplusplus
 } /* extern "C" */
 #endif

@@ -18,7 +18,7 @@ int werofi_simulate(const double *x0, const double *p, double h, long n_steps, d
         double *next = traj + k * WEROFI_NX;
         arg[0] = x; arg[1] = p; arg[2] = &h;
         res[0] = next;
-        if (rk4(arg, res, iw, w, 0)) return (int)(k + 1);
+        if (werofi_casadi_rk4(arg, res, iw, w, 0)) return (int)(k + 1);
         for (int i = 0; i < WEROFI_NX; ++i) {
             if (!isfinite(next[i])) return (int)(k + 1);
         }

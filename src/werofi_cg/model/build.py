@@ -1,9 +1,16 @@
 """Find a generated model's C and compile it into a shared library with gcc, once.
 
 A *generated folder* holds what ``python -m codegen`` wrote: ``werofi.c``,
-``werofi_sim.c``, their headers and ``manifest.json``. The library's model is the
-repository's ``generated/`` in a checkout, or the copy a wheel carries as package data
-(``werofi_cg/_generated``) in an installed package.
+``werofi_sim.c``, the C API ``werofi_api.c``, their headers and ``manifest.json``, whose
+``sources`` name the files and ``prefix`` the start of every symbol (another fish's folder
+names its own). The library's model is the repository's ``generated/`` in a checkout, or
+the copy a wheel carries as package data (``werofi_cg/_generated``) in an installed package.
+
+The runtime's library is the manifest's ``sources.library``, with one change: CasADi's
+``external`` finds a function's derivatives by the names ``fwd<n>_<function>`` and
+``adj1_<function>``, while the generated C names them ``<prefix>casadi_fwd<n>_<name>`` so
+that every symbol starts with the prefix. The build gives them back CasADi's names
+(``casadi_name`` in the manifest) with one ``-D`` per symbol.
 
 Libraries go to a per-user cache (``cache_root()``), named by a hash of the C sources
 and the compiler flags, so an edited generated/ is never served by a stale binary and
@@ -31,8 +38,26 @@ from werofi_cg.outputs import atomic_path
 
 ROOT = Path(__file__).resolve().parents[3]
 NAME = "werofi"
+#: A manifest from before prefixes (an old cache or WEROFI_GENERATED folder) names no sources.
 SOURCES = (f"{NAME}.c", f"{NAME}_sim.c")
 CFLAGS = ("-O3", "-fPIC", "-shared")
+#: What CasADi's code generator defines for each function ``f``: ``f`` and ``f<suffix>``.
+CASADI_SUFFIXES = (
+    "",
+    "_checkout",
+    "_release",
+    "_incref",
+    "_decref",
+    "_n_in",
+    "_n_out",
+    "_default_in",
+    "_name_in",
+    "_name_out",
+    "_sparsity_in",
+    "_sparsity_out",
+    "_work",
+    "_work_bytes",
+)
 
 
 def generated_dir() -> Path:
@@ -61,12 +86,29 @@ def manifest(generated: Path | None = None) -> dict:
     return json.loads(path.read_text())
 
 
+def sources(man: dict) -> tuple[str, ...]:
+    """The C files of the runtime's library (the manifest's ``sources.library``)."""
+    return tuple(man.get("sources", {}).get("library", SOURCES))
+
+
+def casadi_names(man: dict) -> tuple[str, ...]:
+    """``-D`` flags that name each generated derivative as CasADi's ``external`` looks it up."""
+    return tuple(
+        f"-D{row['symbol']}{suffix}={row['casadi_name']}{suffix}"
+        for row in man["functions"]
+        if "casadi_name" in row
+        for suffix in CASADI_SUFFIXES
+    )
+
+
 def library_path(generated: Path | None = None) -> Path:
     gen = generated or generated_dir()
-    digest = hashlib.sha256(" ".join(CFLAGS).encode())
-    for name in SOURCES:
+    man = manifest(gen)
+    digest = hashlib.sha256(" ".join(CFLAGS + casadi_names(man)).encode())
+    for name in sources(man):
         digest.update((gen / name).read_bytes())
-    return cache_root() / "lib" / f"lib{NAME}_{digest.hexdigest()[:16]}.so"
+    stem = man.get("prefix", f"{NAME}_").rstrip("_")
+    return cache_root() / "lib" / f"lib{stem}_{digest.hexdigest()[:16]}.so"
 
 
 def build(generated: Path | None = None, force: bool = False, quiet: bool = False) -> Path:
@@ -82,8 +124,10 @@ def build(generated: Path | None = None, force: bool = False, quiet: bool = Fals
     if not quiet:
         sys.stderr.write(f"werofi_cg: compiling the model in {gen} (once; cached in {target.parent})\n")
     # Each builder compiles into its own temporary file, renamed onto target when gcc succeeded.
+    man = manifest(gen)
     with atomic_path(target, mode=0o755) as tmp:
-        cmd = [cc, *CFLAGS, f"-I{gen}", *(str(gen / name) for name in SOURCES), "-o", str(tmp), "-lm"]
+        files = (str(gen / name) for name in sources(man))
+        cmd = [cc, *CFLAGS, *casadi_names(man), f"-I{gen}", *files, "-o", str(tmp), "-lm"]
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
             raise RuntimeError(f"compiling {gen} failed: {done.stderr.strip()[:500]}")

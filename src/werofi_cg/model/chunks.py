@@ -25,9 +25,10 @@ _INT = ctypes.c_longlong  # casadi_int in the generated code (werofi.h)
 class ChunkFunction:
     """One generated ``<name>_map<n>``: inputs x (14 x n) and p, dense outputs, called through ctypes."""
 
-    def __init__(self, model: CompiledModel, symbol: str) -> None:
+    def __init__(self, model: CompiledModel, name: str) -> None:
         lib = ctypes.CDLL(str(model.library))
-        info = model.function(symbol)  # names and shapes, from the same library
+        info = model.function(name)  # names and shapes, from the same library
+        symbol = model.symbol(name)  # the C name, with the model's prefix (manifest)
         self.chunk = int(info.size2_in(0))
         self.names = tuple(info.name_out())
         self.shapes = tuple((int(info.size1_out(k)), int(info.size2_out(k))) for k in range(info.n_out()))

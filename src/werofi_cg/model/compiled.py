@@ -72,27 +72,35 @@ class CompiledModel:
         self.gamma_ref: tuple[float, float] = tuple(man["amplitude"]["gamma_ref"])
         self.library = build.library(self.generated)
         self._funcs: dict[str, ca.Function] = {}
+        # Short name -> symbol in the runtime's library (a derivative under CasADi's name, build.py).
+        self._symbols = {
+            row["name"]: row.get("casadi_name", row.get("symbol", row["name"])) for row in man["functions"]
+        }
+        prefix = man.get("prefix", "werofi_")
+        self._loops = {
+            k: man.get("loops", {}).get(k, f"{prefix}{k}") for k in ("simulate", "simulate_sens", "marker_sens")
+        }
         lib = ctypes.CDLL(str(self.library))
-        self._simulate = lib.werofi_simulate
+        self._simulate = getattr(lib, self._loops["simulate"])
         dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
         self._simulate.argtypes = [dptr, dptr, ctypes.c_double, ctypes.c_long, dptr]
         self._simulate.restype = ctypes.c_int
         self._bind_sensitivities(lib, man.get("sensitivities"))
 
     def _bind_sensitivities(self, lib: ctypes.CDLL, sens: dict | None) -> None:
-        """werofi_simulate_sens and werofi_marker_sens, when the generated code has them (manifest)."""
+        """<prefix>simulate_sens and <prefix>marker_sens, when the generated code has them (manifest)."""
         self.sens_parameters: tuple[int, ...] = ()  # indices into p a sensitivity direction may move
         self.sens_states: int = 0  # x[:sens_states] carry sensitivities
         self.sens_directions: int = 0  # K, directions per pass
-        if not sens or not hasattr(lib, "werofi_simulate_sens"):
+        if not sens or not hasattr(lib, self._loops["simulate_sens"]):
             return
         self.sens_parameters = tuple(self.index(n) for n in sens["parameters"])
         self.sens_states, self.sens_directions = len(sens["states"]), int(sens["directions"])
         dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-        self._simulate_sens = lib.werofi_simulate_sens
+        self._simulate_sens = getattr(lib, self._loops["simulate_sens"])
         self._simulate_sens.argtypes = [dptr, dptr, dptr, dptr, ctypes.c_double, ctypes.c_long, dptr, dptr]
         self._simulate_sens.restype = ctypes.c_int
-        self._marker_sens = lib.werofi_marker_sens
+        self._marker_sens = getattr(lib, self._loops["marker_sens"])
         self._marker_sens.argtypes = [ctypes.c_long, dptr, dptr, dptr, dptr, dptr, dptr, dptr, dptr, dptr, dptr]
         self._marker_sens.restype = None
 
@@ -157,10 +165,17 @@ class CompiledModel:
         failed = self._simulate(x0, np.ascontiguousarray(p, dtype=float), float(step), int(n_steps), full[1:])
         return (full if with_start else full[1:]), int(failed)
 
+    def symbol(self, name: str) -> str:
+        """The symbol of generated function ``name`` (the manifest's short name, e.g. ``rk4``) in the library."""
+        try:
+            return self._symbols[name]
+        except KeyError:
+            raise ValueError(f"{self.generated}: no generated function '{name}'") from None
+
     def function(self, name: str) -> ca.Function:
-        """A compiled CasADi function by name (see generated/manifest.json)."""
+        """A compiled CasADi function by its short name (see generated/manifest.json), with its derivatives."""
         if name not in self._funcs:
-            self._funcs[name] = ca.external(name, str(self.library))
+            self._funcs[name] = ca.external(self.symbol(name), str(self.library))
         return self._funcs[name]
 
     def index(self, name: str) -> int:
