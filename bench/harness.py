@@ -1,4 +1,4 @@
-"""A tiny C program that times the generated ``ode`` and ``werofi_simulate`` with no Python in the loop.
+"""A tiny C program that times the generated ``werofi_casadi_ode`` and ``werofi_simulate`` with no Python in the loop.
 
 Timing the CasADi external from Python would mostly measure the call
 machinery (argument checks, DM conversion), several times the cost of the
@@ -39,7 +39,7 @@ static const double P[WEROFI_NP] = {%(p)s};
 
 int main(void) {
     casadi_int n_arg, n_res, n_iw, n_w;
-    ode_work(&n_arg, &n_res, &n_iw, &n_w);
+    werofi_casadi_ode_work(&n_arg, &n_res, &n_iw, &n_w);
     const casadi_real **arg = calloc(n_arg > 2 ? n_arg : 2, sizeof(*arg));
     casadi_real **res = calloc(n_res > 1 ? n_res : 1, sizeof(*res));
     casadi_int *iw = calloc(n_iw > 1 ? n_iw : 1, sizeof(*iw));
@@ -48,12 +48,12 @@ int main(void) {
     double *traj = malloc(sizeof(double) * WEROFI_NX * %(steps)d);
     volatile double sink = 0;  /* keeps the results observable */
     arg[0] = X; arg[1] = P; res[0] = xdot;
-    for (long i = 0; i < %(warm)d; ++i) ode(arg, res, iw, w, 0);  /* warm caches and clocks */
+    for (long i = 0; i < %(warm)d; ++i) werofi_casadi_ode(arg, res, iw, w, 0);  /* warm caches and clocks */
     /* ode and simulate repeats alternate, so a burst of load on the machine hits both alike. */
     for (int r = 0; r < %(repeats)d; ++r) {
         double t0 = now_ns();
         for (long i = 0; i < %(calls)d; ++i) {
-            ode(arg, res, iw, w, 0);
+            werofi_casadi_ode(arg, res, iw, w, 0);
             sink += xdot[7];
         }
         printf("ode %%.6f\n", (now_ns() - t0) / %(calls)d);

@@ -93,6 +93,7 @@ def generate(
     sens = sensitivity_code(by_name["ode"], by_name["marker"], [q.group for q in model.params])
     sim_h, sim_c = sources(by_name["rk4"], sens, layout, [q.name for q in model.params], name, prefix)
     manifest = manifest_of(model, funcs, counts, sens, name, prefix)
+    manifest["dependencies"] = dependencies(by_name)
     api_h, api_c = capi.sources(manifest, by_name, name)
     api_h, api_c = layout + api_h, layout + api_c
     manifest["c_sha256"] = hashlib.sha256((c_code + sim_c + api_c).encode()).hexdigest()
@@ -146,6 +147,25 @@ def function_rows(funcs: Sequence[ca.Function], prefix: str) -> list[dict[str, o
             row |= {"derivative_of": of, "casadi_name": f"{kind}_{base}{of}"}
         rows.append(row)
     return rows
+
+
+#: Outputs whose structural dependence on the state the manifest records (an FMU's ModelStructure).
+DEPENDENT = {"ode": ("xdot",), "marker": ("pos", "vel", "speed"), "servo": ("tau", "P")}
+
+
+def dependencies(by_name: dict[str, ca.Function]) -> dict[str, dict[str, list[list[int]]]]:
+    """For each output row of ``DEPENDENT``, the indices of the states it depends on (CasADi's exact sparsity)."""
+    out: dict[str, dict[str, list[list[int]]]] = {}
+    for fname, names in DEPENDENT.items():
+        f = by_name[fname]
+        out[fname] = {}
+        for o in names:
+            sp = f.jac_sparsity(f.index_out(o), f.index_in("x"))
+            rows: list[list[int]] = [[] for _ in range(sp.size1())]
+            for r, c in zip(*sp.get_triplet()):
+                rows[r].append(int(c))
+            out[fname][o] = [sorted(r) for r in rows]
+    return out
 
 
 def manifest_of(
