@@ -38,3 +38,17 @@ def run(exe: Path, *args: object, env: dict[str, str] | None = None, check: bool
 
 def sanitizer_env() -> dict[str, str]:
     return os.environ | {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
+
+
+def doc_blocks(path: Path, lang: str) -> list[str]:
+    """The fenced code blocks of ``lang`` in a Markdown file, in order."""
+    blocks, current = [], None
+    for line in path.read_text().splitlines():
+        if current is None and line.strip() == f"```{lang}":
+            current = []
+        elif current is not None and line.strip() == "```":
+            blocks.append("\n".join(current) + "\n")
+            current = None
+        elif current is not None:
+            current.append(line)
+    return blocks

@@ -14,7 +14,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cbuild import CASADI_FLAGS, EXAMPLES, GENERATED, HAVE_CC, SANITIZE, STRICT, gcc, run, sanitizer_env
+from cbuild import (
+    CASADI_FLAGS,
+    EXAMPLES,
+    GENERATED,
+    HAVE_CC,
+    ROOT,
+    SANITIZE,
+    STRICT,
+    doc_blocks,
+    gcc,
+    run,
+    sanitizer_env,
+)
 
 from werofi_cg.model.simulation import experiment_params, initial_state, marker_track
 
@@ -110,6 +122,22 @@ def test_two_differently_prefixed_models_link_into_one_program(objects, tmp_path
     assert abs(values[0] - values[2]) > 1e-4  # two models, two swims: a head that drags more is slower
 
 
+def test_the_docs_c_example_builds_as_written_and_is_the_runtimes_swim(tmp_path, model):
+    (tmp_path / "swim.c").write_text(doc_blocks(ROOT / "docs" / "embed.md", "c")[0])
+    commands = [c for c in doc_blocks(ROOT / "docs" / "embed.md", "sh")[0].splitlines() if c.startswith("gcc")]
+    assert len(commands) == 2 and "-Wall -Wextra" in commands[1]
+    for command in commands:
+        words = [
+            w.replace("generated/", f"{GENERATED}/").replace("-Igenerated", f"-I{GENERATED}") for w in command.split()
+        ]
+        subprocess.run(words + ["-Werror"], cwd=tmp_path, check=True, capture_output=True)
+    words = run(tmp_path / "swim").split()
+    p = experiment_params(model, 2.0, 0.085, 0.3, c_d0=2.0)
+    traj, _ = model.simulate_steps(initial_state(model, p), p, H, 3000)
+    np.testing.assert_allclose([float(words[1]), float(words[4])], marker_track(model, traj[-1:], p)[0][0], atol=1e-4)
+    assert abs(float(words[4])) > 0.05  # the bias turned it
+
+
 def test_swim10_matches_python(objects, model):
     out = run(_example(objects, "swim10", STRICT))
     lines = dict(line.split(" ", 1) for line in out.splitlines())
@@ -195,3 +223,28 @@ def assert_same_output(got: str, want: str) -> None:
     assert len(a) == len(b) and [w for w in a if _number(w) is None] == [w for w in b if _number(w) is None]
     nums = [(_number(u), _number(v)) for u, v in zip(a, b) if _number(v) is not None]
     np.testing.assert_allclose([u for u, _ in nums], [v for _, v in nums], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_runtime_loads_a_model_of_another_prefix_from_its_manifest(tmp_path, model):
+    """What another fish's folder needs (its own prefix and files): the runtime reads both from the manifest."""
+    import casadi as ca
+
+    from werofi_cg.model.compiled import CompiledModel
+
+    other = tmp_path / "robo"
+    gen = [sys.executable, "-m", "codegen", "--out", str(other), "--name", "robo", "--prefix", "robo_"]
+    subprocess.run(gen, cwd=GENERATED.parent, check=True, capture_output=True)
+    robo = CompiledModel(other)
+    assert robo.library.name.startswith("librobo_") and robo.symbol("rk4") == "robo_casadi_rk4"
+    p = model.params(c_d0=3.0)
+    x0 = initial_state(robo, p, heading=0.4)
+    np.testing.assert_array_equal(x0, initial_state(model, p, heading=0.4))
+    mine, _ = robo.simulate_steps(x0, p, H, 600)
+    ours, _ = model.simulate_steps(x0, p, H, 600)
+    np.testing.assert_array_equal(mine, ours)
+    np.testing.assert_array_equal(marker_track(robo, mine, p)[0], marker_track(model, ours, p)[0])
+    # CasADi's AD through the library finds the derivatives under the names it looks for (build.py's -D).
+    x, q = ca.MX.sym("x", 14), ca.MX.sym("p", len(p))
+    jac = [ca.Function("j", [x, q], [ca.jacobian(m.function("rk4")(x, q, H), q)]) for m in (robo, model)]
+    np.testing.assert_array_equal(np.asarray(jac[0](x0, p)), np.asarray(jac[1](x0, p)))

@@ -18,7 +18,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from cbuild import HAVE_CC
+from cbuild import HAVE_CC, ROOT, doc_blocks
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
@@ -248,3 +248,18 @@ def test_a_fit_gives_the_start_values(tmp_path):
     swim = werofi_cg.simulate(duration=4.0, rate=1 / OUTPUT, step=1 / 300, c_d0=3.25, K_s=1.2)
     assert np.max(np.abs(r["x"] - swim.x)) < 1e-8  # the gait, not the fit's nu1, sets the frequency
     assert _cli("--out", str(out), "--fit", str(fit), "--kind", "cs", "--force")[0] == 0
+
+
+def test_the_docs_fmu_example_runs_as_written(tmp_path):
+    doc = ROOT / "docs" / "embed.md"
+    build = next(c for b in doc_blocks(doc, "sh") for c in b.splitlines() if "werofi_cg.fmu" in c)
+    words = build.split("#")[0].split()
+    assert words[:3] == ["python", "-m", "werofi_cg.fmu"]
+    subprocess.run([sys.executable, *words[1:]], cwd=tmp_path, check=True, capture_output=True)
+    example, measure = doc_blocks(doc, "python")[:2]
+    out = subprocess.run([sys.executable, "-c", example], cwd=tmp_path, check=True, capture_output=True, text=True)
+    x, y = float(out.stdout.split()[1]), float(out.stdout.split()[4])
+    swim = werofi_cg.simulate(duration=10.0, bias=0.3, c_d0=2.0)
+    assert (x, y) == pytest.approx((swim.x[-1], swim.y[-1]), abs=1e-4)  # at the FMU's own step_s: within the tol
+    out = subprocess.run([sys.executable, "-c", measure], cwd=tmp_path, check=True, capture_output=True, text=True)
+    assert float(out.stdout) < 1e-7  # the docs say 2.9e-8 m

@@ -127,7 +127,9 @@ def test_package_docstring_example_runs():
     assert result.attempted >= 3 and result.failed == 0
 
 
-@pytest.mark.parametrize("command", ["simulate", "synth", "identify", "diagnose", "demo", "build", "effect", "sweep"])
+@pytest.mark.parametrize(
+    "command", ["simulate", "synth", "identify", "diagnose", "demo", "build", "effect", "sweep", "fmu"]
+)
 def test_every_command_answers_help(command):
     done = subprocess.run(
         [sys.executable, "-m", f"werofi_cg.{command}", "--help"], cwd=ROOT, capture_output=True, text=True
