@@ -21,6 +21,14 @@ STRICT = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror"]
 SANITIZE = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 
 
+def casadi_object() -> Path:
+    """generated/werofi.c compiled with CASADI_FLAGS, once per source (the FMU builder's cached object)."""
+    from werofi_cg.fmu.package import casadi_object as cached
+    from werofi_cg.model.compiled import compiled
+
+    return cached(compiled(GENERATED))
+
+
 def gcc(*args: object) -> None:
     """Run the C compiler; on failure the test fails with its diagnostics."""
     done = subprocess.run([CC, *map(str, args)], capture_output=True, text=True)

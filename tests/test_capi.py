@@ -14,7 +14,7 @@ import threading
 
 import numpy as np
 import pytest
-from cbuild import GENERATED, HAVE_CC, STRICT, gcc
+from cbuild import GENERATED, HAVE_CC, STRICT, casadi_object, gcc
 
 from werofi_cg.model.servo import evaluate
 from werofi_cg.model.simulation import experiment_params, initial_state, marker_track
@@ -29,10 +29,8 @@ D2 = ctypes.c_double * 2
 @pytest.fixture(scope="module")
 def api(tmp_path_factory) -> ctypes.CDLL:
     out = tmp_path_factory.mktemp("capi")
-    # -O1 compiles in a third of -O3's time, and IEEE arithmetic without contraction gives the same bits.
-    gcc("-O1", "-fPIC", "-c", GENERATED / "werofi.c", "-o", out / "werofi.o")
     gcc(*STRICT, "-fPIC", f"-I{GENERATED}", "-c", GENERATED / "werofi_api.c", "-o", out / "werofi_api.o")
-    gcc("-shared", out / "werofi.o", out / "werofi_api.o", "-lm", "-o", out / "libwerofi_api.so")
+    gcc("-shared", casadi_object(), out / "werofi_api.o", "-lm", "-o", out / "libwerofi_api.so")
     lib = ctypes.CDLL(str(out / "libwerofi_api.so"))
     vp, d, i, s = ctypes.c_void_p, ctypes.c_double, ctypes.c_int, ctypes.c_char_p
     dp = ctypes.POINTER(ctypes.c_double)

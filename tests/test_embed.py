@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cbuild import (
-    CASADI_FLAGS,
     EXAMPLES,
     GENERATED,
     HAVE_CC,
     ROOT,
     SANITIZE,
     STRICT,
+    casadi_object,
     doc_blocks,
     gcc,
     run,
@@ -41,11 +41,10 @@ C_RUNTIME |= {"calloc", "free", "memcpy", "memset", "strcmp", "getenv", "__cpu_m
 
 @pytest.fixture(scope="module")
 def objects(tmp_path_factory) -> dict[str, Path]:
-    """werofi.o (CasADi's C, the project's flags) and werofi_api.o (strict flags), built once."""
+    """werofi.o (CasADi's C, the project's flags, cached across runs) and werofi_api.o (strict flags)."""
     out = tmp_path_factory.mktemp("embed")
-    gcc(*CASADI_FLAGS, "-c", GENERATED / "werofi.c", "-o", out / "werofi.o")
     gcc(*STRICT, "-fPIC", f"-I{GENERATED}", "-c", GENERATED / "werofi_api.c", "-o", out / "werofi_api.o")
-    return {"casadi": out / "werofi.o", "api": out / "werofi_api.o", "dir": out}
+    return {"casadi": casadi_object(), "api": out / "werofi_api.o", "dir": out}
 
 
 def _example(objects: dict[str, Path], name: str, flags: list[str], casadi: Path | None = None) -> Path:
@@ -109,7 +108,7 @@ def test_two_differently_prefixed_models_link_into_one_program(objects, tmp_path
         for src, flags in ((f"{stem}_sim.c", ["-O0"]), (f"{stem}_api.c", STRICT)):
             objs.append(tmp_path / f"{src}.o")
             gcc(*flags, f"-I{folder}", "-c", folder / src, "-o", objs[-1])
-    gcc("-O1", "-c", other / "robo.c", "-o", tmp_path / "robo.o")
+    gcc("-O0", "-c", other / "robo.c", "-o", tmp_path / "robo.o")
     exe = tmp_path / "both"
     gcc(*STRICT, f"-I{GENERATED}", f"-I{other}", main, *objs, objects["casadi"], tmp_path / "robo.o", "-lm", "-o", exe)
     values = [float(v) for v in run(exe).split()]
@@ -248,3 +247,15 @@ def test_the_runtime_loads_a_model_of_another_prefix_from_its_manifest(tmp_path,
     x, q = ca.MX.sym("x", 14), ca.MX.sym("p", len(p))
     jac = [ca.Function("j", [x, q], [ca.jacobian(m.function("rk4")(x, q, H), q)]) for m in (robo, model)]
     np.testing.assert_array_equal(np.asarray(jac[0](x0, p)), np.asarray(jac[1](x0, p)))
+
+
+def test_codegen_refuses_a_prefix_that_is_no_c_identifier(tmp_path):
+    for option in (["--prefix", "9fish_"], ["--prefix", "fish"], ["--name", "my-fish"]):
+        done = subprocess.run(
+            [sys.executable, "-m", "codegen", "--out", str(tmp_path / "x"), *option],
+            cwd=GENERATED.parent,
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 2 and done.stderr.count("\n") == 1 and "C identifier" in done.stderr, option
+        assert not (tmp_path / "x").exists()

@@ -72,17 +72,6 @@ typedef struct {{
 
 typedef int (*casadi_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
 
-static void say(Instance *c, fmi2Status status, const char *fmt, ...) {{
-    if (!c->cb.logger || (status == fmi2OK && !c->logging)) return;
-    char text[512];
-    va_list args;
-    va_start(args, fmt);
-    vsnprintf(text, sizeof(text), fmt, args);
-    va_end(args);
-    c->cb.logger(c->cb.componentEnvironment, c->name, status, status == fmi2OK ? "logAll" : "logStatusError", "%s",
-                 text);
-}}
-
 static fmi2Status refuse(Instance *c, const char *fmt, ...) {{
     if (!c->cb.logger) return fmi2Error;
     char text[512];

@@ -33,6 +33,7 @@ from werofi_cg.fmu.csource import fmu_source
 from werofi_cg.fmu.description import KINDS, model_description
 from werofi_cg.fmu.variables import GAIT_SET, table
 from werofi_cg.model import steps
+from werofi_cg.model.build import CFLAGS as LIBRARY_FLAGS
 from werofi_cg.model.build import cache_root
 from werofi_cg.model.compiled import CompiledModel
 from werofi_cg.model.simulation import experiment_params, initial_state, swim_step
@@ -40,7 +41,7 @@ from werofi_cg.outputs import atomic_path, write_atomic
 
 STOP_TIME = 10.0  # s: the default experiment, and the swim the start step is chosen for
 OUTPUT_INTERVAL = 0.02  # s: the default experiment's step, the runtime's 50 Hz
-CFLAGS = ("-O2", "-fPIC")
+CFLAGS = tuple(f for f in LIBRARY_FLAGS if f != "-shared")  # the runtime's flags, as an object
 STRICT = ("-std=c99", "-Wall", "-Wextra")
 TOOL = "werofi_cg"
 
