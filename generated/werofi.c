@@ -19,7 +19,7 @@ extern "C" {
   #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
-  #define CASADI_PREFIX(ID) _ ## ID
+  #define CASADI_PREFIX(ID) werofi_casadi_ ## ID
 #endif
 
 #include <math.h>
@@ -49,6 +49,8 @@ extern "C" {
 #define casadi_f19 CASADI_PREFIX(f19)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f20 CASADI_PREFIX(f20)
+#define casadi_f21 CASADI_PREFIX(f21)
+#define casadi_f22 CASADI_PREFIX(f22)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -124,13 +126,13 @@ casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y)
 }
 
 /* Configuration this file was compiled with */
-CASADI_SYMBOL_EXPORT void _casadi_version(int* major, int* minor, int* patch) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
   *minor = 8;
   *patch = 2;
 }
-CASADI_SYMBOL_EXPORT int _casadi_int_size(void) { return (int) sizeof(casadi_int); }
-CASADI_SYMBOL_EXPORT int _casadi_real_size(void) { return (int) sizeof(casadi_real); }
+CASADI_SYMBOL_EXPORT int werofi_casadi_casadi_int_size(void) { return (int) sizeof(casadi_int); }
+CASADI_SYMBOL_EXPORT int werofi_casadi_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {14, 1, 1};
 static const casadi_int casadi_s1[3] = {33, 1, 1};
@@ -152,7 +154,7 @@ static const casadi_int casadi_s15[3] = {2, 8, 1};
 static const casadi_real casadi_zeros[3584] = 
   {0.};
 
-/* ode:(x[14],p[33])->(xdot[14]) */
+/* werofi_casadi_ode:(x[14],p[33])->(xdot[14]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1229,34 +1231,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int ode_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void ode_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_ode_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void ode_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_ode_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void ode_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_ode_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int ode_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_ode_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int ode_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_ode_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real ode_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_ode_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* ode_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_ode_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -1264,14 +1266,14 @@ CASADI_SYMBOL_EXPORT const char* ode_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* ode_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_ode_name_out(casadi_int i) {
   switch (i) {
     case 0: return "xdot";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* ode_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_ode_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -1279,14 +1281,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* ode_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* ode_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_ode_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -1294,7 +1296,7 @@ CASADI_SYMBOL_EXPORT int ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -1302,7 +1304,7 @@ CASADI_SYMBOL_EXPORT int ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-/* eom:(x[14],p[33])->(M[4x4],F[4]) */
+/* werofi_casadi_eom:(x[14],p[33])->(M[4x4],F[4]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -2370,34 +2372,34 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int eom(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f1(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int eom_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void eom_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_eom_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void eom_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_eom_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void eom_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_eom_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int eom_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_eom_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int eom_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_eom_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real eom_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_eom_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* eom_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_eom_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -2405,7 +2407,7 @@ CASADI_SYMBOL_EXPORT const char* eom_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* eom_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_eom_name_out(casadi_int i) {
   switch (i) {
     case 0: return "M";
     case 1: return "F";
@@ -2413,7 +2415,7 @@ CASADI_SYMBOL_EXPORT const char* eom_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_eom_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -2421,7 +2423,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_eom_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s2;
     case 1: return casadi_s3;
@@ -2429,7 +2431,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* eom_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -2437,7 +2439,7 @@ CASADI_SYMBOL_EXPORT int eom_work(casadi_int *sz_arg, casadi_int* sz_res, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2445,7 +2447,7 @@ CASADI_SYMBOL_EXPORT int eom_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-/* marker:(x[14],p[33])->(pos[2],vel[2],speed) */
+/* werofi_casadi_marker:(x[14],p[33])->(pos[2],vel[2],speed) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6;
   a0=arg[0]? arg[0][0] : 0;
@@ -2488,34 +2490,34 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f2(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int marker_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int marker_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -2523,7 +2525,7 @@ CASADI_SYMBOL_EXPORT const char* marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "pos";
     case 1: return "vel";
@@ -2532,7 +2534,7 @@ CASADI_SYMBOL_EXPORT const char* marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -2540,7 +2542,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -2549,7 +2551,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -2557,7 +2559,7 @@ CASADI_SYMBOL_EXPORT int marker_work(casadi_int *sz_arg, casadi_int* sz_res, cas
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2565,7 +2567,7 @@ CASADI_SYMBOL_EXPORT int marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* energy:(x[14],p[33])->(T,V) */
+/* werofi_casadi_energy:(x[14],p[33])->(T,V) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2964,34 +2966,34 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f3(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int energy_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void energy_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_energy_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void energy_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_energy_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void energy_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_energy_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int energy_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_energy_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int energy_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_energy_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real energy_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_energy_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* energy_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_energy_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -2999,7 +3001,7 @@ CASADI_SYMBOL_EXPORT const char* energy_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* energy_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_energy_name_out(casadi_int i) {
   switch (i) {
     case 0: return "T";
     case 1: return "V";
@@ -3007,7 +3009,7 @@ CASADI_SYMBOL_EXPORT const char* energy_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_energy_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -3015,7 +3017,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_energy_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s5;
     case 1: return casadi_s5;
@@ -3023,7 +3025,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -3031,7 +3033,7 @@ CASADI_SYMBOL_EXPORT int energy_work(casadi_int *sz_arg, casadi_int* sz_res, cas
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -3039,7 +3041,7 @@ CASADI_SYMBOL_EXPORT int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* momentum:(x[14],p[33])->(P[2],H) */
+/* werofi_casadi_momentum:(x[14],p[33])->(P[2],H) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3458,34 +3460,34 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int momentum(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f4(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int momentum_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void momentum_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_momentum_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void momentum_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_momentum_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void momentum_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_momentum_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int momentum_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_momentum_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int momentum_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_momentum_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real momentum_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_momentum_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* momentum_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_momentum_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -3493,7 +3495,7 @@ CASADI_SYMBOL_EXPORT const char* momentum_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* momentum_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_momentum_name_out(casadi_int i) {
   switch (i) {
     case 0: return "P";
     case 1: return "H";
@@ -3501,7 +3503,7 @@ CASADI_SYMBOL_EXPORT const char* momentum_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_momentum_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -3509,7 +3511,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_momentum_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s5;
@@ -3517,7 +3519,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* momentum_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int momentum_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -3525,7 +3527,7 @@ CASADI_SYMBOL_EXPORT int momentum_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -3533,7 +3535,7 @@ CASADI_SYMBOL_EXPORT int momentum_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* shape:(x[14],p[33])->(A[2],beta[2],tip[2]) */
+/* werofi_casadi_shape:(x[14],p[33])->(A[2],beta[2],tip[2]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
@@ -3692,34 +3694,34 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int shape(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f5(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int shape_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void shape_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_shape_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void shape_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_shape_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void shape_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_shape_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int shape_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_shape_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int shape_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_shape_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real shape_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_shape_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* shape_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_shape_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -3727,7 +3729,7 @@ CASADI_SYMBOL_EXPORT const char* shape_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* shape_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_shape_name_out(casadi_int i) {
   switch (i) {
     case 0: return "A";
     case 1: return "beta";
@@ -3736,7 +3738,7 @@ CASADI_SYMBOL_EXPORT const char* shape_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_shape_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -3744,7 +3746,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_shape_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -3753,7 +3755,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* shape_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int shape_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -3761,7 +3763,7 @@ CASADI_SYMBOL_EXPORT int shape_work(casadi_int *sz_arg, casadi_int* sz_res, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -3769,7 +3771,7 @@ CASADI_SYMBOL_EXPORT int shape_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-/* servo:(x[14],p[33])->(Q_beta[2],tau[2],P[2],A[2],dA[2],P_water) */
+/* werofi_casadi_servo:(x[14],p[33])->(Q_beta[2],tau[2],P[2],A[2],dA[2],P_water) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -5169,34 +5171,34 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f6(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int servo_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void servo_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int servo_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int servo_n_out(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_n_out(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_real servo_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_servo_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -5204,7 +5206,7 @@ CASADI_SYMBOL_EXPORT const char* servo_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_name_out(casadi_int i) {
   switch (i) {
     case 0: return "Q_beta";
     case 1: return "tau";
@@ -5216,7 +5218,7 @@ CASADI_SYMBOL_EXPORT const char* servo_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -5224,7 +5226,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -5236,7 +5238,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 6;
   if (sz_iw) *sz_iw = 0;
@@ -5244,7 +5246,7 @@ CASADI_SYMBOL_EXPORT int servo_work(casadi_int *sz_arg, casadi_int* sz_res, casa
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 6*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5252,7 +5254,7 @@ CASADI_SYMBOL_EXPORT int servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-/* map256_servo:(x[14x256],p[33x256])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
+/* map256_werofi_casadi_servo:(x[14x256],p[33x256])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real* *res1;
@@ -5275,7 +5277,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* servo_map256:(x[14x256],p[33])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
+/* werofi_casadi_servo_map256:(x[14x256],p[33])->(Q_beta[2x256],tau[2x256],P[2x256],A[2x256],dA[2x256],P_water[1x256]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+6, *w2=w+131, *w3=w+8579, *w4=w+9091, *w5=w+9603, *w6=w+10115, *w7=w+10627, *w8=w+11139;
@@ -5288,7 +5290,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   for (i=0;i<256;++i) {
     casadi_copy(wr1, 33, w2+ i*33);
   }
-  /* #3: {@3, @4, @5, @6, @7, @8} = map256_servo(@0, @2) */
+  /* #3: {@3, @4, @5, @6, @7, @8} = map256_werofi_casadi_servo(@0, @2) */
   arg1[0]=wr0;
   arg1[1]=w2;
   res1[0]=w3;
@@ -5313,34 +5315,34 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f7(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void servo_map256_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_map256_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_map256_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_map256_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void servo_map256_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_servo_map256_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int servo_map256_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_map256_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int servo_map256_n_out(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_servo_map256_n_out(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_real servo_map256_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_servo_map256_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_map256_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_map256_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -5348,7 +5350,7 @@ CASADI_SYMBOL_EXPORT const char* servo_map256_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* servo_map256_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_servo_map256_name_out(casadi_int i) {
   switch (i) {
     case 0: return "Q_beta";
     case 1: return "tau";
@@ -5360,7 +5362,7 @@ CASADI_SYMBOL_EXPORT const char* servo_map256_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_map256_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s6;
     case 1: return casadi_s1;
@@ -5368,7 +5370,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_servo_map256_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     case 1: return casadi_s7;
@@ -5380,7 +5382,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* servo_map256_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 18;
   if (sz_iw) *sz_iw = 0;
@@ -5388,7 +5390,7 @@ CASADI_SYMBOL_EXPORT int servo_map256_work(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_servo_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 18*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5396,7 +5398,7 @@ CASADI_SYMBOL_EXPORT int servo_map256_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* map256_marker:(x[14x256],p[33x256])->(pos[2x256],vel[2x256],speed[1x256]) */
+/* map256_werofi_casadi_marker:(x[14x256],p[33x256])->(pos[2x256],vel[2x256],speed[1x256]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real* *res1;
@@ -5416,7 +5418,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* marker_map256:(x[14x256],p[33])->(pos[2x256],vel[2x256],speed[1x256]) */
+/* werofi_casadi_marker_map256:(x[14x256],p[33])->(pos[2x256],vel[2x256],speed[1x256]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *w2=w+7, *w3=w+8455, *w4=w+8967, *w5=w+9479;
@@ -5429,7 +5431,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   for (i=0;i<256;++i) {
     casadi_copy(wr1, 33, w2+ i*33);
   }
-  /* #3: {@3, @4, @5} = map256_marker(@0, @2) */
+  /* #3: {@3, @4, @5} = map256_werofi_casadi_marker(@0, @2) */
   arg1[0]=wr0;
   arg1[1]=w2;
   res1[0]=w3;
@@ -5445,34 +5447,34 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f9(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void marker_map256_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_map256_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_map256_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_map256_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void marker_map256_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_marker_map256_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int marker_map256_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_map256_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int marker_map256_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_marker_map256_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real marker_map256_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_marker_map256_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_map256_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_map256_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -5480,7 +5482,7 @@ CASADI_SYMBOL_EXPORT const char* marker_map256_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* marker_map256_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_marker_map256_name_out(casadi_int i) {
   switch (i) {
     case 0: return "pos";
     case 1: return "vel";
@@ -5489,7 +5491,7 @@ CASADI_SYMBOL_EXPORT const char* marker_map256_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_map256_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s6;
     case 1: return casadi_s1;
@@ -5497,7 +5499,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_marker_map256_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s7;
     case 1: return casadi_s7;
@@ -5506,7 +5508,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* marker_map256_sparsity_out(casadi_int i) 
   }
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 9;
   if (sz_iw) *sz_iw = 0;
@@ -5514,7 +5516,7 @@ CASADI_SYMBOL_EXPORT int marker_map256_work(casadi_int *sz_arg, casadi_int* sz_r
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_marker_map256_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 9*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5522,7 +5524,7 @@ CASADI_SYMBOL_EXPORT int marker_map256_work_bytes(casadi_int *sz_arg, casadi_int
   return 0;
 }
 
-/* rk4:(x[14],p[33],h)->(xf[14]) */
+/* werofi_casadi_rk4:(x[14],p[33],h)->(xf[14]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w0=w+99, w1, w2, *w4=w+113, w5, *w6=w+127, *w7=w+141;
@@ -5537,7 +5539,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   w2  = (w1/w2);
   /* #4: @3 = input[1][0] */
   wr3 = arg[1] ? arg[1] : casadi_zeros;
-  /* #5: @4 = ode(@0, @3) */
+  /* #5: @4 = werofi_casadi_ode(@0, @3) */
   arg1[0]=wr0;
   arg1[1]=wr3;
   res1[0]=w4;
@@ -5550,7 +5552,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w6, cs=w4; i<14; ++i) (*rr++)  = (w5*(*cs++));
   /* #9: @6 = (@0+@6) */
   for (i=0, rr=w6, cr=wr0, cs=w6; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #10: @7 = ode(@6, @3) */
+  /* #10: @7 = werofi_casadi_ode(@6, @3) */
   arg1[0]=w6;
   arg1[1]=wr3;
   res1[0]=w7;
@@ -5567,7 +5569,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w7, cs=w7; i<14; ++i) (*rr++)  = (w5*(*cs++));
   /* #16: @7 = (@0+@7) */
   for (i=0, rr=w7, cr=wr0, cs=w7; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #17: @6 = ode(@7, @3) */
+  /* #17: @6 = werofi_casadi_ode(@7, @3) */
   arg1[0]=w7;
   arg1[1]=wr3;
   res1[0]=w6;
@@ -5580,7 +5582,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w6, cs=w6; i<14; ++i) (*rr++)  = (w1*(*cs++));
   /* #21: @6 = (@0+@6) */
   for (i=0, rr=w6, cr=wr0, cs=w6; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #22: @7 = ode(@6, @3) */
+  /* #22: @7 = werofi_casadi_ode(@6, @3) */
   arg1[0]=w6;
   arg1[1]=wr3;
   res1[0]=w7;
@@ -5596,34 +5598,34 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f11(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int rk4_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_rk4_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int rk4_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_rk4_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -5632,14 +5634,14 @@ CASADI_SYMBOL_EXPORT const char* rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "xf";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -5648,14 +5650,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -5663,7 +5665,7 @@ CASADI_SYMBOL_EXPORT int rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5671,7 +5673,7 @@ CASADI_SYMBOL_EXPORT int rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-/* fwd1_ode:(x[14],p[33],out_xdot[14x1,0nz],fwd_x[14],fwd_p[33])->(fwd_xdot[14]) */
+/* fwd1_werofi_casadi_ode:(x[14],p[33],out_xdot[14x1,0nz],fwd_x[14],fwd_p[33])->(fwd_xdot[14]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -8619,7 +8621,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* fwd1_rk4:(x[14],p[33],h,out_xf[14x1,0nz],fwd_x[14],fwd_p[33],fwd_h)->(fwd_xf[14]) */
+/* werofi_casadi_fwd1_rk4:(x[14],p[33],h,out_xf[14x1,0nz],fwd_x[14],fwd_p[33],fwd_h)->(fwd_xf[14]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w00=w+192, *w01=w+206, *w03=w+220, w04, w05, *w06=w+234, *w07=w+248, *w08=w+262, w09, *w10=w+276;
@@ -8631,7 +8633,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr01 = arg[0] ? arg[0] : casadi_zeros;
   /* #2: @2 = input[1][0] */
   wr02 = arg[1] ? arg[1] : casadi_zeros;
-  /* #3: @3 = ode(@1, @2) */
+  /* #3: @3 = werofi_casadi_ode(@1, @2) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   res1[0]=w03;
@@ -8646,7 +8648,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w06, cs=w03; i<14; ++i) (*rr++)  = (w05*(*cs++));
   /* #8: @6 = (@1+@6) */
   for (i=0, rr=w06, cr=wr01, cs=w06; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #9: @7 = ode(@6, @2) */
+  /* #9: @7 = werofi_casadi_ode(@6, @2) */
   arg1[0]=w06;
   arg1[1]=wr02;
   res1[0]=w07;
@@ -8663,7 +8665,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w10, cs=w07; i<14; ++i) (*rr++)  = (w09*(*cs++));
   /* #15: @10 = (@1+@10) */
   for (i=0, rr=w10, cr=wr01, cs=w10; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #16: @11 = ode(@10, @2) */
+  /* #16: @11 = werofi_casadi_ode(@10, @2) */
   arg1[0]=w10;
   arg1[1]=wr02;
   res1[0]=w11;
@@ -8676,7 +8678,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w12, cs=w11; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #20: @12 = (@1+@12) */
   for (i=0, rr=w12, cr=wr01, cs=w12; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #21: @13 = ode(@12, @2) */
+  /* #21: @13 = werofi_casadi_ode(@12, @2) */
   arg1[0]=w12;
   arg1[1]=wr02;
   res1[0]=w13;
@@ -8698,7 +8700,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   /* #29: @16 = zeros(14x1,0nz) */
   /* #30: @17 = input[5][0] */
   wr17 = arg[5] ? arg[5] : casadi_zeros;
-  /* #31: @13 = fwd1_ode(@1, @2, @16, @0, @17) */
+  /* #31: @13 = fwd1_werofi_casadi_ode(@1, @2, @16, @0, @17) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8719,7 +8721,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w03, cs=w01; i<14; ++i) (*rr++) += (*cs++);
   /* #38: @3 = (@0+@3) */
   for (i=0, rr=w03, cr=wr00, cs=w03; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #39: @1 = fwd1_ode(@6, @2, @16, @3, @17) */
+  /* #39: @1 = fwd1_werofi_casadi_ode(@6, @2, @16, @3, @17) */
   arg1[0]=w06;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8744,7 +8746,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w07, cs=w01; i<14; ++i) (*rr++) += (*cs++);
   /* #48: @7 = (@0+@7) */
   for (i=0, rr=w07, cr=wr00, cs=w07; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #49: @1 = fwd1_ode(@10, @2, @16, @7, @17) */
+  /* #49: @1 = fwd1_werofi_casadi_ode(@10, @2, @16, @7, @17) */
   arg1[0]=w10;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8765,7 +8767,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w11, cs=w01; i<14; ++i) (*rr++) += (*cs++);
   /* #56: @11 = (@0+@11) */
   for (i=0, rr=w11, cr=wr00, cs=w11; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #57: @1 = fwd1_ode(@12, @2, @16, @11, @17) */
+  /* #57: @1 = fwd1_werofi_casadi_ode(@12, @2, @16, @11, @17) */
   arg1[0]=w12;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -8786,34 +8788,34 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f12(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_rk4_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_rk4_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_rk4_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_rk4_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd1_rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -8826,14 +8828,14 @@ CASADI_SYMBOL_EXPORT const char* fwd1_rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_xf";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -8846,14 +8848,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd1_rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 12;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -8861,7 +8863,7 @@ CASADI_SYMBOL_EXPORT int fwd1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 12*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -8869,7 +8871,7 @@ CASADI_SYMBOL_EXPORT int fwd1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* fwd8_ode:(x[14],p[33],out_xdot[14x1,0nz],fwd_x[14x8],fwd_p[33x8])->(fwd_xdot[14x8]) */
+/* fwd8_werofi_casadi_ode:(x[14],p[33],out_xdot[14x1,0nz],fwd_x[14x8],fwd_p[33x8])->(fwd_xdot[14x8]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -24500,7 +24502,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* fwd8_rk4:(x[14],p[33],h,out_xf[14x1,0nz],fwd_x[14x8],fwd_p[33x8],fwd_h[1x8])->(fwd_xf[14x8]) */
+/* werofi_casadi_fwd8_rk4:(x[14],p[33],h,out_xf[14x1,0nz],fwd_x[14x8],fwd_p[33x8],fwd_h[1x8])->(fwd_xf[14x8]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w00=w+593, *w01=w+607, *w03=w+621, w04, w05, *w06=w+635, *w07=w+649, *w08=w+663, w09, *w10=w+677;
@@ -24517,7 +24519,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr01 = arg[0] ? arg[0] : casadi_zeros;
   /* #2: @2 = input[1][0] */
   wr02 = arg[1] ? arg[1] : casadi_zeros;
-  /* #3: @3 = ode(@1, @2) */
+  /* #3: @3 = werofi_casadi_ode(@1, @2) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   res1[0]=w03;
@@ -24532,7 +24534,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w06, cs=w03; i<14; ++i) (*rr++)  = (w05*(*cs++));
   /* #8: @6 = (@1+@6) */
   for (i=0, rr=w06, cr=wr01, cs=w06; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #9: @7 = ode(@6, @2) */
+  /* #9: @7 = werofi_casadi_ode(@6, @2) */
   arg1[0]=w06;
   arg1[1]=wr02;
   res1[0]=w07;
@@ -24549,7 +24551,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w10, cs=w07; i<14; ++i) (*rr++)  = (w09*(*cs++));
   /* #15: @10 = (@1+@10) */
   for (i=0, rr=w10, cr=wr01, cs=w10; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #16: @11 = ode(@10, @2) */
+  /* #16: @11 = werofi_casadi_ode(@10, @2) */
   arg1[0]=w10;
   arg1[1]=wr02;
   res1[0]=w11;
@@ -24562,7 +24564,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w12, cs=w11; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #20: @12 = (@1+@12) */
   for (i=0, rr=w12, cr=wr01, cs=w12; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #21: @13 = ode(@12, @2) */
+  /* #21: @13 = werofi_casadi_ode(@12, @2) */
   arg1[0]=w12;
   arg1[1]=wr02;
   res1[0]=w13;
@@ -24632,7 +24634,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<33; ++i) *rr++ = *cs++;
-  /* #47: @35 = fwd8_ode(@1, @2, @17, @25, @34) */
+  /* #47: @35 = fwd8_werofi_casadi_ode(@1, @2, @17, @25, @34) */
   arg1[0]=wr01;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -24766,7 +24768,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<33; ++i) *rr++ = *cs++;
-  /* #100: @25 = fwd8_ode(@6, @2, @17, @35, @34) */
+  /* #100: @25 = fwd8_werofi_casadi_ode(@6, @2, @17, @35, @34) */
   arg1[0]=w06;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -24890,7 +24892,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<33; ++i) *rr++ = *cs++;
-  /* #148: @35 = fwd8_ode(@10, @2, @17, @25, @34) */
+  /* #148: @35 = fwd8_werofi_casadi_ode(@10, @2, @17, @25, @34) */
   arg1[0]=w10;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -24996,7 +24998,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=wr31; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr32; i<33; ++i) *rr++ = *cs++;
   for (i=0, cs=wr33; i<33; ++i) *rr++ = *cs++;
-  /* #187: @25 = fwd8_ode(@12, @2, @17, @35, @34) */
+  /* #187: @25 = fwd8_werofi_casadi_ode(@12, @2, @17, @35, @34) */
   arg1[0]=w12;
   arg1[1]=wr02;
   arg1[2]=0;
@@ -25180,34 +25182,34 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f14(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_rk4_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_rk4_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_rk4_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_rk4_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd8_rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd8_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -25220,14 +25222,14 @@ CASADI_SYMBOL_EXPORT const char* fwd8_rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_xf";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -25240,14 +25242,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd8_rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s10;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 15;
   if (sz_res) *sz_res = 9;
   if (sz_iw) *sz_iw = 0;
@@ -25255,7 +25257,7 @@ CASADI_SYMBOL_EXPORT int fwd8_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 15*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 9*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -25263,7 +25265,7 @@ CASADI_SYMBOL_EXPORT int fwd8_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* adj1_ode:(x[14],p[33],out_xdot[14x1,0nz],adj_xdot[14])->(adj_x[14],adj_p[33]) */
+/* adj1_werofi_casadi_ode:(x[14],p[33],out_xdot[14x1,0nz],adj_xdot[14])->(adj_x[14],adj_p[33]) */
 static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -28210,7 +28212,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* adj1_rk4:(x[14],p[33],h,out_xf[14x1,0nz],adj_xf[14])->(adj_x[14],adj_p[33],adj_h) */
+/* werofi_casadi_adj1_rk4:(x[14],p[33],h,out_xf[14x1,0nz],adj_xf[14])->(adj_x[14],adj_p[33],adj_h) */
 static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *rr, w02, w03, w04, *w06=w+472, *w07=w+486, *w08=w+500, *w09=w+514, *w10=w+528, *w11=w+542, w13;
@@ -28232,7 +28234,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   w04  = (w02/w04);
   /* #7: @5 = input[1][0] */
   wr05 = arg[1] ? arg[1] : casadi_zeros;
-  /* #8: @6 = ode(@1, @5) */
+  /* #8: @6 = werofi_casadi_ode(@1, @5) */
   arg1[0]=wr01;
   arg1[1]=wr05;
   res1[0]=w06;
@@ -28241,7 +28243,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w07, cs=w06; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #10: @7 = (@1+@7) */
   for (i=0, rr=w07, cr=wr01, cs=w07; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #11: @8 = ode(@7, @5) */
+  /* #11: @8 = werofi_casadi_ode(@7, @5) */
   arg1[0]=w07;
   arg1[1]=wr05;
   res1[0]=w08;
@@ -28250,7 +28252,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w09, cs=w08; i<14; ++i) (*rr++)  = (w03*(*cs++));
   /* #13: @9 = (@1+@9) */
   for (i=0, rr=w09, cr=wr01, cs=w09; i<14; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #14: @10 = ode(@9, @5) */
+  /* #14: @10 = werofi_casadi_ode(@9, @5) */
   arg1[0]=w09;
   arg1[1]=wr05;
   res1[0]=w10;
@@ -28266,7 +28268,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   w13  = (w02/w13);
   /* #20: @14 = (@13*@0) */
   for (i=0, rr=w14, cs=wr00; i<14; ++i) (*rr++)  = (w13*(*cs++));
-  /* #21: {@15, @16} = adj1_ode(@11, @5, @12, @14) */
+  /* #21: {@15, @16} = adj1_werofi_casadi_ode(@11, @5, @12, @14) */
   arg1[0]=w11;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -28283,7 +28285,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w19, cs=w14; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #26: @18 = (@18+@19) */
   for (i=0, rr=w18, cs=w19; i<14; ++i) (*rr++) += (*cs++);
-  /* #27: {@19, @20} = adj1_ode(@9, @5, @12, @18) */
+  /* #27: {@19, @20} = adj1_werofi_casadi_ode(@9, @5, @12, @18) */
   arg1[0]=w09;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -28300,7 +28302,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w18, cs=w14; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #32: @9 = (@9+@18) */
   for (i=0, rr=w09, cs=w18; i<14; ++i) (*rr++) += (*cs++);
-  /* #33: {@18, @21} = adj1_ode(@7, @5, @12, @9) */
+  /* #33: {@18, @21} = adj1_werofi_casadi_ode(@7, @5, @12, @9) */
   arg1[0]=w07;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -28315,7 +28317,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w07, cs=w18; i<14; ++i) (*rr++)  = (w04*(*cs++));
   /* #37: @14 = (@14+@7) */
   for (i=0, rr=w14, cs=w07; i<14; ++i) (*rr++) += (*cs++);
-  /* #38: {@7, @22} = adj1_ode(@1, @5, @12, @14) */
+  /* #38: {@7, @22} = adj1_werofi_casadi_ode(@1, @5, @12, @14) */
   arg1[0]=wr01;
   arg1[1]=wr05;
   arg1[2]=0;
@@ -28363,7 +28365,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, rr=w10, cs=w10; i<14; ++i) *rr++ = (2.* *cs++ );
   /* #58: @6 = (@6+@10) */
   for (i=0, rr=w06, cs=w10; i<14; ++i) (*rr++) += (*cs++);
-  /* #59: @10 = ode(@11, @5) */
+  /* #59: @10 = werofi_casadi_ode(@11, @5) */
   arg1[0]=w11;
   arg1[1]=wr05;
   res1[0]=w10;
@@ -28381,34 +28383,34 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f16(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void adj1_rk4_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_rk4_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_rk4_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_rk4_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_rk4_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_rk4_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_rk4_n_in(void) { return 5;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_rk4_n_in(void) { return 5;}
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_rk4_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_rk4_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real adj1_rk4_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_adj1_rk4_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_rk4_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -28419,7 +28421,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_rk4_name_out(casadi_int i) {
   switch (i) {
     case 0: return "adj_x";
     case 1: return "adj_p";
@@ -28428,7 +28430,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_rk4_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_rk4_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -28439,7 +28441,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_rk4_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -28448,7 +28450,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_rk4_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 9;
   if (sz_res) *sz_res = 5;
   if (sz_iw) *sz_iw = 0;
@@ -28456,7 +28458,7 @@ CASADI_SYMBOL_EXPORT int adj1_rk4_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 9*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 5*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -28464,7 +28466,7 @@ CASADI_SYMBOL_EXPORT int adj1_rk4_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* fwd1_marker:(x[14],p[33],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14],fwd_p[33])->(fwd_pos[2],fwd_vel[2],fwd_speed) */
+/* werofi_casadi_fwd1_marker:(x[14],p[33],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14],fwd_p[33])->(fwd_pos[2],fwd_vel[2],fwd_speed) */
 static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
@@ -28555,34 +28557,34 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f18(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd1_marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_marker_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_marker_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd1_marker_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_marker_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd1_marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -28595,7 +28597,7 @@ CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_pos";
     case 1: return "fwd_vel";
@@ -28604,7 +28606,7 @@ CASADI_SYMBOL_EXPORT const char* fwd1_marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -28617,7 +28619,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s4;
@@ -28626,7 +28628,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd1_marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -28634,7 +28636,7 @@ CASADI_SYMBOL_EXPORT int fwd1_marker_work(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -28642,7 +28644,7 @@ CASADI_SYMBOL_EXPORT int fwd1_marker_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* fwd8_marker:(x[14],p[33],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14x8],fwd_p[33x8])->(fwd_pos[2x8],fwd_vel[2x8],fwd_speed[1x8]) */
+/* werofi_casadi_fwd8_marker:(x[14],p[33],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],fwd_x[14x8],fwd_p[33x8])->(fwd_pos[2x8],fwd_vel[2x8],fwd_speed[1x8]) */
 static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -29134,34 +29136,34 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f19(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void fwd8_marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd8_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_marker_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_marker_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int fwd8_marker_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd8_marker_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real fwd8_marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd8_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -29174,7 +29176,7 @@ CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd8_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "fwd_pos";
     case 1: return "fwd_vel";
@@ -29183,7 +29185,7 @@ CASADI_SYMBOL_EXPORT const char* fwd8_marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -29196,7 +29198,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd8_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s15;
     case 1: return casadi_s15;
@@ -29205,7 +29207,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* fwd8_marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
@@ -29213,7 +29215,7 @@ CASADI_SYMBOL_EXPORT int fwd8_marker_work(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -29221,7 +29223,7 @@ CASADI_SYMBOL_EXPORT int fwd8_marker_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* adj1_marker:(x[14],p[33],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],adj_pos[2],adj_vel[2],adj_speed)->(adj_x[14],adj_p[33]) */
+/* werofi_casadi_adj1_marker:(x[14],p[33],out_pos[2x1,0nz],out_vel[2x1,0nz],out_speed[1x1,0nz],adj_pos[2],adj_vel[2],adj_speed)->(adj_x[14],adj_p[33]) */
 static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
@@ -29349,34 +29351,34 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f20(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker_checkout(void) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void adj1_marker_release(int mem) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_marker_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_marker_incref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_marker_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void adj1_marker_decref(void) {
+CASADI_SYMBOL_EXPORT void werofi_casadi_adj1_marker_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_marker_n_in(void) { return 8;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_marker_n_in(void) { return 8;}
 
-CASADI_SYMBOL_EXPORT casadi_int adj1_marker_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_adj1_marker_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real adj1_marker_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_adj1_marker_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_marker_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_marker_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "p";
@@ -29390,7 +29392,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_marker_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* adj1_marker_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_adj1_marker_name_out(casadi_int i) {
   switch (i) {
     case 0: return "adj_x";
     case 1: return "adj_p";
@@ -29398,7 +29400,7 @@ CASADI_SYMBOL_EXPORT const char* adj1_marker_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_marker_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -29412,7 +29414,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_adj1_marker_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -29420,7 +29422,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* adj1_marker_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 8;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -29428,9 +29430,6907 @@ CASADI_SYMBOL_EXPORT int adj1_marker_work(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int adj1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int werofi_casadi_adj1_marker_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 8*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* werofi_casadi_fwd1_ode:(x[14],p[33],out_xdot[14x1,0nz],fwd_x[14],fwd_p[33])->(fwd_xdot[14]) */
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
+  casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
+  casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
+  casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
+  casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166, a167;
+  casadi_real a168, a169, a170, a171, a172, a173, a174, a175, a176, a177, a178, a179;
+  casadi_real a180, a181, a182, a183, a184, a185, a186, a187, a188, a189, a190, a191;
+  a000=arg[3]? arg[3][4] : 0;
+  if (res[0]!=0) res[0][0]=a000;
+  a001=arg[3]? arg[3][5] : 0;
+  if (res[0]!=0) res[0][1]=a001;
+  a002=arg[3]? arg[3][6] : 0;
+  if (res[0]!=0) res[0][2]=a002;
+  a003=arg[3]? arg[3][7] : 0;
+  if (res[0]!=0) res[0][3]=a003;
+  a004=arg[0]? arg[0][2] : 0;
+  a005=cos(a004);
+  a006=arg[0]? arg[0][4] : 0;
+  a007=(a006*a005);
+  a008=arg[0]? arg[0][5] : 0;
+  a009=sin(a004);
+  a010=(a008*a009);
+  a007=(a007+a010);
+  a010=arg[1]? arg[1][13] : 0;
+  a011=(a010*a005);
+  a012=arg[1]? arg[1][14] : 0;
+  a013=(a012*a009);
+  a011=(a011+a013);
+  a013=(a007-a011);
+  a014=casadi_fabs(a013);
+  a015=-5.8500000000000005e+00;
+  a016=arg[4]? arg[4][1] : 0;
+  a016=(a015*a016);
+  a016=(a013*a016);
+  a017=arg[1]? arg[1][1] : 0;
+  a015=(a015*a017);
+  a017=(a005*a000);
+  a018=sin(a004);
+  a019=arg[3]? arg[3][2] : 0;
+  a018=(a018*a019);
+  a020=(a006*a018);
+  a017=(a017-a020);
+  a020=(a009*a001);
+  a004=cos(a004);
+  a004=(a004*a019);
+  a019=(a008*a004);
+  a020=(a020+a019);
+  a017=(a017+a020);
+  a020=arg[4]? arg[4][13] : 0;
+  a019=(a005*a020);
+  a021=(a010*a018);
+  a019=(a019-a021);
+  a021=arg[4]? arg[4][14] : 0;
+  a022=(a009*a021);
+  a023=(a012*a004);
+  a022=(a022+a023);
+  a019=(a019+a022);
+  a022=(a017-a019);
+  a023=(a015*a022);
+  a016=(a016+a023);
+  a016=(a014*a016);
+  a015=(a015*a013);
+  a013=casadi_sign(a013);
+  a013=(a013*a022);
+  a013=(a015*a013);
+  a016=(a016+a013);
+  a013=-3.0037229999999998e-01;
+  a022=arg[0]? arg[0][6] : 0;
+  a023=(2.*a022);
+  a023=(a023*a002);
+  a024=(a013*a023);
+  a025=7.4999999999999997e-02;
+  a026=5.0000000000000000e-01;
+  a027=arg[1]? arg[1][26] : 0;
+  a028=arg[1]? arg[1][24] : 0;
+  a029=arg[0]? arg[0][10] : 0;
+  a030=1.;
+  a031=3.9478417604357432e+01;
+  a032=arg[1]? arg[1][15] : 0;
+  a033=casadi_sq(a032);
+  a033=(a031*a033);
+  a034=arg[1]? arg[1][32] : 0;
+  a035=casadi_sq(a034);
+  a036=(a033*a035);
+  a036=(a030+a036);
+  a037=(a029/a036);
+  a038=6.2831853071795862e+00;
+  a039=arg[1]? arg[1][12] : 0;
+  a039=(a038*a039);
+  a040=(a039*a032);
+  a041=arg[0]? arg[0][8] : 0;
+  a040=(a040-a041);
+  a042=cos(a040);
+  a043=(a037*a042);
+  a028=(a028+a043);
+  a043=-6.2831853071795862e+00;
+  a044=(a043/a036);
+  a045=(a044*a032);
+  a046=(a045*a034);
+  a047=(a046*a029);
+  a048=sin(a040);
+  a049=(a047*a048);
+  a028=(a028+a049);
+  a049=(a027*a028);
+  a050=(a026*a049);
+  a051=cos(a050);
+  a052=(a026*a051);
+  a053=casadi_fabs(a050);
+  a054=5.0000000000000003e-02;
+  a053=(a053<a054);
+  a055=-2.2546897546897547e-06;
+  a056=casadi_sq(a050);
+  a057=(a055*a056);
+  a058=1.5432098765432101e-04;
+  a057=(a057+a058);
+  a059=(a057*a056);
+  a060=-5.9523809523809521e-03;
+  a059=(a059+a060);
+  a061=(a059*a056);
+  a062=1.0000000000000001e-01;
+  a061=(a061+a062);
+  a063=(a061*a056);
+  a064=-3.3333333333333331e-01;
+  a063=(a063+a064);
+  a063=(a053?a063:0);
+  a065=(!a053);
+  a066=sin(a050);
+  a067=(a053?a030:0);
+  a068=(a065?a050:0);
+  a067=(a067+a068);
+  a068=(a066/a067);
+  a069=(a051-a068);
+  a070=(2.*a069);
+  a070=(a070/a067);
+  a071=(a066+a070);
+  a071=(a071/a067);
+  a072=(-a071);
+  a072=(a065?a072:0);
+  a063=(a063+a072);
+  a072=2.0000000000000000e-02;
+  a073=arg[0]? arg[0][12] : 0;
+  a074=(a073/a036);
+  a075=(a074*a042);
+  a076=(a046*a073);
+  a077=(a076*a048);
+  a075=(a075+a077);
+  a077=(a038*a032);
+  a078=arg[1]? arg[1][17] : 0;
+  a079=(a029*a078);
+  a080=arg[1]? arg[1][19] : 0;
+  a080=(a080+a041);
+  a081=arg[0]? arg[0][9] : 0;
+  a080=(a080-a081);
+  a082=sin(a080);
+  a083=(a079*a082);
+  a077=(a077-a083);
+  a083=(a037*a077);
+  a084=(a083*a048);
+  a075=(a075+a084);
+  a084=(a047*a077);
+  a085=(a084*a042);
+  a075=(a075-a085);
+  a085=(a027*a075);
+  a086=(2.*a085);
+  a087=arg[4]? arg[4][26] : 0;
+  a075=(a075*a087);
+  a088=arg[3]? arg[3][12] : 0;
+  a089=(a088/a036);
+  a090=(a074/a036);
+  a091=(2.*a032);
+  a092=arg[4]? arg[4][15] : 0;
+  a091=(a091*a092);
+  a091=(a031*a091);
+  a091=(a035*a091);
+  a093=(2.*a034);
+  a094=arg[4]? arg[4][32] : 0;
+  a093=(a093*a094);
+  a033=(a033*a093);
+  a091=(a091+a033);
+  a090=(a090*a091);
+  a089=(a089-a090);
+  a089=(a042*a089);
+  a090=sin(a040);
+  a033=arg[4]? arg[4][12] : 0;
+  a033=(a038*a033);
+  a095=(a032*a033);
+  a096=(a039*a092);
+  a095=(a095+a096);
+  a096=arg[3]? arg[3][8] : 0;
+  a095=(a095-a096);
+  a090=(a090*a095);
+  a074=(a074*a090);
+  a089=(a089-a074);
+  a074=(a044*a092);
+  a044=(a044/a036);
+  a044=(a044*a091);
+  a032=(a032*a044);
+  a074=(a074-a032);
+  a074=(a034*a074);
+  a045=(a045*a094);
+  a074=(a074+a045);
+  a045=(a073*a074);
+  a032=(a046*a088);
+  a045=(a045+a032);
+  a045=(a048*a045);
+  a040=cos(a040);
+  a040=(a040*a095);
+  a076=(a076*a040);
+  a045=(a045+a076);
+  a089=(a089+a045);
+  a045=arg[3]? arg[3][10] : 0;
+  a076=(a045/a036);
+  a095=(a037/a036);
+  a095=(a095*a091);
+  a076=(a076-a095);
+  a095=(a077*a076);
+  a092=(a038*a092);
+  a032=(a078*a045);
+  a044=arg[4]? arg[4][17] : 0;
+  a097=(a029*a044);
+  a032=(a032+a097);
+  a032=(a082*a032);
+  a097=cos(a080);
+  a098=arg[4]? arg[4][19] : 0;
+  a098=(a098+a096);
+  a099=arg[3]? arg[3][9] : 0;
+  a098=(a098-a099);
+  a097=(a097*a098);
+  a079=(a079*a097);
+  a032=(a032+a079);
+  a092=(a092-a032);
+  a032=(a037*a092);
+  a095=(a095+a032);
+  a095=(a048*a095);
+  a083=(a083*a040);
+  a095=(a095+a083);
+  a089=(a089+a095);
+  a095=(a029*a074);
+  a083=(a046*a045);
+  a095=(a095+a083);
+  a083=(a077*a095);
+  a032=(a047*a092);
+  a083=(a083+a032);
+  a083=(a042*a083);
+  a084=(a084*a090);
+  a083=(a083-a084);
+  a089=(a089-a083);
+  a089=(a027*a089);
+  a075=(a075+a089);
+  a086=(a086*a075);
+  a089=(a072*a086);
+  a089=(a063*a089);
+  a083=casadi_sq(a085);
+  a084=(a072*a083);
+  a028=(a028*a087);
+  a032=arg[4]? arg[4][24] : 0;
+  a079=(a042*a076);
+  a100=(a037*a090);
+  a079=(a079-a100);
+  a032=(a032+a079);
+  a079=(a048*a095);
+  a100=(a047*a040);
+  a079=(a079+a100);
+  a032=(a032+a079);
+  a032=(a027*a032);
+  a028=(a028+a032);
+  a032=(a026*a028);
+  a079=(a049*a032);
+  a100=(a055*a079);
+  a100=(a056*a100);
+  a057=(a057*a079);
+  a100=(a100+a057);
+  a100=(a056*a100);
+  a059=(a059*a079);
+  a100=(a100+a059);
+  a100=(a056*a100);
+  a061=(a061*a079);
+  a100=(a100+a061);
+  a100=(a053?a100:0);
+  a061=cos(a050);
+  a061=(a061*a032);
+  a059=sin(a050);
+  a059=(a059*a032);
+  a057=(a061/a067);
+  a101=(a068/a067);
+  a101=(a101*a032);
+  a101=(-a101);
+  a101=(a065?a101:0);
+  a057=(a057+a101);
+  a101=(a059+a057);
+  a102=(-a101);
+  a102=(2.*a102);
+  a102=(a102/a067);
+  a070=(a070/a067);
+  a070=(a070*a032);
+  a070=(-a070);
+  a070=(a065?a070:0);
+  a102=(a102+a070);
+  a102=(a061+a102);
+  a102=(a102/a067);
+  a071=(a071/a067);
+  a071=(a071*a032);
+  a071=(-a071);
+  a071=(a065?a071:0);
+  a102=(a102+a071);
+  a102=(-a102);
+  a102=(a065?a102:0);
+  a100=(a100+a102);
+  a100=(a084*a100);
+  a089=(a089+a100);
+  a100=-2.5052108385441718e-07;
+  a102=(a100*a056);
+  a071=2.2045855379188714e-05;
+  a102=(a102+a071);
+  a070=(a102*a056);
+  a103=-1.1904761904761906e-03;
+  a070=(a070+a103);
+  a104=(a070*a056);
+  a105=3.3333333333333333e-02;
+  a104=(a104+a105);
+  a106=(a104*a056);
+  a106=(a106+a064);
+  a107=(a050*a106);
+  a107=(a053?a107:0);
+  a069=(a069/a067);
+  a108=(a065?a069:0);
+  a107=(a107+a108);
+  a108=4.0000000000000001e-02;
+  a109=arg[1]? arg[1][23] : 0;
+  a110=2.5000000000000000e-01;
+  a111=(a110*a109);
+  a112=arg[1]? arg[1][21] : 0;
+  a112=(a112-a029);
+  a113=(a111*a112);
+  a113=(a113-a073);
+  a114=(a109*a113);
+  a115=(a114/a036);
+  a116=(a115*a042);
+  a117=(a046*a114);
+  a118=(a117*a048);
+  a116=(a116+a118);
+  a118=arg[1]? arg[1][16] : 0;
+  a119=(a038*a118);
+  a120=arg[0]? arg[0][11] : 0;
+  a121=arg[1]? arg[1][18] : 0;
+  a122=(a120*a121);
+  a123=arg[1]? arg[1][20] : 0;
+  a123=(a123+a081);
+  a123=(a123-a041);
+  a041=sin(a123);
+  a124=(a122*a041);
+  a119=(a119-a124);
+  a124=(a029*a119);
+  a125=(a124*a078);
+  a126=cos(a080);
+  a127=(a125*a126);
+  a128=(a073*a078);
+  a129=(a128*a082);
+  a127=(a127-a129);
+  a129=(a029*a077);
+  a130=(a129*a078);
+  a131=(a130*a126);
+  a127=(a127-a131);
+  a131=(a037*a127);
+  a132=(a131*a048);
+  a116=(a116+a132);
+  a132=casadi_sq(a077);
+  a133=(a037*a132);
+  a134=(a133*a042);
+  a116=(a116-a134);
+  a134=(a047*a127);
+  a135=(a134*a042);
+  a116=(a116-a135);
+  a135=(a047*a132);
+  a136=(a135*a048);
+  a116=(a116-a136);
+  a136=-2.;
+  a137=(a136*a046);
+  a138=(a137*a077);
+  a139=(a138*a073);
+  a140=(a139*a042);
+  a116=(a116+a140);
+  a140=2.;
+  a141=(a140/a036);
+  a142=(a141*a077);
+  a143=(a142*a073);
+  a144=(a143*a048);
+  a116=(a116+a144);
+  a087=(a116*a087);
+  a144=arg[4]? arg[4][23] : 0;
+  a113=(a113*a144);
+  a145=(a110*a144);
+  a112=(a112*a145);
+  a146=arg[4]? arg[4][21] : 0;
+  a146=(a146-a045);
+  a146=(a111*a146);
+  a112=(a112+a146);
+  a112=(a112-a088);
+  a112=(a109*a112);
+  a113=(a113+a112);
+  a112=(a113/a036);
+  a146=(a115/a036);
+  a146=(a146*a091);
+  a112=(a112-a146);
+  a112=(a042*a112);
+  a115=(a115*a090);
+  a112=(a112-a115);
+  a114=(a114*a074);
+  a046=(a046*a113);
+  a114=(a114+a046);
+  a114=(a048*a114);
+  a117=(a117*a040);
+  a114=(a114+a117);
+  a112=(a112+a114);
+  a114=(a127*a076);
+  a117=(a119*a045);
+  a046=arg[4]? arg[4][16] : 0;
+  a038=(a038*a046);
+  a115=arg[3]? arg[3][11] : 0;
+  a146=(a121*a115);
+  a147=arg[4]? arg[4][18] : 0;
+  a148=(a120*a147);
+  a146=(a146+a148);
+  a146=(a041*a146);
+  a148=cos(a123);
+  a149=arg[4]? arg[4][20] : 0;
+  a149=(a149+a099);
+  a149=(a149-a096);
+  a148=(a148*a149);
+  a122=(a122*a148);
+  a146=(a146+a122);
+  a038=(a038-a146);
+  a146=(a029*a038);
+  a117=(a117+a146);
+  a117=(a078*a117);
+  a124=(a124*a044);
+  a117=(a117+a124);
+  a117=(a126*a117);
+  a080=sin(a080);
+  a080=(a080*a098);
+  a125=(a125*a080);
+  a117=(a117-a125);
+  a125=(a078*a088);
+  a098=(a073*a044);
+  a125=(a125+a098);
+  a082=(a082*a125);
+  a128=(a128*a097);
+  a082=(a082+a128);
+  a117=(a117-a082);
+  a045=(a077*a045);
+  a029=(a029*a092);
+  a045=(a045+a029);
+  a078=(a078*a045);
+  a129=(a129*a044);
+  a078=(a078+a129);
+  a126=(a126*a078);
+  a130=(a130*a080);
+  a126=(a126-a130);
+  a117=(a117-a126);
+  a126=(a037*a117);
+  a114=(a114+a126);
+  a114=(a048*a114);
+  a131=(a131*a040);
+  a114=(a114+a131);
+  a112=(a112+a114);
+  a076=(a132*a076);
+  a114=(2.*a077);
+  a114=(a114*a092);
+  a037=(a037*a114);
+  a076=(a076+a037);
+  a076=(a042*a076);
+  a133=(a133*a090);
+  a076=(a076-a133);
+  a112=(a112-a076);
+  a127=(a127*a095);
+  a117=(a047*a117);
+  a127=(a127+a117);
+  a127=(a042*a127);
+  a134=(a134*a090);
+  a127=(a127-a134);
+  a112=(a112-a127);
+  a132=(a132*a095);
+  a047=(a047*a114);
+  a132=(a132+a047);
+  a132=(a048*a132);
+  a135=(a135*a040);
+  a132=(a132+a135);
+  a112=(a112-a132);
+  a074=(a136*a074);
+  a074=(a077*a074);
+  a137=(a137*a092);
+  a074=(a074+a137);
+  a074=(a073*a074);
+  a138=(a138*a088);
+  a074=(a074+a138);
+  a042=(a042*a074);
+  a139=(a139*a090);
+  a042=(a042-a139);
+  a112=(a112+a042);
+  a042=(a141*a092);
+  a141=(a141/a036);
+  a141=(a141*a091);
+  a141=(a077*a141);
+  a042=(a042-a141);
+  a073=(a073*a042);
+  a142=(a142*a088);
+  a073=(a073+a142);
+  a048=(a048*a073);
+  a143=(a143*a040);
+  a048=(a048+a143);
+  a112=(a112+a048);
+  a112=(a027*a112);
+  a087=(a087+a112);
+  a112=(a108*a087);
+  a112=(a107*a112);
+  a027=(a027*a116);
+  a116=(a108*a027);
+  a106=(a106*a032);
+  a048=(a100*a079);
+  a048=(a056*a048);
+  a102=(a102*a079);
+  a048=(a048+a102);
+  a048=(a056*a048);
+  a070=(a070*a079);
+  a048=(a048+a070);
+  a048=(a056*a048);
+  a104=(a104*a079);
+  a048=(a048+a104);
+  a050=(a050*a048);
+  a106=(a106+a050);
+  a106=(a053?a106:0);
+  a069=(a069/a067);
+  a069=(a069*a032);
+  a069=(-a069);
+  a069=(a065?a069:0);
+  a101=(a101/a067);
+  a069=(a069-a101);
+  a069=(a065?a069:0);
+  a106=(a106+a069);
+  a069=(a116*a106);
+  a112=(a112+a069);
+  a089=(a089+a112);
+  a112=(a052*a089);
+  a084=(a084*a063);
+  a116=(a116*a107);
+  a084=(a084+a116);
+  a116=(a026*a059);
+  a063=(a084*a116);
+  a112=(a112-a063);
+  a063=(a108*a085);
+  a069=(a063*a107);
+  a101=-5.0000000000000000e-01;
+  a067=(a101*a075);
+  a032=(a069*a067);
+  a050=(a101*a085);
+  a048=(a108*a075);
+  a107=(a107*a048);
+  a063=(a063*a106);
+  a107=(a107+a063);
+  a063=(a050*a107);
+  a032=(a032+a063);
+  a032=(a066*a032);
+  a063=(a050*a069);
+  a106=(a063*a061);
+  a032=(a032+a106);
+  a112=(a112+a032);
+  a032=8.0000000000000002e-02;
+  a106=-2.5052108385441720e-08;
+  a048=(a106*a056);
+  a104=2.7557319223985893e-06;
+  a048=(a048+a104);
+  a070=(a048*a056);
+  a102=-1.9841269841269841e-04;
+  a070=(a070+a102);
+  a143=(a070*a056);
+  a040=8.3333333333333332e-03;
+  a143=(a143+a040);
+  a073=(a143*a056);
+  a142=-1.6666666666666666e-01;
+  a073=(a073+a142);
+  a042=(a073*a056);
+  a042=(a042+a030);
+  a042=(a053?a042:0);
+  a068=(a065?a068:0);
+  a042=(a042+a068);
+  a068=(a032*a042);
+  a141=-2.5000000000000000e-01;
+  a091=(a141*a087);
+  a091=(a068*a091);
+  a036=(a141*a027);
+  a139=(a106*a079);
+  a139=(a056*a139);
+  a048=(a048*a079);
+  a139=(a139+a048);
+  a139=(a056*a139);
+  a070=(a070*a079);
+  a139=(a139+a070);
+  a139=(a056*a139);
+  a143=(a143*a079);
+  a139=(a139+a143);
+  a056=(a056*a139);
+  a073=(a073*a079);
+  a056=(a056+a073);
+  a053=(a053?a056:0);
+  a065=(a065?a057:0);
+  a053=(a053+a065);
+  a065=(a032*a053);
+  a057=(a036*a065);
+  a091=(a091+a057);
+  a091=(a066*a091);
+  a036=(a036*a068);
+  a057=(a036*a061);
+  a091=(a091+a057);
+  a112=(a112+a091);
+  a091=-1.2500000000000000e-01;
+  a057=(a091*a051);
+  a056=(a057*a065);
+  a091=(a091*a059);
+  a091=(a068*a091);
+  a056=(a056-a091);
+  a056=(a083*a056);
+  a057=(a057*a068);
+  a091=(a057*a086);
+  a056=(a056+a091);
+  a112=(a112+a056);
+  a056=casadi_sq(a022);
+  a091=(a052*a065);
+  a073=(a068*a116);
+  a091=(a091-a073);
+  a073=(a056*a091);
+  a079=2.6300000000000001e-01;
+  a139=(a052*a068);
+  a143=(a079+a139);
+  a070=(a143*a023);
+  a073=(a073+a070);
+  a112=(a112-a073);
+  a073=(a026*a069);
+  a070=(a073*a066);
+  a048=(a110*a051);
+  a090=(a048*a085);
+  a074=(a090*a068);
+  a070=(a070+a074);
+  a074=(a136*a002);
+  a138=(a070*a074);
+  a137=(a136*a022);
+  a132=(a026*a107);
+  a132=(a066*a132);
+  a073=(a073*a061);
+  a132=(a132+a073);
+  a073=(a048*a075);
+  a135=(a110*a059);
+  a047=(a085*a135);
+  a073=(a073-a047);
+  a073=(a068*a073);
+  a090=(a090*a065);
+  a073=(a073+a090);
+  a132=(a132+a073);
+  a073=(a137*a132);
+  a138=(a138+a073);
+  a112=(a112+a138);
+  a138=(a025*a112);
+  a073=arg[1]? arg[1][0] : 0;
+  a090=(a073*a138);
+  a047=(a052*a084);
+  a063=(a063*a066);
+  a047=(a047+a063);
+  a036=(a036*a066);
+  a047=(a047+a036);
+  a057=(a057*a083);
+  a047=(a047+a057);
+  a057=(a143*a056);
+  a047=(a047-a057);
+  a057=(a137*a070);
+  a047=(a047+a057);
+  a057=(a025*a047);
+  a036=arg[4]? arg[4][0] : 0;
+  a063=(a057*a036);
+  a090=(a090+a063);
+  a138=(a138+a090);
+  a090=(a052*a069);
+  a063=(a141*a085);
+  a114=(a063*a068);
+  a095=(a114*a066);
+  a090=(a090+a095);
+  a095=(a090+a007);
+  a127=(a108*a042);
+  a134=(a127*a066);
+  a117=(a022*a134);
+  a095=(a095-a117);
+  a095=(a095-a011);
+  a117=(a051*a095);
+  a076=(a008*a005);
+  a133=(a006*a009);
+  a076=(a076-a133);
+  a070=(a070+a076);
+  a133=(a022*a143);
+  a070=(a070+a133);
+  a133=(a012*a005);
+  a037=(a010*a009);
+  a133=(a133-a037);
+  a070=(a070-a133);
+  a037=(a066*a070);
+  a117=(a117+a037);
+  a037=casadi_fabs(a117);
+  a131=2.6879999999999997e+00;
+  a126=arg[4]? arg[4][2] : 0;
+  a130=(a131*a126);
+  a130=(a117*a130);
+  a080=arg[1]? arg[1][2] : 0;
+  a131=(a131*a080);
+  a078=(a052*a107);
+  a129=(a069*a116);
+  a078=(a078-a129);
+  a129=(a141*a075);
+  a129=(a068*a129);
+  a063=(a063*a065);
+  a129=(a129+a063);
+  a129=(a066*a129);
+  a114=(a114*a061);
+  a129=(a129+a114);
+  a078=(a078+a129);
+  a129=(a078+a017);
+  a114=(a134*a002);
+  a063=(a108*a053);
+  a063=(a066*a063);
+  a127=(a127*a061);
+  a063=(a063+a127);
+  a127=(a022*a063);
+  a114=(a114+a127);
+  a129=(a129-a114);
+  a129=(a129-a019);
+  a114=(a051*a129);
+  a127=(a095*a059);
+  a114=(a114-a127);
+  a127=(a070*a061);
+  a001=(a005*a001);
+  a008=(a008*a018);
+  a001=(a001-a008);
+  a000=(a009*a000);
+  a006=(a006*a004);
+  a000=(a000+a006);
+  a001=(a001-a000);
+  a132=(a132+a001);
+  a000=(a143*a002);
+  a006=(a022*a091);
+  a000=(a000+a006);
+  a132=(a132+a000);
+  a021=(a005*a021);
+  a012=(a012*a018);
+  a021=(a021-a012);
+  a020=(a009*a020);
+  a010=(a010*a004);
+  a020=(a020+a010);
+  a021=(a021-a020);
+  a132=(a132-a021);
+  a020=(a066*a132);
+  a127=(a127+a020);
+  a114=(a114+a127);
+  a127=(a131*a114);
+  a130=(a130+a127);
+  a130=(a037*a130);
+  a131=(a131*a117);
+  a117=casadi_sign(a117);
+  a117=(a117*a114);
+  a117=(a131*a117);
+  a130=(a130+a117);
+  a117=(a051*a130);
+  a131=(a131*a037);
+  a037=(a131*a059);
+  a117=(a117-a037);
+  a138=(a138+a117);
+  a117=(a051*a070);
+  a037=(a066*a095);
+  a117=(a117-a037);
+  a037=casadi_fabs(a117);
+  a114=3.3600000000000003e+00;
+  a127=arg[4]? arg[4][5] : 0;
+  a020=(a114*a127);
+  a020=(a117*a020);
+  a010=arg[1]? arg[1][5] : 0;
+  a114=(a114*a010);
+  a132=(a051*a132);
+  a070=(a070*a059);
+  a132=(a132-a070);
+  a095=(a095*a061);
+  a129=(a066*a129);
+  a095=(a095+a129);
+  a132=(a132-a095);
+  a095=(a114*a132);
+  a020=(a020+a095);
+  a020=(a037*a020);
+  a114=(a114*a117);
+  a117=casadi_sign(a117);
+  a117=(a117*a132);
+  a117=(a114*a117);
+  a020=(a020+a117);
+  a117=(a066*a020);
+  a114=(a114*a037);
+  a037=(a114*a061);
+  a117=(a117+a037);
+  a138=(a138-a117);
+  a117=arg[1]? arg[1][10] : 0;
+  a037=(a025*a117);
+  a132=(a037*a066);
+  a095=(a026*a089);
+  a095=(a066*a095);
+  a129=(a026*a084);
+  a070=(a129*a061);
+  a095=(a095+a070);
+  a070=(a052*a075);
+  a116=(a085*a116);
+  a070=(a070-a116);
+  a116=(a069*a070);
+  a052=(a052*a085);
+  a012=(a052*a107);
+  a116=(a116+a012);
+  a095=(a095+a116);
+  a116=-1.0000000000000000e-02;
+  a012=(a116*a053);
+  a012=(a066*a012);
+  a116=(a116*a042);
+  a000=(a116*a061);
+  a012=(a012+a000);
+  a012=(a083*a012);
+  a116=(a116*a066);
+  a000=(a116*a086);
+  a012=(a012+a000);
+  a095=(a095+a012);
+  a012=(a048*a087);
+  a135=(a027*a135);
+  a012=(a012-a135);
+  a012=(a068*a012);
+  a048=(a048*a027);
+  a135=(a048*a065);
+  a012=(a012+a135);
+  a095=(a095+a012);
+  a012=(a056*a063);
+  a135=(a134*a023);
+  a012=(a012+a135);
+  a095=(a095-a012);
+  a012=(2.*a002);
+  a135=(a090*a012);
+  a000=(2.*a022);
+  a078=(a000*a078);
+  a135=(a135+a078);
+  a095=(a095+a135);
+  a135=(a051*a095);
+  a129=(a129*a066);
+  a078=(a052*a069);
+  a129=(a129+a078);
+  a116=(a116*a083);
+  a129=(a129+a116);
+  a048=(a048*a068);
+  a129=(a129+a048);
+  a048=(a134*a056);
+  a129=(a129-a048);
+  a090=(a000*a090);
+  a129=(a129+a090);
+  a090=(a129*a059);
+  a135=(a135-a090);
+  a112=(a066*a112);
+  a090=(a047*a061);
+  a112=(a112+a090);
+  a135=(a135-a112);
+  a112=(a132*a135);
+  a090=(a129*a051);
+  a047=(a047*a066);
+  a090=(a090-a047);
+  a047=arg[4]? arg[4][10] : 0;
+  a048=(a025*a047);
+  a116=(a066*a048);
+  a078=(a037*a061);
+  a116=(a116+a078);
+  a078=(a090*a116);
+  a112=(a112+a078);
+  a138=(a138-a112);
+  a112=(a024+a138);
+  a078=3.9300000000000002e-02;
+  a006=(a051*a089);
+  a008=(a084*a059);
+  a006=(a006-a008);
+  a008=-4.0000000000000001e-02;
+  a044=(a008*a042);
+  a045=(a044*a066);
+  a029=arg[1]? arg[1][27] : 0;
+  a082=arg[1]? arg[1][25] : 0;
+  a128=casadi_sq(a118);
+  a128=(a031*a128);
+  a097=(a128*a035);
+  a097=(a030+a097);
+  a125=(a120/a097);
+  a098=(a039*a118);
+  a098=(a098-a081);
+  a081=cos(a098);
+  a124=(a125*a081);
+  a082=(a082+a124);
+  a043=(a043/a097);
+  a124=(a043*a118);
+  a146=(a124*a034);
+  a122=(a146*a120);
+  a096=sin(a098);
+  a150=(a122*a096);
+  a082=(a082+a150);
+  a150=(a029*a082);
+  a150=(a150-a049);
+  a049=(a026*a150);
+  a151=casadi_fabs(a049);
+  a151=(a151<a054);
+  a054=casadi_sq(a049);
+  a152=(a106*a054);
+  a152=(a152+a104);
+  a104=(a152*a054);
+  a104=(a104+a102);
+  a102=(a104*a054);
+  a102=(a102+a040);
+  a040=(a102*a054);
+  a040=(a040+a142);
+  a142=(a040*a054);
+  a142=(a142+a030);
+  a142=(a151?a142:0);
+  a153=(!a151);
+  a154=sin(a049);
+  a030=(a151?a030:0);
+  a155=(a153?a049:0);
+  a030=(a030+a155);
+  a155=(a154/a030);
+  a156=(a153?a155:0);
+  a142=(a142+a156);
+  a156=(a008*a142);
+  a157=cos(a049);
+  a158=(a051*a066);
+  a158=(2.*a158);
+  a159=(a157*a158);
+  a160=casadi_sq(a051);
+  a161=casadi_sq(a066);
+  a162=(a160-a161);
+  a163=(a154*a162);
+  a159=(a159+a163);
+  a163=(a156*a159);
+  a164=(a045+a163);
+  a165=(a164*a087);
+  a166=(a008*a053);
+  a166=(a066*a166);
+  a044=(a044*a061);
+  a166=(a166+a044);
+  a044=arg[4]? arg[4][27] : 0;
+  a082=(a082*a044);
+  a167=arg[4]? arg[4][25] : 0;
+  a168=(a115/a097);
+  a169=(a125/a097);
+  a170=(2.*a118);
+  a170=(a170*a046);
+  a031=(a031*a170);
+  a035=(a035*a031);
+  a128=(a128*a093);
+  a035=(a035+a128);
+  a169=(a169*a035);
+  a168=(a168-a169);
+  a169=(a081*a168);
+  a128=sin(a098);
+  a033=(a118*a033);
+  a039=(a039*a046);
+  a033=(a033+a039);
+  a033=(a033-a099);
+  a128=(a128*a033);
+  a099=(a125*a128);
+  a169=(a169-a099);
+  a167=(a167+a169);
+  a046=(a043*a046);
+  a043=(a043/a097);
+  a043=(a043*a035);
+  a118=(a118*a043);
+  a046=(a046-a118);
+  a034=(a034*a046);
+  a124=(a124*a094);
+  a034=(a034+a124);
+  a124=(a120*a034);
+  a094=(a146*a115);
+  a124=(a124+a094);
+  a094=(a096*a124);
+  a098=cos(a098);
+  a098=(a098*a033);
+  a033=(a122*a098);
+  a094=(a094+a033);
+  a167=(a167+a094);
+  a167=(a029*a167);
+  a082=(a082+a167);
+  a082=(a082-a028);
+  a028=(a026*a082);
+  a167=(a150*a028);
+  a106=(a106*a167);
+  a106=(a054*a106);
+  a152=(a152*a167);
+  a106=(a106+a152);
+  a106=(a054*a106);
+  a104=(a104*a167);
+  a106=(a106+a104);
+  a106=(a054*a106);
+  a102=(a102*a167);
+  a106=(a106+a102);
+  a106=(a054*a106);
+  a040=(a040*a167);
+  a106=(a106+a040);
+  a106=(a151?a106:0);
+  a040=cos(a049);
+  a040=(a040*a028);
+  a102=(a040/a030);
+  a104=(a155/a030);
+  a104=(a104*a028);
+  a104=(-a104);
+  a104=(a153?a104:0);
+  a102=(a102+a104);
+  a104=(a153?a102:0);
+  a106=(a106+a104);
+  a008=(a008*a106);
+  a008=(a159*a008);
+  a104=(a051*a061);
+  a152=(a066*a059);
+  a104=(a104-a152);
+  a104=(2.*a104);
+  a152=(a157*a104);
+  a094=sin(a049);
+  a094=(a094*a028);
+  a033=(a158*a094);
+  a152=(a152-a033);
+  a033=(a162*a040);
+  a046=(2.*a051);
+  a046=(a046*a059);
+  a118=(2.*a066);
+  a118=(a118*a061);
+  a043=(a046+a118);
+  a169=(a154*a043);
+  a033=(a033-a169);
+  a152=(a152+a033);
+  a156=(a156*a152);
+  a008=(a008+a156);
+  a156=(a166+a008);
+  a156=(a027*a156);
+  a165=(a165+a156);
+  a165=(a006+a165);
+  a156=(a157*a162);
+  a033=(a154*a158);
+  a156=(a156-a033);
+  a033=(a026*a156);
+  a169=(a055*a054);
+  a169=(a169+a058);
+  a058=(a169*a054);
+  a058=(a058+a060);
+  a060=(a058*a054);
+  a060=(a060+a062);
+  a062=(a060*a054);
+  a062=(a062+a064);
+  a062=(a151?a062:0);
+  a155=(a157-a155);
+  a099=(2.*a155);
+  a099=(a099/a030);
+  a039=(a154+a099);
+  a039=(a039/a030);
+  a093=(-a039);
+  a093=(a153?a093:0);
+  a062=(a062+a093);
+  a093=arg[0]? arg[0][13] : 0;
+  a031=(a093/a097);
+  a170=(a031*a081);
+  a171=(a146*a093);
+  a172=(a171*a096);
+  a170=(a170+a172);
+  a172=(a125*a119);
+  a173=(a172*a096);
+  a170=(a170+a173);
+  a173=(a122*a119);
+  a174=(a173*a081);
+  a170=(a170-a174);
+  a174=(a029*a170);
+  a174=(a174-a085);
+  a175=(2.*a174);
+  a170=(a170*a044);
+  a176=arg[3]? arg[3][13] : 0;
+  a177=(a176/a097);
+  a178=(a031/a097);
+  a178=(a178*a035);
+  a177=(a177-a178);
+  a177=(a081*a177);
+  a031=(a031*a128);
+  a177=(a177-a031);
+  a031=(a093*a034);
+  a178=(a146*a176);
+  a031=(a031+a178);
+  a031=(a096*a031);
+  a171=(a171*a098);
+  a031=(a031+a171);
+  a177=(a177+a031);
+  a031=(a119*a168);
+  a171=(a125*a038);
+  a031=(a031+a171);
+  a031=(a096*a031);
+  a172=(a172*a098);
+  a031=(a031+a172);
+  a177=(a177+a031);
+  a031=(a119*a124);
+  a172=(a122*a038);
+  a031=(a031+a172);
+  a031=(a081*a031);
+  a173=(a173*a128);
+  a031=(a031-a173);
+  a177=(a177-a031);
+  a177=(a029*a177);
+  a170=(a170+a177);
+  a170=(a170-a075);
+  a175=(a175*a170);
+  a175=(a072*a175);
+  a175=(a062*a175);
+  a177=casadi_sq(a174);
+  a072=(a072*a177);
+  a055=(a055*a167);
+  a055=(a054*a055);
+  a169=(a169*a167);
+  a055=(a055+a169);
+  a055=(a054*a055);
+  a058=(a058*a167);
+  a055=(a055+a058);
+  a055=(a054*a055);
+  a060=(a060*a167);
+  a055=(a055+a060);
+  a055=(a151?a055:0);
+  a102=(a094+a102);
+  a060=(-a102);
+  a060=(2.*a060);
+  a060=(a060/a030);
+  a099=(a099/a030);
+  a099=(a099*a028);
+  a099=(-a099);
+  a099=(a153?a099:0);
+  a060=(a060+a099);
+  a060=(a040+a060);
+  a060=(a060/a030);
+  a039=(a039/a030);
+  a039=(a039*a028);
+  a039=(-a039);
+  a039=(a153?a039:0);
+  a060=(a060+a039);
+  a060=(-a060);
+  a060=(a153?a060:0);
+  a055=(a055+a060);
+  a055=(a072*a055);
+  a175=(a175+a055);
+  a055=(a100*a054);
+  a055=(a055+a071);
+  a071=(a055*a054);
+  a071=(a071+a103);
+  a103=(a071*a054);
+  a103=(a103+a105);
+  a105=(a103*a054);
+  a105=(a105+a064);
+  a064=(a049*a105);
+  a064=(a151?a064:0);
+  a155=(a155/a030);
+  a060=(a153?a155:0);
+  a064=(a064+a060);
+  a060=arg[1]? arg[1][22] : 0;
+  a060=(a060-a120);
+  a039=(a111*a060);
+  a039=(a039-a093);
+  a099=(a109*a039);
+  a058=(a099/a097);
+  a169=(a058*a081);
+  a177=(a146*a099);
+  a031=(a177*a096);
+  a169=(a169+a031);
+  a031=(a120*a077);
+  a173=(a031*a121);
+  a172=cos(a123);
+  a171=(a173*a172);
+  a178=(a093*a121);
+  a179=(a178*a041);
+  a171=(a171-a179);
+  a179=(a120*a119);
+  a180=(a179*a121);
+  a181=(a180*a172);
+  a171=(a171-a181);
+  a181=(a125*a171);
+  a182=(a181*a096);
+  a169=(a169+a182);
+  a182=casadi_sq(a119);
+  a183=(a125*a182);
+  a184=(a183*a081);
+  a169=(a169-a184);
+  a184=(a122*a171);
+  a185=(a184*a081);
+  a169=(a169-a185);
+  a185=(a122*a182);
+  a186=(a185*a096);
+  a169=(a169-a186);
+  a186=(a136*a146);
+  a187=(a186*a119);
+  a188=(a187*a093);
+  a189=(a188*a081);
+  a169=(a169+a189);
+  a140=(a140/a097);
+  a189=(a140*a119);
+  a190=(a189*a093);
+  a191=(a190*a096);
+  a169=(a169+a191);
+  a044=(a169*a044);
+  a039=(a039*a144);
+  a060=(a060*a145);
+  a145=arg[4]? arg[4][22] : 0;
+  a145=(a145-a115);
+  a111=(a111*a145);
+  a060=(a060+a111);
+  a060=(a060-a176);
+  a109=(a109*a060);
+  a039=(a039+a109);
+  a109=(a039/a097);
+  a060=(a058/a097);
+  a060=(a060*a035);
+  a109=(a109-a060);
+  a109=(a081*a109);
+  a058=(a058*a128);
+  a109=(a109-a058);
+  a099=(a099*a034);
+  a146=(a146*a039);
+  a099=(a099+a146);
+  a099=(a096*a099);
+  a177=(a177*a098);
+  a099=(a099+a177);
+  a109=(a109+a099);
+  a099=(a171*a168);
+  a077=(a077*a115);
+  a177=(a120*a092);
+  a077=(a077+a177);
+  a077=(a121*a077);
+  a031=(a031*a147);
+  a077=(a077+a031);
+  a077=(a172*a077);
+  a123=sin(a123);
+  a123=(a123*a149);
+  a173=(a173*a123);
+  a077=(a077-a173);
+  a173=(a121*a176);
+  a149=(a093*a147);
+  a173=(a173+a149);
+  a041=(a041*a173);
+  a178=(a178*a148);
+  a041=(a041+a178);
+  a077=(a077-a041);
+  a115=(a119*a115);
+  a120=(a120*a038);
+  a115=(a115+a120);
+  a121=(a121*a115);
+  a179=(a179*a147);
+  a121=(a121+a179);
+  a172=(a172*a121);
+  a180=(a180*a123);
+  a172=(a172-a180);
+  a077=(a077-a172);
+  a172=(a125*a077);
+  a099=(a099+a172);
+  a099=(a096*a099);
+  a181=(a181*a098);
+  a099=(a099+a181);
+  a109=(a109+a099);
+  a168=(a182*a168);
+  a099=(2.*a119);
+  a099=(a099*a038);
+  a125=(a125*a099);
+  a168=(a168+a125);
+  a168=(a081*a168);
+  a183=(a183*a128);
+  a168=(a168-a183);
+  a109=(a109-a168);
+  a171=(a171*a124);
+  a077=(a122*a077);
+  a171=(a171+a077);
+  a171=(a081*a171);
+  a184=(a184*a128);
+  a171=(a171-a184);
+  a109=(a109-a171);
+  a182=(a182*a124);
+  a122=(a122*a099);
+  a182=(a182+a122);
+  a182=(a096*a182);
+  a185=(a185*a098);
+  a182=(a182+a185);
+  a109=(a109-a182);
+  a034=(a136*a034);
+  a034=(a119*a034);
+  a186=(a186*a038);
+  a034=(a034+a186);
+  a034=(a093*a034);
+  a187=(a187*a176);
+  a034=(a034+a187);
+  a081=(a081*a034);
+  a188=(a188*a128);
+  a081=(a081-a188);
+  a109=(a109+a081);
+  a081=(a140*a038);
+  a140=(a140/a097);
+  a140=(a140*a035);
+  a119=(a119*a140);
+  a081=(a081-a119);
+  a093=(a093*a081);
+  a189=(a189*a176);
+  a093=(a093+a189);
+  a096=(a096*a093);
+  a190=(a190*a098);
+  a096=(a096+a190);
+  a109=(a109+a096);
+  a109=(a029*a109);
+  a044=(a044+a109);
+  a044=(a044-a087);
+  a109=(a108*a044);
+  a109=(a064*a109);
+  a029=(a029*a169);
+  a029=(a029-a027);
+  a169=(a108*a029);
+  a105=(a105*a028);
+  a100=(a100*a167);
+  a100=(a054*a100);
+  a055=(a055*a167);
+  a100=(a100+a055);
+  a100=(a054*a100);
+  a071=(a071*a167);
+  a100=(a100+a071);
+  a054=(a054*a100);
+  a103=(a103*a167);
+  a054=(a054+a103);
+  a049=(a049*a054);
+  a105=(a105+a049);
+  a151=(a151?a105:0);
+  a155=(a155/a030);
+  a155=(a155*a028);
+  a155=(-a155);
+  a155=(a153?a155:0);
+  a102=(a102/a030);
+  a155=(a155-a102);
+  a153=(a153?a155:0);
+  a151=(a151+a153);
+  a153=(a169*a151);
+  a109=(a109+a153);
+  a175=(a175+a109);
+  a109=(a033*a175);
+  a072=(a072*a062);
+  a169=(a169*a064);
+  a072=(a072+a169);
+  a162=(a162*a094);
+  a157=(a157*a043);
+  a162=(a162+a157);
+  a158=(a158*a040);
+  a154=(a154*a104);
+  a158=(a158+a154);
+  a162=(a162+a158);
+  a158=(a026*a162);
+  a154=(a072*a158);
+  a109=(a109-a154);
+  a165=(a165+a109);
+  a109=(a069*a075);
+  a154=(a085*a107);
+  a109=(a109+a154);
+  a109=(a066*a109);
+  a154=(a085*a069);
+  a104=(a154*a061);
+  a109=(a109+a104);
+  a165=(a165-a109);
+  a104=(a026*a174);
+  a040=(a085+a104);
+  a157=(a108*a170);
+  a157=(a064*a157);
+  a043=(a108*a174);
+  a151=(a043*a151);
+  a157=(a157+a151);
+  a151=(a159*a157);
+  a043=(a043*a064);
+  a064=(a043*a152);
+  a151=(a151+a064);
+  a064=(a040*a151);
+  a094=(a043*a159);
+  a169=(a026*a170);
+  a062=(a075+a169);
+  a153=(a094*a062);
+  a064=(a064+a153);
+  a165=(a165-a064);
+  a064=casadi_sq(a040);
+  a153=(a101*a156);
+  a155=(a032*a106);
+  a102=(a153*a155);
+  a032=(a032*a142);
+  a030=(a101*a162);
+  a030=(a032*a030);
+  a102=(a102-a030);
+  a102=(a064*a102);
+  a153=(a153*a032);
+  a030=(2.*a040);
+  a030=(a030*a062);
+  a028=(a153*a030);
+  a102=(a102+a028);
+  a165=(a165+a102);
+  a102=(a141*a051);
+  a028=(a102*a065);
+  a105=(a141*a059);
+  a105=(a068*a105);
+  a028=(a028-a105);
+  a028=(a083*a028);
+  a102=(a102*a068);
+  a105=(a102*a086);
+  a028=(a028+a105);
+  a165=(a165+a028);
+  a105=(a141*a044);
+  a105=(a032*a105);
+  a141=(a141*a029);
+  a049=(a141*a155);
+  a105=(a105+a049);
+  a105=(a159*a105);
+  a141=(a141*a032);
+  a049=(a141*a152);
+  a105=(a105+a049);
+  a165=(a165+a105);
+  a105=(a051*a065);
+  a049=(a068*a059);
+  a105=(a105-a049);
+  a049=(a033*a155);
+  a054=(a032*a158);
+  a049=(a049-a054);
+  a054=(a105+a049);
+  a103=(a056*a054);
+  a167=(a051*a068);
+  a100=(a079+a167);
+  a071=(a033*a032);
+  a100=(a100+a071);
+  a055=(a100*a023);
+  a103=(a103+a055);
+  a165=(a165-a103);
+  a103=(a069*a066);
+  a055=(a026*a043);
+  a096=(a055*a159);
+  a096=(a103+a096);
+  a190=(a052*a068);
+  a096=(a096+a190);
+  a098=(a071*a040);
+  a096=(a096+a098);
+  a074=(a096*a074);
+  a098=(a066*a107);
+  a093=(a069*a061);
+  a098=(a098+a093);
+  a093=(a026*a157);
+  a093=(a159*a093);
+  a055=(a055*a152);
+  a093=(a093+a055);
+  a093=(a098+a093);
+  a070=(a068*a070);
+  a052=(a052*a065);
+  a070=(a070+a052);
+  a093=(a093+a070);
+  a052=(a040*a049);
+  a055=(a071*a062);
+  a052=(a052+a055);
+  a093=(a093+a052);
+  a052=(a137*a093);
+  a074=(a074+a052);
+  a165=(a165+a074);
+  a074=(a078*a165);
+  a052=(a073*a074);
+  a055=(a051*a084);
+  a164=(a027*a164);
+  a164=(a055+a164);
+  a189=(a033*a072);
+  a164=(a164+a189);
+  a154=(a154*a066);
+  a164=(a164-a154);
+  a189=(a094*a040);
+  a164=(a164-a189);
+  a153=(a153*a064);
+  a164=(a164+a153);
+  a102=(a102*a083);
+  a164=(a164+a102);
+  a141=(a141*a159);
+  a164=(a164+a141);
+  a141=(a100*a056);
+  a164=(a164-a141);
+  a137=(a137*a096);
+  a164=(a164+a137);
+  a137=(a078*a164);
+  a141=(a137*a036);
+  a052=(a052+a141);
+  a074=(a074+a052);
+  a052=(a051*a069);
+  a141=(a033*a043);
+  a141=(a052+a141);
+  a153=(a050*a068);
+  a189=(a153*a066);
+  a141=(a141+a189);
+  a081=(a163*a040);
+  a141=(a141+a081);
+  a081=(a141+a007);
+  a119=(a068*a066);
+  a142=(a108*a142);
+  a140=(a142*a159);
+  a140=(a119+a140);
+  a035=(a022*a140);
+  a081=(a081-a035);
+  a081=(a081-a011);
+  a035=(a156*a081);
+  a096=(a096+a076);
+  a097=(a022*a100);
+  a096=(a096+a097);
+  a096=(a096-a133);
+  a097=(a159*a096);
+  a035=(a035+a097);
+  a097=casadi_fabs(a035);
+  a188=1.1340000000000001e+00;
+  a126=(a188*a126);
+  a126=(a035*a126);
+  a188=(a188*a080);
+  a080=(a051*a107);
+  a128=(a069*a059);
+  a080=(a080-a128);
+  a033=(a033*a157);
+  a158=(a043*a158);
+  a033=(a033-a158);
+  a033=(a080+a033);
+  a067=(a068*a067);
+  a050=(a050*a065);
+  a067=(a067+a050);
+  a067=(a066*a067);
+  a153=(a153*a061);
+  a067=(a067+a153);
+  a033=(a033+a067);
+  a153=(a040*a008);
+  a050=(a163*a062);
+  a153=(a153+a050);
+  a033=(a033+a153);
+  a153=(a033+a017);
+  a050=(a140*a002);
+  a065=(a066*a065);
+  a068=(a068*a061);
+  a065=(a065+a068);
+  a108=(a108*a106);
+  a108=(a159*a108);
+  a142=(a142*a152);
+  a108=(a108+a142);
+  a108=(a065+a108);
+  a142=(a022*a108);
+  a050=(a050+a142);
+  a153=(a153-a050);
+  a153=(a153-a019);
+  a050=(a156*a153);
+  a142=(a081*a162);
+  a050=(a050-a142);
+  a142=(a096*a152);
+  a093=(a093+a001);
+  a106=(a100*a002);
+  a068=(a022*a054);
+  a106=(a106+a068);
+  a093=(a093+a106);
+  a093=(a093-a021);
+  a106=(a159*a093);
+  a142=(a142+a106);
+  a050=(a050+a142);
+  a142=(a188*a050);
+  a126=(a126+a142);
+  a126=(a097*a126);
+  a188=(a188*a035);
+  a035=casadi_sign(a035);
+  a035=(a035*a050);
+  a035=(a188*a035);
+  a126=(a126+a035);
+  a035=(a156*a126);
+  a188=(a188*a097);
+  a097=(a188*a162);
+  a035=(a035-a097);
+  a074=(a074+a035);
+  a035=(a156*a096);
+  a097=(a159*a081);
+  a035=(a035-a097);
+  a097=casadi_fabs(a035);
+  a050=2.1600000000000006e+00;
+  a127=(a050*a127);
+  a127=(a035*a127);
+  a050=(a050*a010);
+  a093=(a156*a093);
+  a096=(a096*a162);
+  a093=(a093-a096);
+  a081=(a081*a152);
+  a153=(a159*a153);
+  a081=(a081+a153);
+  a093=(a093-a081);
+  a081=(a050*a093);
+  a127=(a127+a081);
+  a127=(a097*a127);
+  a050=(a050*a035);
+  a035=casadi_sign(a035);
+  a035=(a035*a093);
+  a035=(a050*a035);
+  a127=(a127+a035);
+  a035=(a159*a127);
+  a050=(a050*a097);
+  a097=(a050*a152);
+  a035=(a035+a097);
+  a074=(a074-a035);
+  a035=(a078*a117);
+  a097=(a035*a159);
+  a093=(a139+a071);
+  a081=(a093*a087);
+  a153=(a091+a049);
+  a153=(a027*a153);
+  a081=(a081+a153);
+  a089=(a066*a089);
+  a153=(a084*a061);
+  a089=(a089+a153);
+  a081=(a081+a089);
+  a153=(a026*a175);
+  a153=(a159*a153);
+  a026=(a026*a072);
+  a096=(a026*a152);
+  a153=(a153+a096);
+  a081=(a081+a153);
+  a153=(a051*a075);
+  a096=(a085*a059);
+  a153=(a153-a096);
+  a153=(a069*a153);
+  a096=(a051*a085);
+  a107=(a096*a107);
+  a153=(a153+a107);
+  a081=(a081+a153);
+  a107=(a156*a157);
+  a010=(a043*a162);
+  a107=(a107-a010);
+  a010=(a040*a107);
+  a142=(a156*a043);
+  a106=(a142*a062);
+  a010=(a010+a106);
+  a081=(a081+a010);
+  a010=(a064*a008);
+  a106=(a163*a030);
+  a010=(a010+a106);
+  a081=(a081+a010);
+  a010=-2.0000000000000000e-02;
+  a053=(a010*a053);
+  a053=(a066*a053);
+  a010=(a010*a042);
+  a042=(a010*a061);
+  a053=(a053+a042);
+  a053=(a083*a053);
+  a010=(a010*a066);
+  a086=(a010*a086);
+  a053=(a053+a086);
+  a081=(a081+a053);
+  a086=(a110*a156);
+  a042=(a086*a044);
+  a110=(a110*a162);
+  a110=(a029*a110);
+  a042=(a042-a110);
+  a042=(a032*a042);
+  a086=(a086*a029);
+  a110=(a086*a155);
+  a042=(a042+a110);
+  a081=(a081+a042);
+  a042=(a056*a108);
+  a110=(a140*a023);
+  a042=(a042+a110);
+  a081=(a081-a042);
+  a042=(a141*a012);
+  a033=(a000*a033);
+  a042=(a042+a033);
+  a081=(a081+a042);
+  a042=(a156*a081);
+  a093=(a027*a093);
+  a084=(a084*a066);
+  a093=(a093+a084);
+  a026=(a026*a159);
+  a093=(a093+a026);
+  a096=(a096*a069);
+  a093=(a093+a096);
+  a069=(a142*a040);
+  a093=(a093+a069);
+  a069=(a163*a064);
+  a093=(a093+a069);
+  a010=(a010*a083);
+  a093=(a093+a010);
+  a086=(a086*a032);
+  a093=(a093+a086);
+  a086=(a140*a056);
+  a093=(a093-a086);
+  a141=(a000*a141);
+  a093=(a093+a141);
+  a141=(a093*a162);
+  a042=(a042-a141);
+  a165=(a159*a165);
+  a141=(a164*a152);
+  a165=(a165+a141);
+  a042=(a042-a165);
+  a165=(a097*a042);
+  a141=(a093*a156);
+  a164=(a164*a159);
+  a141=(a141-a164);
+  a164=(a078*a047);
+  a086=(a159*a164);
+  a083=(a035*a152);
+  a086=(a086+a083);
+  a083=(a141*a086);
+  a165=(a165+a083);
+  a074=(a074-a165);
+  a112=(a112+a074);
+  a165=6.1499999999999999e-02;
+  a083=(a156*a175);
+  a069=(a072*a162);
+  a083=(a083-a069);
+  a006=(a006+a083);
+  a083=-6.7699999999999996e-02;
+  a069=arg[0]? arg[0][3] : 0;
+  a026=cos(a069);
+  a033=(a026*a159);
+  a110=sin(a069);
+  a106=(a156*a110);
+  a033=(a033+a106);
+  a106=(a083*a033);
+  a068=(a032*a159);
+  a158=(a106-a068);
+  a158=(a158+a045);
+  a045=(a158*a087);
+  a128=(a026*a152);
+  a034=sin(a069);
+  a187=arg[3]? arg[3][3] : 0;
+  a034=(a034*a187);
+  a186=(a159*a034);
+  a128=(a128-a186);
+  a186=cos(a069);
+  a186=(a186*a187);
+  a182=(a156*a186);
+  a185=(a110*a162);
+  a182=(a182-a185);
+  a128=(a128+a182);
+  a182=(a083*a128);
+  a185=(a159*a155);
+  a122=(a032*a152);
+  a185=(a185+a122);
+  a122=(a182-a185);
+  a122=(a122+a166);
+  a122=(a027*a122);
+  a045=(a045+a122);
+  a006=(a006+a045);
+  a045=-3.3849999999999998e-02;
+  a122=(a045*a033);
+  a122=(a122+a163);
+  a163=(a122*a044);
+  a166=(a045*a128);
+  a166=(a166+a008);
+  a166=(a029*a166);
+  a163=(a163+a166);
+  a006=(a006+a163);
+  a163=(a045*a174);
+  a166=arg[0]? arg[0][7] : 0;
+  a008=(a083*a166);
+  a163=(a163+a008);
+  a008=(a083*a085);
+  a163=(a163+a008);
+  a008=(a026*a156);
+  a099=(a110*a159);
+  a008=(a008-a099);
+  a099=(a003+a075);
+  a099=(a099+a169);
+  a169=(a008*a099);
+  a124=(a166+a085);
+  a124=(a124+a104);
+  a034=(a156*a034);
+  a026=(a026*a162);
+  a034=(a034+a026);
+  a186=(a159*a186);
+  a110=(a110*a152);
+  a186=(a186+a110);
+  a034=(a034+a186);
+  a186=(a124*a034);
+  a169=(a169-a186);
+  a169=(a163*a169);
+  a186=(a008*a124);
+  a045=(a045*a170);
+  a110=(a083*a003);
+  a045=(a045+a110);
+  a083=(a083*a075);
+  a045=(a045+a083);
+  a045=(a186*a045);
+  a169=(a169+a045);
+  a006=(a006+a169);
+  a155=(a156*a155);
+  a169=(a032*a162);
+  a155=(a155-a169);
+  a169=(a064*a155);
+  a032=(a156*a032);
+  a045=(a032*a030);
+  a169=(a169+a045);
+  a006=(a006-a169);
+  a006=(a006-a109);
+  a109=(a136*a157);
+  a109=(a159*a109);
+  a136=(a136*a043);
+  a169=(a136*a152);
+  a109=(a109+a169);
+  a109=(a040*a109);
+  a136=(a136*a159);
+  a169=(a136*a062);
+  a109=(a109+a169);
+  a006=(a006+a109);
+  a006=(a006+a028);
+  a028=6.7699999999999996e-02;
+  a109=(a028*a034);
+  a105=(a105-a109);
+  a105=(a105+a155);
+  a169=(a056*a105);
+  a045=(a028*a008);
+  a079=(a079+a045);
+  a079=(a079+a167);
+  a079=(a079+a032);
+  a167=(a079*a023);
+  a169=(a169+a167);
+  a006=(a006-a169);
+  a103=(a103+a094);
+  a094=(a045*a040);
+  a103=(a103+a094);
+  a094=(a032*a040);
+  a103=(a103+a094);
+  a103=(a103+a190);
+  a190=(a045*a166);
+  a094=(a103+a190);
+  a169=(a094*a012);
+  a098=(a098+a151);
+  a151=(a045*a062);
+  a167=(a040*a109);
+  a151=(a151-a167);
+  a098=(a098+a151);
+  a151=(a040*a155);
+  a167=(a032*a062);
+  a151=(a151+a167);
+  a098=(a098+a151);
+  a098=(a098+a070);
+  a070=(a045*a003);
+  a151=(a166*a109);
+  a070=(a070-a151);
+  a151=(a098+a070);
+  a151=(a000*a151);
+  a169=(a169+a151);
+  a006=(a006-a169);
+  a169=(a165*a006);
+  a151=(a073*a169);
+  a167=(a156*a072);
+  a055=(a055+a167);
+  a158=(a027*a158);
+  a055=(a055+a158);
+  a122=(a029*a122);
+  a055=(a055+a122);
+  a186=(a186*a163);
+  a055=(a055+a186);
+  a186=(a032*a064);
+  a055=(a055-a186);
+  a055=(a055-a154);
+  a136=(a136*a040);
+  a055=(a055+a136);
+  a055=(a055+a102);
+  a102=(a079*a056);
+  a055=(a055-a102);
+  a094=(a000*a094);
+  a055=(a055-a094);
+  a094=(a165*a055);
+  a102=(a094*a036);
+  a151=(a151+a102);
+  a169=(a169+a151);
+  a052=(a052+a142);
+  a142=(a106*a040);
+  a052=(a052+a142);
+  a142=(a068*a040);
+  a052=(a052-a142);
+  a052=(a052+a189);
+  a007=(a052+a007);
+  a189=(a106*a166);
+  a007=(a007+a189);
+  a142=(a028*a033);
+  a142=(a142+a119);
+  a142=(a142+a068);
+  a119=(a022*a142);
+  a007=(a007-a119);
+  a007=(a007-a011);
+  a011=(a008*a007);
+  a103=(a103+a076);
+  a103=(a103+a190);
+  a190=(a022*a079);
+  a103=(a103+a190);
+  a103=(a103-a133);
+  a190=(a033*a103);
+  a011=(a011+a190);
+  a190=casadi_fabs(a011);
+  a119=6.4000000000000001e-01;
+  a151=arg[4]? arg[4][3] : 0;
+  a151=(a119*a151);
+  a151=(a011*a151);
+  a102=arg[1]? arg[1][3] : 0;
+  a119=(a119*a102);
+  a080=(a080+a107);
+  a107=(a040*a182);
+  a102=(a106*a062);
+  a107=(a107+a102);
+  a080=(a080+a107);
+  a107=(a040*a185);
+  a102=(a068*a062);
+  a107=(a107+a102);
+  a080=(a080-a107);
+  a080=(a080+a067);
+  a017=(a080+a017);
+  a067=(a166*a182);
+  a107=(a106*a003);
+  a067=(a067+a107);
+  a017=(a017+a067);
+  a107=(a142*a002);
+  a102=(a028*a128);
+  a102=(a102+a065);
+  a102=(a102+a185);
+  a065=(a022*a102);
+  a107=(a107+a065);
+  a017=(a017-a107);
+  a017=(a017-a019);
+  a019=(a008*a017);
+  a107=(a007*a034);
+  a019=(a019-a107);
+  a107=(a103*a128);
+  a098=(a098+a001);
+  a098=(a098+a070);
+  a070=(a079*a002);
+  a065=(a022*a105);
+  a070=(a070+a065);
+  a098=(a098+a070);
+  a098=(a098-a021);
+  a070=(a033*a098);
+  a107=(a107+a070);
+  a019=(a019+a107);
+  a107=(a119*a019);
+  a151=(a151+a107);
+  a151=(a190*a151);
+  a119=(a119*a011);
+  a107=casadi_sign(a011);
+  a107=(a107*a019);
+  a107=(a119*a107);
+  a151=(a151+a107);
+  a107=(a008*a151);
+  a119=(a119*a190);
+  a190=(a119*a034);
+  a107=(a107-a190);
+  a169=(a169+a107);
+  a107=arg[1]? arg[1][6] : 0;
+  a190=(a008*a103);
+  a070=(a033*a007);
+  a190=(a190-a070);
+  a070=casadi_fabs(a190);
+  a065=(a107*a070);
+  a136=2.6699999999999999e+00;
+  a098=(a008*a098);
+  a103=(a103*a034);
+  a098=(a098-a103);
+  a007=(a007*a128);
+  a017=(a033*a017);
+  a007=(a007+a017);
+  a098=(a098-a007);
+  a007=(a136*a098);
+  a017=(a033*a007);
+  a136=(a136*a190);
+  a103=(a136*a128);
+  a017=(a017+a103);
+  a103=(a065*a017);
+  a154=(a136*a033);
+  a186=arg[4]? arg[4][6] : 0;
+  a070=(a070*a186);
+  a186=casadi_sign(a190);
+  a186=(a186*a098);
+  a107=(a107*a186);
+  a070=(a070+a107);
+  a107=(a154*a070);
+  a103=(a103+a107);
+  a169=(a169-a103);
+  a103=arg[1]? arg[1][8] : 0;
+  a107=9.9999999999999998e-13;
+  a186=casadi_sq(a011);
+  a107=(a107+a186);
+  a186=casadi_sq(a190);
+  a107=(a107+a186);
+  a107=sqrt(a107);
+  a186=(a103*a107);
+  a017=(a186*a017);
+  a163=arg[4]? arg[4][8] : 0;
+  a163=(a107*a163);
+  a011=(2.*a011);
+  a011=(a011*a019);
+  a190=(2.*a190);
+  a190=(a190*a098);
+  a011=(a011+a190);
+  a107=(2.*a107);
+  a011=(a011/a107);
+  a103=(a103*a011);
+  a163=(a163+a103);
+  a103=(a154*a163);
+  a017=(a017+a103);
+  a169=(a169-a017);
+  a017=(a165*a117);
+  a103=(a017*a033);
+  a032=(a045+a032);
+  a032=(a032+a139);
+  a139=(a032*a087);
+  a155=(a155-a109);
+  a155=(a155+a091);
+  a155=(a027*a155);
+  a139=(a139+a155);
+  a155=3.3849999999999998e-02;
+  a011=(a155*a008);
+  a011=(a011+a071);
+  a071=(a011*a044);
+  a107=(a155*a034);
+  a049=(a049-a107);
+  a049=(a029*a049);
+  a071=(a071+a049);
+  a139=(a139+a071);
+  a139=(a139+a089);
+  a175=(a159*a175);
+  a089=(a072*a152);
+  a175=(a175+a089);
+  a139=(a139+a175);
+  a139=(a139+a153);
+  a185=(a064*a185);
+  a030=(a068*a030);
+  a185=(a185+a030);
+  a139=(a139-a185);
+  a185=(a155*a174);
+  a030=(a028*a166);
+  a185=(a185+a030);
+  a085=(a028*a085);
+  a185=(a185+a085);
+  a085=(a124*a128);
+  a099=(a033*a099);
+  a085=(a085+a099);
+  a085=(a185*a085);
+  a124=(a033*a124);
+  a155=(a155*a170);
+  a099=(a028*a003);
+  a155=(a155+a099);
+  a028=(a028*a075);
+  a155=(a155+a028);
+  a155=(a124*a155);
+  a085=(a085+a155);
+  a139=(a139-a085);
+  a085=(-a162);
+  a085=(2.*a085);
+  a085=(a043*a085);
+  a155=(2.*a156);
+  a157=(a155*a157);
+  a085=(a085+a157);
+  a085=(a040*a085);
+  a155=(a155*a043);
+  a062=(a155*a062);
+  a085=(a085+a062);
+  a139=(a139+a085);
+  a139=(a139+a053);
+  a053=(a056*a102);
+  a023=(a142*a023);
+  a053=(a053+a023);
+  a139=(a139-a053);
+  a052=(a052+a189);
+  a012=(a052*a012);
+  a080=(a080+a067);
+  a080=(a000*a080);
+  a012=(a012+a080);
+  a139=(a139+a012);
+  a012=(a008*a139);
+  a032=(a027*a032);
+  a011=(a029*a011);
+  a032=(a032+a011);
+  a032=(a032+a084);
+  a072=(a072*a159);
+  a032=(a032+a072);
+  a032=(a032+a096);
+  a068=(a068*a064);
+  a032=(a032-a068);
+  a124=(a124*a185);
+  a032=(a032-a124);
+  a155=(a155*a040);
+  a032=(a032+a155);
+  a032=(a032+a010);
+  a010=(a142*a056);
+  a032=(a032-a010);
+  a000=(a000*a052);
+  a032=(a032+a000);
+  a000=(a032*a034);
+  a012=(a012-a000);
+  a006=(a033*a006);
+  a000=(a055*a128);
+  a006=(a006+a000);
+  a012=(a012-a006);
+  a006=(a103*a012);
+  a000=(a032*a008);
+  a055=(a055*a033);
+  a000=(a000-a055);
+  a055=(a165*a047);
+  a052=(a033*a055);
+  a010=(a017*a128);
+  a052=(a052+a010);
+  a010=(a000*a052);
+  a006=(a006+a010);
+  a169=(a169-a006);
+  a112=(a112+a169);
+  a024=(a073*a024);
+  a013=(a013*a056);
+  a056=(a013*a036);
+  a024=(a024+a056);
+  a112=(a112+a024);
+  a016=(a016-a112);
+  a112=2.4600000000000000e+00;
+  a024=(a112*a073);
+  a024=(a112+a024);
+  a056=casadi_sq(a159);
+  a006=(a035*a056);
+  a006=(a024+a006);
+  a010=casadi_sq(a033);
+  a155=(a017*a010);
+  a006=(a006+a155);
+  a155=(a037*a161);
+  a006=(a006+a155);
+  a155=(a016/a006);
+  a015=(a015*a014);
+  a014=(a057*a073);
+  a057=(a057+a014);
+  a014=(a131*a051);
+  a057=(a057+a014);
+  a014=(a114*a066);
+  a057=(a057-a014);
+  a014=(a090*a132);
+  a057=(a057-a014);
+  a014=(a013+a057);
+  a040=(a137*a073);
+  a137=(a137+a040);
+  a040=(a188*a156);
+  a137=(a137+a040);
+  a040=(a050*a159);
+  a137=(a137-a040);
+  a040=(a141*a097);
+  a137=(a137-a040);
+  a014=(a014+a137);
+  a040=(a094*a073);
+  a094=(a094+a040);
+  a040=(a119*a008);
+  a094=(a094+a040);
+  a040=(a154*a065);
+  a094=(a094-a040);
+  a154=(a154*a186);
+  a094=(a094-a154);
+  a154=(a000*a103);
+  a094=(a094-a154);
+  a014=(a014+a094);
+  a013=(a013*a073);
+  a014=(a014+a013);
+  a015=(a015-a014);
+  a014=(a015/a006);
+  a013=(a014/a006);
+  a112=(a112*a036);
+  a056=(a056*a164);
+  a154=(2.*a159);
+  a154=(a154*a152);
+  a154=(a035*a154);
+  a056=(a056+a154);
+  a056=(a112+a056);
+  a010=(a010*a055);
+  a154=(2.*a033);
+  a154=(a154*a128);
+  a154=(a017*a154);
+  a010=(a010+a154);
+  a056=(a056+a010);
+  a161=(a161*a048);
+  a118=(a037*a118);
+  a161=(a161+a118);
+  a056=(a056+a161);
+  a013=(a013*a056);
+  a155=(a155-a013);
+  a013=-4.9672140625000009e-05;
+  a161=(a013*a029);
+  a118=-9.9344281250000018e-05;
+  a010=(a118*a027);
+  a161=(a161+a010);
+  a010=(a106*a094);
+  a161=(a161-a010);
+  a032=(a165*a032);
+  a010=(a017*a008);
+  a154=(a010*a000);
+  a154=(a032+a154);
+  a040=(a136*a008);
+  a124=(a065*a040);
+  a154=(a154+a124);
+  a124=(a119*a033);
+  a154=(a154+a124);
+  a124=(a186*a040);
+  a154=(a154+a124);
+  a124=(a032*a073);
+  a154=(a154+a124);
+  a124=(a045*a154);
+  a161=(a161-a124);
+  a124=arg[1]? arg[1][11] : 0;
+  a174=(a101*a174);
+  a166=(a166+a174);
+  a174=(a124*a166);
+  a161=(a161-a174);
+  a174=arg[1]? arg[1][7] : 0;
+  a174=(a101*a174);
+  a069=(2.*a069);
+  a069=(a069-a150);
+  a150=(a174*a069);
+  a161=(a161+a150);
+  a150=-4.1635499999999994e-03;
+  a185=(a150*a033);
+  a068=(a185*a073);
+  a068=(a185+a068);
+  a064=(a045*a008);
+  a096=(a106*a033);
+  a064=(a064-a096);
+  a096=(a064*a103);
+  a068=(a068-a096);
+  a096=(a068/a006);
+  a072=(a096*a015);
+  a084=4.1635499999999994e-03;
+  a011=(a084*a008);
+  a080=(a064*a010);
+  a080=(a011+a080);
+  a067=(a011*a073);
+  a080=(a080+a067);
+  a067=(a132*a051);
+  a189=(a097*a156);
+  a067=(a067+a189);
+  a189=(a103*a008);
+  a067=(a067+a189);
+  a067=(a067/a006);
+  a189=(a096*a067);
+  a053=(a189*a006);
+  a053=(a080+a053);
+  a023=2.2841999999999998e+00;
+  a085=(a023*a117);
+  a024=(a024+a085);
+  a085=casadi_sq(a156);
+  a062=(a035*a085);
+  a024=(a024+a062);
+  a062=casadi_sq(a008);
+  a043=(a017*a062);
+  a024=(a024+a043);
+  a043=(a037*a160);
+  a024=(a024+a043);
+  a043=casadi_sq(a067);
+  a157=(a043*a006);
+  a024=(a024-a157);
+  a053=(a053/a024);
+  a157=-1.7100000000000001e+01;
+  a028=arg[1]? arg[1][4] : 0;
+  a075=1.3150000000000001e-01;
+  a099=(a075*a022);
+  a076=(a076+a099);
+  a076=(a076-a133);
+  a133=(a028*a076);
+  a099=casadi_fabs(a076);
+  a030=(a133*a099);
+  a153=(a157*a030);
+  a129=(a025*a129);
+  a175=(a037*a051);
+  a089=(a175*a090);
+  a089=(a129+a089);
+  a071=(a114*a051);
+  a089=(a089+a071);
+  a071=(a131*a066);
+  a089=(a089+a071);
+  a071=(a129*a073);
+  a089=(a089+a071);
+  a093=(a078*a093);
+  a071=(a035*a156);
+  a049=(a071*a141);
+  a049=(a093+a049);
+  a107=(a050*a156);
+  a049=(a049+a107);
+  a107=(a188*a159);
+  a049=(a049+a107);
+  a107=(a093*a073);
+  a049=(a049+a107);
+  a107=(a089+a049);
+  a107=(a107+a154);
+  a153=(a153-a107);
+  a107=(a067*a015);
+  a153=(a153+a107);
+  a107=(a053*a153);
+  a072=(a072+a107);
+  a107=9.9344281250000018e-05;
+  a190=(a080*a079);
+  a190=(a107+a190);
+  a098=(a068*a142);
+  a190=(a190-a098);
+  a098=3.0037229999999998e-01;
+  a019=(a025*a143);
+  a122=(a019*a073);
+  a122=(a019+a122);
+  a158=(a051*a143);
+  a167=(a134*a066);
+  a158=(a158+a167);
+  a167=(a175*a158);
+  a122=(a122+a167);
+  a167=(a098+a122);
+  a083=(a078*a100);
+  a110=(a156*a100);
+  a026=(a140*a159);
+  a110=(a110+a026);
+  a026=(a110*a071);
+  a026=(a083+a026);
+  a104=(a083*a073);
+  a026=(a026+a104);
+  a167=(a167+a026);
+  a104=(a165*a079);
+  a171=(a008*a079);
+  a184=(a142*a033);
+  a171=(a171+a184);
+  a184=(a171*a010);
+  a184=(a104+a184);
+  a077=(a104*a073);
+  a184=(a184+a077);
+  a167=(a167+a184);
+  a077=(a098*a073);
+  a167=(a167+a077);
+  a077=(a098*a117);
+  a167=(a167+a077);
+  a077=(a078*a140);
+  a168=(a077*a073);
+  a168=(a077+a168);
+  a183=(a110*a097);
+  a168=(a168+a183);
+  a183=(a165*a142);
+  a125=(a183*a073);
+  a125=(a183+a125);
+  a181=(a171*a103);
+  a125=(a125+a181);
+  a181=(a168+a125);
+  a172=(a025*a134);
+  a180=(a132*a158);
+  a180=(a172+a180);
+  a123=(a172*a073);
+  a180=(a180+a123);
+  a181=(a181+a180);
+  a181=(a181/a006);
+  a123=(a181*a067);
+  a121=(a123*a006);
+  a167=(a167-a121);
+  a167=(a167/a024);
+  a121=(a053*a167);
+  a179=(a121*a024);
+  a147=(a096*a181);
+  a115=(a147*a006);
+  a179=(a179-a115);
+  a190=(a190-a179);
+  a179=5.4398792981249992e-02;
+  a115=3.9498957449999997e-02;
+  a120=(a115*a073);
+  a179=(a179+a120);
+  a117=(a115*a117);
+  a179=(a179+a117);
+  a117=(a168*a140);
+  a179=(a179+a117);
+  a117=(a125*a142);
+  a179=(a179+a117);
+  a117=(a122*a143);
+  a179=(a179+a117);
+  a117=(a026*a100);
+  a179=(a179+a117);
+  a117=(a184*a079);
+  a179=(a179+a117);
+  a117=(a180*a134);
+  a179=(a179+a117);
+  a117=casadi_sq(a181);
+  a120=(a117*a006);
+  a041=casadi_sq(a167);
+  a178=(a041*a024);
+  a120=(a120+a178);
+  a179=(a179-a120);
+  a190=(a190/a179);
+  a120=-1.5888138125000003e-04;
+  a027=(a120*a027);
+  a178=-2.2486500000000005e+00;
+  a030=(a178*a030);
+  a027=(a027+a030);
+  a030=-6.3040690625000011e-05;
+  a029=(a030*a029);
+  a027=(a027+a029);
+  a029=(a057*a134);
+  a027=(a027+a029);
+  a029=(a137*a140);
+  a027=(a027+a029);
+  a029=(a094*a142);
+  a027=(a027+a029);
+  a029=(a089*a143);
+  a027=(a027-a029);
+  a029=(a049*a100);
+  a027=(a027-a029);
+  a029=(a154*a079);
+  a027=(a027-a029);
+  a029=arg[1]? arg[1][9] : 0;
+  a148=(a029*a022);
+  a173=casadi_fabs(a022);
+  a149=(a148*a173);
+  a027=(a027-a149);
+  a149=(a167*a153);
+  a031=(a181*a015);
+  a149=(a149-a031);
+  a027=(a027-a149);
+  a149=(a190*a027);
+  a072=(a072+a149);
+  a161=(a161-a072);
+  a072=(a106*a068);
+  a107=(a107+a072);
+  a072=(a045*a080);
+  a107=(a107+a072);
+  a072=casadi_sq(a096);
+  a149=(a072*a006);
+  a031=casadi_sq(a053);
+  a177=(a031*a024);
+  a149=(a149+a177);
+  a177=casadi_sq(a190);
+  a146=(a177*a179);
+  a149=(a149+a146);
+  a107=(a107-a149);
+  a161=(a161/a107);
+  a150=(a150*a128);
+  a149=(a073*a150);
+  a185=(a185*a036);
+  a149=(a149+a185);
+  a150=(a150+a149);
+  a149=(a064*a052);
+  a185=(a008*a109);
+  a146=(a045*a034);
+  a185=(a185+a146);
+  a146=(a033*a182);
+  a058=(a106*a128);
+  a146=(a146+a058);
+  a185=(a185+a146);
+  a146=(a103*a185);
+  a149=(a149-a146);
+  a150=(a150-a149);
+  a149=(a150/a006);
+  a146=(a096/a006);
+  a146=(a146*a056);
+  a149=(a149-a146);
+  a146=(a161*a149);
+  a013=(a013*a044);
+  a118=(a118*a087);
+  a013=(a013+a118);
+  a118=(a094*a182);
+  a058=(a106*a169);
+  a118=(a118+a058);
+  a013=(a013-a118);
+  a139=(a165*a139);
+  a118=(a008*a055);
+  a058=(a017*a034);
+  a118=(a118-a058);
+  a000=(a000*a118);
+  a012=(a010*a012);
+  a000=(a000+a012);
+  a000=(a139+a000);
+  a070=(a040*a070);
+  a007=(a008*a007);
+  a136=(a136*a034);
+  a007=(a007-a136);
+  a065=(a065*a007);
+  a070=(a070+a065);
+  a000=(a000+a070);
+  a151=(a033*a151);
+  a119=(a119*a128);
+  a151=(a151+a119);
+  a000=(a000+a151);
+  a040=(a040*a163);
+  a186=(a186*a007);
+  a040=(a040+a186);
+  a000=(a000+a040);
+  a139=(a073*a139);
+  a032=(a032*a036);
+  a139=(a139+a032);
+  a000=(a000+a139);
+  a139=(a045*a000);
+  a032=(a154*a109);
+  a139=(a139-a032);
+  a013=(a013-a139);
+  a139=arg[4]? arg[4][11] : 0;
+  a166=(a166*a139);
+  a170=(a101*a170);
+  a003=(a003+a170);
+  a124=(a124*a003);
+  a166=(a166+a124);
+  a013=(a013-a166);
+  a166=arg[4]? arg[4][7] : 0;
+  a101=(a101*a166);
+  a069=(a069*a101);
+  a187=(2.*a187);
+  a187=(a187-a082);
+  a174=(a174*a187);
+  a069=(a069+a174);
+  a013=(a013+a069);
+  a069=(a015*a149);
+  a174=(a096*a016);
+  a069=(a069+a174);
+  a064=(a064*a118);
+  a185=(a010*a185);
+  a064=(a064-a185);
+  a084=(a084*a034);
+  a064=(a064-a084);
+  a011=(a011*a036);
+  a084=(a073*a084);
+  a011=(a011-a084);
+  a064=(a064+a011);
+  a011=(a067*a149);
+  a084=(a051*a116);
+  a185=(a132*a059);
+  a084=(a084-a185);
+  a185=(a156*a086);
+  a174=(a097*a162);
+  a185=(a185-a174);
+  a084=(a084+a185);
+  a185=(a008*a052);
+  a174=(a103*a034);
+  a185=(a185-a174);
+  a084=(a084+a185);
+  a084=(a084/a006);
+  a185=(a067/a006);
+  a185=(a185*a056);
+  a084=(a084-a185);
+  a185=(a096*a084);
+  a011=(a011+a185);
+  a011=(a006*a011);
+  a189=(a189*a056);
+  a011=(a011+a189);
+  a011=(a064+a011);
+  a011=(a011/a024);
+  a189=(a053/a024);
+  a023=(a023*a047);
+  a112=(a112+a023);
+  a085=(a085*a164);
+  a023=(2.*a156);
+  a023=(a023*a162);
+  a023=(a035*a023);
+  a085=(a085-a023);
+  a112=(a112+a085);
+  a062=(a062*a055);
+  a055=(2.*a008);
+  a055=(a055*a034);
+  a017=(a017*a055);
+  a062=(a062-a017);
+  a112=(a112+a062);
+  a160=(a160*a048);
+  a046=(a037*a046);
+  a160=(a160-a046);
+  a112=(a112+a160);
+  a160=(2.*a067);
+  a160=(a160*a084);
+  a160=(a006*a160);
+  a043=(a043*a056);
+  a160=(a160+a043);
+  a112=(a112-a160);
+  a189=(a189*a112);
+  a011=(a011-a189);
+  a189=(a153*a011);
+  a160=arg[4]? arg[4][4] : 0;
+  a160=(a076*a160);
+  a075=(a075*a002);
+  a001=(a001+a075);
+  a001=(a001-a021);
+  a028=(a028*a001);
+  a160=(a160+a028);
+  a099=(a099*a160);
+  a076=casadi_sign(a076);
+  a076=(a076*a001);
+  a133=(a133*a076);
+  a099=(a099+a133);
+  a157=(a157*a099);
+  a095=(a025*a095);
+  a048=(a051*a048);
+  a037=(a037*a059);
+  a048=(a048-a037);
+  a090=(a090*a048);
+  a135=(a175*a135);
+  a090=(a090+a135);
+  a090=(a095+a090);
+  a020=(a051*a020);
+  a114=(a114*a059);
+  a020=(a020-a114);
+  a090=(a090+a020);
+  a130=(a066*a130);
+  a131=(a131*a061);
+  a130=(a130+a131);
+  a090=(a090+a130);
+  a095=(a073*a095);
+  a129=(a129*a036);
+  a095=(a095+a129);
+  a090=(a090+a095);
+  a081=(a078*a081);
+  a164=(a156*a164);
+  a035=(a035*a162);
+  a164=(a164-a035);
+  a141=(a141*a164);
+  a042=(a071*a042);
+  a141=(a141+a042);
+  a141=(a081+a141);
+  a127=(a156*a127);
+  a050=(a050*a162);
+  a127=(a127-a050);
+  a141=(a141+a127);
+  a126=(a159*a126);
+  a188=(a188*a152);
+  a126=(a126+a188);
+  a141=(a141+a126);
+  a081=(a073*a081);
+  a093=(a093*a036);
+  a081=(a081+a093);
+  a141=(a141+a081);
+  a081=(a090+a141);
+  a081=(a081+a000);
+  a157=(a157-a081);
+  a081=(a015*a084);
+  a093=(a067*a016);
+  a081=(a081+a093);
+  a157=(a157+a081);
+  a081=(a053*a157);
+  a189=(a189+a081);
+  a069=(a069+a189);
+  a189=(a079*a064);
+  a081=(a080*a105);
+  a189=(a189+a081);
+  a081=(a142*a150);
+  a093=(a068*a102);
+  a081=(a081+a093);
+  a189=(a189-a081);
+  a081=(a167*a011);
+  a093=(a025*a091);
+  a126=(a073*a093);
+  a019=(a019*a036);
+  a126=(a126+a019);
+  a093=(a093+a126);
+  a048=(a158*a048);
+  a051=(a051*a091);
+  a059=(a143*a059);
+  a051=(a051-a059);
+  a066=(a066*a063);
+  a061=(a134*a061);
+  a066=(a066+a061);
+  a051=(a051+a066);
+  a175=(a175*a051);
+  a048=(a048+a175);
+  a093=(a093+a048);
+  a048=(a078*a054);
+  a156=(a156*a054);
+  a162=(a100*a162);
+  a156=(a156-a162);
+  a159=(a159*a108);
+  a152=(a140*a152);
+  a159=(a159+a152);
+  a156=(a156+a159);
+  a071=(a071*a156);
+  a164=(a110*a164);
+  a071=(a071+a164);
+  a071=(a048+a071);
+  a048=(a073*a048);
+  a083=(a083*a036);
+  a048=(a048+a083);
+  a071=(a071+a048);
+  a048=(a093+a071);
+  a083=(a165*a105);
+  a008=(a008*a105);
+  a034=(a079*a034);
+  a008=(a008-a034);
+  a033=(a033*a102);
+  a128=(a142*a128);
+  a033=(a033+a128);
+  a008=(a008+a033);
+  a010=(a010*a008);
+  a118=(a171*a118);
+  a010=(a010+a118);
+  a010=(a083+a010);
+  a083=(a073*a083);
+  a104=(a104*a036);
+  a083=(a083+a104);
+  a010=(a010+a083);
+  a048=(a048+a010);
+  a083=(a098*a036);
+  a048=(a048+a083);
+  a098=(a098*a047);
+  a048=(a048+a098);
+  a078=(a078*a108);
+  a098=(a073*a078);
+  a077=(a077*a036);
+  a098=(a098+a077);
+  a078=(a078+a098);
+  a097=(a097*a156);
+  a110=(a110*a086);
+  a097=(a097+a110);
+  a078=(a078+a097);
+  a165=(a165*a102);
+  a097=(a073*a165);
+  a183=(a183*a036);
+  a097=(a097+a183);
+  a165=(a165+a097);
+  a103=(a103*a008);
+  a171=(a171*a052);
+  a103=(a103+a171);
+  a165=(a165+a103);
+  a103=(a078+a165);
+  a025=(a025*a063);
+  a158=(a158*a116);
+  a132=(a132*a051);
+  a158=(a158+a132);
+  a158=(a025+a158);
+  a073=(a073*a025);
+  a172=(a172*a036);
+  a073=(a073+a172);
+  a158=(a158+a073);
+  a103=(a103+a158);
+  a103=(a103/a006);
+  a073=(a181/a006);
+  a073=(a073*a056);
+  a103=(a103-a073);
+  a073=(a067*a103);
+  a172=(a181*a084);
+  a073=(a073+a172);
+  a073=(a006*a073);
+  a123=(a123*a056);
+  a073=(a073+a123);
+  a048=(a048-a073);
+  a048=(a048/a024);
+  a073=(a167/a024);
+  a073=(a073*a112);
+  a048=(a048-a073);
+  a073=(a053*a048);
+  a081=(a081+a073);
+  a081=(a024*a081);
+  a121=(a121*a112);
+  a081=(a081+a121);
+  a121=(a181*a149);
+  a073=(a096*a103);
+  a121=(a121+a073);
+  a121=(a006*a121);
+  a147=(a147*a056);
+  a121=(a121+a147);
+  a081=(a081-a121);
+  a189=(a189-a081);
+  a189=(a189/a179);
+  a081=(a190/a179);
+  a036=(a115*a036);
+  a115=(a115*a047);
+  a036=(a036+a115);
+  a078=(a140*a078);
+  a168=(a168*a108);
+  a078=(a078+a168);
+  a036=(a036+a078);
+  a165=(a142*a165);
+  a125=(a125*a102);
+  a165=(a165+a125);
+  a036=(a036+a165);
+  a093=(a143*a093);
+  a122=(a122*a091);
+  a093=(a093+a122);
+  a036=(a036+a093);
+  a071=(a100*a071);
+  a026=(a026*a054);
+  a071=(a071+a026);
+  a036=(a036+a071);
+  a010=(a079*a010);
+  a184=(a184*a105);
+  a010=(a010+a184);
+  a036=(a036+a010);
+  a158=(a134*a158);
+  a180=(a180*a063);
+  a158=(a158+a180);
+  a036=(a036+a158);
+  a158=(2.*a181);
+  a158=(a158*a103);
+  a158=(a006*a158);
+  a117=(a117*a056);
+  a158=(a158+a117);
+  a117=(2.*a167);
+  a117=(a117*a048);
+  a117=(a024*a117);
+  a041=(a041*a112);
+  a117=(a117+a041);
+  a158=(a158+a117);
+  a036=(a036-a158);
+  a081=(a081*a036);
+  a189=(a189-a081);
+  a081=(a027*a189);
+  a120=(a120*a087);
+  a178=(a178*a099);
+  a120=(a120+a178);
+  a030=(a030*a044);
+  a120=(a120+a030);
+  a134=(a134*a138);
+  a057=(a057*a063);
+  a134=(a134+a057);
+  a120=(a120+a134);
+  a140=(a140*a074);
+  a137=(a137*a108);
+  a140=(a140+a137);
+  a120=(a120+a140);
+  a142=(a142*a169);
+  a094=(a094*a102);
+  a142=(a142+a094);
+  a120=(a120+a142);
+  a143=(a143*a090);
+  a089=(a089*a091);
+  a143=(a143+a089);
+  a120=(a120-a143);
+  a100=(a100*a141);
+  a049=(a049*a054);
+  a100=(a100+a049);
+  a120=(a120-a100);
+  a079=(a079*a000);
+  a154=(a154*a105);
+  a079=(a079+a154);
+  a120=(a120-a079);
+  a079=arg[4]? arg[4][9] : 0;
+  a079=(a022*a079);
+  a029=(a029*a002);
+  a079=(a079+a029);
+  a173=(a173*a079);
+  a022=casadi_sign(a022);
+  a022=(a022*a002);
+  a148=(a148*a022);
+  a173=(a173+a148);
+  a120=(a120-a173);
+  a173=(a153*a048);
+  a148=(a167*a157);
+  a173=(a173+a148);
+  a015=(a015*a103);
+  a016=(a181*a016);
+  a015=(a015+a016);
+  a173=(a173-a015);
+  a120=(a120-a173);
+  a173=(a190*a120);
+  a081=(a081+a173);
+  a069=(a069+a081);
+  a013=(a013-a069);
+  a013=(a013/a107);
+  a107=(a161/a107);
+  a068=(a068*a182);
+  a106=(a106*a150);
+  a068=(a068+a106);
+  a045=(a045*a064);
+  a080=(a080*a109);
+  a045=(a045-a080);
+  a068=(a068+a045);
+  a045=(2.*a096);
+  a045=(a045*a149);
+  a006=(a006*a045);
+  a072=(a072*a056);
+  a006=(a006+a072);
+  a072=(2.*a053);
+  a072=(a072*a011);
+  a072=(a024*a072);
+  a031=(a031*a112);
+  a072=(a072+a031);
+  a006=(a006+a072);
+  a072=(2.*a190);
+  a072=(a072*a189);
+  a072=(a179*a072);
+  a177=(a177*a036);
+  a072=(a072+a177);
+  a006=(a006+a072);
+  a068=(a068-a006);
+  a107=(a107*a068);
+  a013=(a013-a107);
+  a107=(a096*a013);
+  a146=(a146+a107);
+  a153=(a153/a024);
+  a027=(a027/a179);
+  a107=(a190*a161);
+  a107=(a027-a107);
+  a068=(a167*a107);
+  a006=(a053*a161);
+  a068=(a068+a006);
+  a068=(a153-a068);
+  a084=(a068*a084);
+  a157=(a157/a024);
+  a153=(a153/a024);
+  a153=(a153*a112);
+  a157=(a157-a153);
+  a048=(a107*a048);
+  a120=(a120/a179);
+  a027=(a027/a179);
+  a027=(a027*a036);
+  a120=(a120-a027);
+  a189=(a161*a189);
+  a190=(a190*a013);
+  a189=(a189+a190);
+  a120=(a120-a189);
+  a167=(a167*a120);
+  a048=(a048+a167);
+  a011=(a161*a011);
+  a053=(a053*a013);
+  a011=(a011+a053);
+  a048=(a048+a011);
+  a157=(a157-a048);
+  a048=(a067*a157);
+  a084=(a084+a048);
+  a103=(a107*a103);
+  a048=(a181*a120);
+  a103=(a103+a048);
+  a084=(a084+a103);
+  a146=(a146-a084);
+  a155=(a155-a146);
+  a146=(a005*a155);
+  a096=(a096*a161);
+  a067=(a067*a068);
+  a181=(a181*a107);
+  a067=(a067+a181);
+  a096=(a096-a067);
+  a014=(a014-a096);
+  a096=(a014*a018);
+  a146=(a146-a096);
+  a096=(a068*a004);
+  a067=(a009*a157);
+  a096=(a096+a067);
+  a146=(a146-a096);
+  if (res[0]!=0) res[0][4]=a146;
+  a014=(a014*a004);
+  a009=(a009*a155);
+  a014=(a014+a009);
+  a005=(a005*a157);
+  a068=(a068*a018);
+  a005=(a005-a068);
+  a014=(a014+a005);
+  if (res[0]!=0) res[0][5]=a014;
+  if (res[0]!=0) res[0][6]=a120;
+  if (res[0]!=0) res[0][7]=a013;
+  if (res[0]!=0) res[0][8]=a092;
+  if (res[0]!=0) res[0][9]=a038;
+  if (res[0]!=0) res[0][10]=a088;
+  if (res[0]!=0) res[0][11]=a176;
+  if (res[0]!=0) res[0][12]=a113;
+  if (res[0]!=0) res[0][13]=a039;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f21(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_ode_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_ode_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_ode_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_ode_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_ode_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_ode_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_ode_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    case 2: return "out_xdot";
+    case 3: return "fwd_x";
+    case 4: return "fwd_p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_ode_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "fwd_xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_ode_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s9;
+    case 3: return casadi_s0;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_ode_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* werofi_casadi_fwd1_servo:(x[14],p[33],out_Q_beta[2x1,0nz],out_tau[2x1,0nz],out_P[2x1,0nz],out_A[2x1,0nz],out_dA[2x1,0nz],out_P_water[1x1,0nz],fwd_x[14],fwd_p[33])->(fwd_Q_beta[2],fwd_tau[2],fwd_P[2],fwd_A[2],fwd_dA[2],fwd_P_water) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
+  casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
+  casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
+  casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
+  casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166, a167;
+  casadi_real a168, a169, a170, a171, a172, a173, a174, a175, a176, a177, a178, a179;
+  casadi_real a180, a181, a182, a183, a184, a185, a186, a187, a188, a189, a190, a191;
+  casadi_real a192, a193, a194, a195, a196, a197, a198, a199, a200, a201, a202, a203;
+  casadi_real a204, a205, a206, a207, a208, a209, a210, a211, a212, a213, a214, a215;
+  casadi_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
+  casadi_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237, a238, a239;
+  casadi_real a240, a241, a242, a243, a244, a245, a246, a247, a248, a249, a250, a251;
+  casadi_real a252, a253, a254, a255, a256, a257, a258, a259, a260, a261, a262, a263;
+  casadi_real a264, a265, a266, a267;
+  a000=1.5888138125000003e-04;
+  a001=-1.5888138125000003e-04;
+  a002=arg[1]? arg[1][23] : 0;
+  a003=2.5000000000000000e-01;
+  a004=(a003*a002);
+  a005=arg[1]? arg[1][21] : 0;
+  a006=arg[0]? arg[0][10] : 0;
+  a005=(a005-a006);
+  a007=(a004*a005);
+  a008=arg[0]? arg[0][12] : 0;
+  a007=(a007-a008);
+  a009=(a002*a007);
+  a010=1.;
+  a011=3.9478417604357432e+01;
+  a012=arg[1]? arg[1][15] : 0;
+  a013=casadi_sq(a012);
+  a013=(a011*a013);
+  a014=arg[1]? arg[1][32] : 0;
+  a015=casadi_sq(a014);
+  a016=(a013*a015);
+  a016=(a010+a016);
+  a017=(a009/a016);
+  a018=6.2831853071795862e+00;
+  a019=arg[1]? arg[1][12] : 0;
+  a019=(a018*a019);
+  a020=(a019*a012);
+  a021=arg[0]? arg[0][8] : 0;
+  a020=(a020-a021);
+  a022=cos(a020);
+  a023=(a017*a022);
+  a024=-6.2831853071795862e+00;
+  a025=(a024/a016);
+  a026=(a025*a012);
+  a027=(a026*a014);
+  a028=(a027*a009);
+  a029=sin(a020);
+  a030=(a028*a029);
+  a023=(a023+a030);
+  a030=(a006/a016);
+  a031=arg[1]? arg[1][16] : 0;
+  a032=(a018*a031);
+  a033=arg[0]? arg[0][11] : 0;
+  a034=arg[1]? arg[1][18] : 0;
+  a035=(a033*a034);
+  a036=arg[1]? arg[1][20] : 0;
+  a037=arg[0]? arg[0][9] : 0;
+  a036=(a036+a037);
+  a036=(a036-a021);
+  a038=sin(a036);
+  a039=(a035*a038);
+  a032=(a032-a039);
+  a039=(a006*a032);
+  a040=arg[1]? arg[1][17] : 0;
+  a041=(a039*a040);
+  a042=arg[1]? arg[1][19] : 0;
+  a042=(a042+a021);
+  a042=(a042-a037);
+  a021=cos(a042);
+  a043=(a041*a021);
+  a044=(a008*a040);
+  a045=sin(a042);
+  a046=(a044*a045);
+  a043=(a043-a046);
+  a046=(a018*a012);
+  a047=(a006*a040);
+  a048=(a047*a045);
+  a046=(a046-a048);
+  a048=(a006*a046);
+  a049=(a048*a040);
+  a050=(a049*a021);
+  a043=(a043-a050);
+  a050=(a030*a043);
+  a051=(a050*a029);
+  a023=(a023+a051);
+  a051=casadi_sq(a046);
+  a052=(a030*a051);
+  a053=(a052*a022);
+  a023=(a023-a053);
+  a053=(a027*a006);
+  a054=(a053*a043);
+  a055=(a054*a022);
+  a023=(a023-a055);
+  a055=(a053*a051);
+  a056=(a055*a029);
+  a023=(a023-a056);
+  a056=-2.;
+  a057=(a056*a027);
+  a058=(a057*a046);
+  a059=(a058*a008);
+  a060=(a059*a022);
+  a023=(a023+a060);
+  a060=2.;
+  a061=(a060/a016);
+  a062=(a061*a046);
+  a063=(a062*a008);
+  a064=(a063*a029);
+  a023=(a023+a064);
+  a064=arg[9]? arg[9][26] : 0;
+  a065=(a023*a064);
+  a066=arg[1]? arg[1][26] : 0;
+  a067=arg[9]? arg[9][23] : 0;
+  a007=(a007*a067);
+  a068=(a003*a067);
+  a005=(a005*a068);
+  a069=arg[9]? arg[9][21] : 0;
+  a070=arg[8]? arg[8][10] : 0;
+  a069=(a069-a070);
+  a069=(a004*a069);
+  a005=(a005+a069);
+  a069=arg[8]? arg[8][12] : 0;
+  a005=(a005-a069);
+  a005=(a002*a005);
+  a007=(a007+a005);
+  a005=(a007/a016);
+  a071=(a017/a016);
+  a072=(2.*a012);
+  a073=arg[9]? arg[9][15] : 0;
+  a072=(a072*a073);
+  a072=(a011*a072);
+  a072=(a015*a072);
+  a074=(2.*a014);
+  a075=arg[9]? arg[9][32] : 0;
+  a074=(a074*a075);
+  a013=(a013*a074);
+  a072=(a072+a013);
+  a071=(a071*a072);
+  a005=(a005-a071);
+  a005=(a022*a005);
+  a071=sin(a020);
+  a013=arg[9]? arg[9][12] : 0;
+  a013=(a018*a013);
+  a076=(a012*a013);
+  a077=(a019*a073);
+  a076=(a076+a077);
+  a077=arg[8]? arg[8][8] : 0;
+  a076=(a076-a077);
+  a071=(a071*a076);
+  a017=(a017*a071);
+  a005=(a005-a017);
+  a017=(a025*a073);
+  a025=(a025/a016);
+  a025=(a025*a072);
+  a012=(a012*a025);
+  a017=(a017-a012);
+  a017=(a014*a017);
+  a026=(a026*a075);
+  a017=(a017+a026);
+  a009=(a009*a017);
+  a007=(a027*a007);
+  a009=(a009+a007);
+  a009=(a029*a009);
+  a020=cos(a020);
+  a020=(a020*a076);
+  a028=(a028*a020);
+  a009=(a009+a028);
+  a005=(a005+a009);
+  a009=(a070/a016);
+  a028=(a030/a016);
+  a028=(a028*a072);
+  a009=(a009-a028);
+  a028=(a043*a009);
+  a076=(a032*a070);
+  a007=arg[9]? arg[9][16] : 0;
+  a026=(a018*a007);
+  a012=arg[8]? arg[8][11] : 0;
+  a025=(a034*a012);
+  a078=arg[9]? arg[9][18] : 0;
+  a079=(a033*a078);
+  a025=(a025+a079);
+  a025=(a038*a025);
+  a079=cos(a036);
+  a080=arg[9]? arg[9][20] : 0;
+  a081=arg[8]? arg[8][9] : 0;
+  a080=(a080+a081);
+  a080=(a080-a077);
+  a079=(a079*a080);
+  a035=(a035*a079);
+  a025=(a025+a035);
+  a026=(a026-a025);
+  a025=(a006*a026);
+  a076=(a076+a025);
+  a076=(a040*a076);
+  a025=arg[9]? arg[9][17] : 0;
+  a039=(a039*a025);
+  a076=(a076+a039);
+  a076=(a021*a076);
+  a039=sin(a042);
+  a035=arg[9]? arg[9][19] : 0;
+  a035=(a035+a077);
+  a035=(a035-a081);
+  a039=(a039*a035);
+  a041=(a041*a039);
+  a076=(a076-a041);
+  a041=(a040*a069);
+  a077=(a008*a025);
+  a041=(a041+a077);
+  a041=(a045*a041);
+  a042=cos(a042);
+  a042=(a042*a035);
+  a044=(a044*a042);
+  a041=(a041+a044);
+  a076=(a076-a041);
+  a041=(a046*a070);
+  a018=(a018*a073);
+  a073=(a040*a070);
+  a044=(a006*a025);
+  a073=(a073+a044);
+  a045=(a045*a073);
+  a047=(a047*a042);
+  a045=(a045+a047);
+  a018=(a018-a045);
+  a045=(a006*a018);
+  a041=(a041+a045);
+  a040=(a040*a041);
+  a025=(a048*a025);
+  a040=(a040+a025);
+  a021=(a021*a040);
+  a049=(a049*a039);
+  a021=(a021-a049);
+  a076=(a076-a021);
+  a021=(a030*a076);
+  a028=(a028+a021);
+  a028=(a029*a028);
+  a050=(a050*a020);
+  a028=(a028+a050);
+  a005=(a005+a028);
+  a028=(a051*a009);
+  a050=(2.*a046);
+  a050=(a050*a018);
+  a021=(a030*a050);
+  a028=(a028+a021);
+  a028=(a022*a028);
+  a052=(a052*a071);
+  a028=(a028-a052);
+  a005=(a005-a028);
+  a028=(a006*a017);
+  a052=(a027*a070);
+  a028=(a028+a052);
+  a043=(a043*a028);
+  a076=(a053*a076);
+  a043=(a043+a076);
+  a043=(a022*a043);
+  a054=(a054*a071);
+  a043=(a043-a054);
+  a005=(a005-a043);
+  a051=(a051*a028);
+  a050=(a053*a050);
+  a051=(a051+a050);
+  a051=(a029*a051);
+  a055=(a055*a020);
+  a051=(a051+a055);
+  a005=(a005-a051);
+  a051=(a056*a017);
+  a051=(a046*a051);
+  a057=(a057*a018);
+  a051=(a051+a057);
+  a051=(a008*a051);
+  a058=(a058*a069);
+  a051=(a051+a058);
+  a051=(a022*a051);
+  a059=(a059*a071);
+  a051=(a051-a059);
+  a005=(a005+a051);
+  a051=(a061*a018);
+  a061=(a061/a016);
+  a061=(a061*a072);
+  a061=(a046*a061);
+  a051=(a051-a061);
+  a051=(a008*a051);
+  a062=(a062*a069);
+  a051=(a051+a062);
+  a051=(a029*a051);
+  a063=(a063*a020);
+  a051=(a051+a063);
+  a005=(a005+a051);
+  a005=(a066*a005);
+  a065=(a065+a005);
+  a005=(a001*a065);
+  a051=-2.2486500000000005e+00;
+  a063=arg[0]? arg[0][5] : 0;
+  a062=arg[0]? arg[0][2] : 0;
+  a061=cos(a062);
+  a059=(a063*a061);
+  a058=arg[0]? arg[0][4] : 0;
+  a057=sin(a062);
+  a055=(a058*a057);
+  a059=(a059-a055);
+  a055=1.3150000000000001e-01;
+  a050=arg[0]? arg[0][6] : 0;
+  a043=(a055*a050);
+  a043=(a059+a043);
+  a054=arg[1]? arg[1][14] : 0;
+  a076=(a054*a061);
+  a052=arg[1]? arg[1][13] : 0;
+  a021=(a052*a057);
+  a076=(a076-a021);
+  a021=(a043-a076);
+  a049=casadi_fabs(a021);
+  a039=arg[9]? arg[9][4] : 0;
+  a040=(a021*a039);
+  a025=arg[1]? arg[1][4] : 0;
+  a045=arg[8]? arg[8][5] : 0;
+  a047=(a061*a045);
+  a042=sin(a062);
+  a073=arg[8]? arg[8][2] : 0;
+  a042=(a042*a073);
+  a044=(a063*a042);
+  a047=(a047-a044);
+  a044=arg[8]? arg[8][4] : 0;
+  a035=(a057*a044);
+  a062=cos(a062);
+  a062=(a062*a073);
+  a073=(a058*a062);
+  a035=(a035+a073);
+  a047=(a047-a035);
+  a035=arg[8]? arg[8][6] : 0;
+  a073=(a055*a035);
+  a073=(a047+a073);
+  a077=arg[9]? arg[9][14] : 0;
+  a082=(a061*a077);
+  a083=(a054*a042);
+  a082=(a082-a083);
+  a083=arg[9]? arg[9][13] : 0;
+  a084=(a057*a083);
+  a085=(a052*a062);
+  a084=(a084+a085);
+  a082=(a082-a084);
+  a084=(a073-a082);
+  a085=(a025*a084);
+  a040=(a040+a085);
+  a040=(a049*a040);
+  a085=(a025*a021);
+  a086=casadi_sign(a021);
+  a086=(a086*a084);
+  a087=(a085*a086);
+  a040=(a040+a087);
+  a087=(a051*a040);
+  a005=(a005+a087);
+  a087=-6.3040690625000011e-05;
+  a088=arg[1]? arg[1][22] : 0;
+  a088=(a088-a033);
+  a089=(a004*a088);
+  a090=arg[0]? arg[0][13] : 0;
+  a089=(a089-a090);
+  a091=(a002*a089);
+  a092=casadi_sq(a031);
+  a092=(a011*a092);
+  a093=(a092*a015);
+  a093=(a010+a093);
+  a094=(a091/a093);
+  a095=(a019*a031);
+  a095=(a095-a037);
+  a037=cos(a095);
+  a096=(a094*a037);
+  a024=(a024/a093);
+  a097=(a024*a031);
+  a098=(a097*a014);
+  a099=(a098*a091);
+  a100=sin(a095);
+  a101=(a099*a100);
+  a096=(a096+a101);
+  a101=(a033/a093);
+  a102=(a033*a046);
+  a103=(a102*a034);
+  a104=cos(a036);
+  a105=(a103*a104);
+  a106=(a090*a034);
+  a107=(a106*a038);
+  a105=(a105-a107);
+  a107=(a033*a032);
+  a108=(a107*a034);
+  a109=(a108*a104);
+  a105=(a105-a109);
+  a109=(a101*a105);
+  a110=(a109*a100);
+  a096=(a096+a110);
+  a110=casadi_sq(a032);
+  a111=(a101*a110);
+  a112=(a111*a037);
+  a096=(a096-a112);
+  a112=(a098*a033);
+  a113=(a112*a105);
+  a114=(a113*a037);
+  a096=(a096-a114);
+  a114=(a112*a110);
+  a115=(a114*a100);
+  a096=(a096-a115);
+  a115=(a056*a098);
+  a116=(a115*a032);
+  a117=(a116*a090);
+  a118=(a117*a037);
+  a096=(a096+a118);
+  a060=(a060/a093);
+  a118=(a060*a032);
+  a119=(a118*a090);
+  a120=(a119*a100);
+  a096=(a096+a120);
+  a120=arg[9]? arg[9][27] : 0;
+  a121=(a096*a120);
+  a122=arg[1]? arg[1][27] : 0;
+  a089=(a089*a067);
+  a088=(a088*a068);
+  a068=arg[9]? arg[9][22] : 0;
+  a068=(a068-a012);
+  a004=(a004*a068);
+  a088=(a088+a004);
+  a004=arg[8]? arg[8][13] : 0;
+  a088=(a088-a004);
+  a002=(a002*a088);
+  a089=(a089+a002);
+  a002=(a089/a093);
+  a088=(a094/a093);
+  a068=(2.*a031);
+  a068=(a068*a007);
+  a011=(a011*a068);
+  a015=(a015*a011);
+  a092=(a092*a074);
+  a015=(a015+a092);
+  a088=(a088*a015);
+  a002=(a002-a088);
+  a002=(a037*a002);
+  a088=sin(a095);
+  a013=(a031*a013);
+  a019=(a019*a007);
+  a013=(a013+a019);
+  a013=(a013-a081);
+  a088=(a088*a013);
+  a094=(a094*a088);
+  a002=(a002-a094);
+  a007=(a024*a007);
+  a024=(a024/a093);
+  a024=(a024*a015);
+  a031=(a031*a024);
+  a007=(a007-a031);
+  a014=(a014*a007);
+  a097=(a097*a075);
+  a014=(a014+a097);
+  a091=(a091*a014);
+  a089=(a098*a089);
+  a091=(a091+a089);
+  a091=(a100*a091);
+  a095=cos(a095);
+  a095=(a095*a013);
+  a099=(a099*a095);
+  a091=(a091+a099);
+  a002=(a002+a091);
+  a091=(a012/a093);
+  a099=(a101/a093);
+  a099=(a099*a015);
+  a091=(a091-a099);
+  a099=(a105*a091);
+  a013=(a046*a012);
+  a089=(a033*a018);
+  a013=(a013+a089);
+  a013=(a034*a013);
+  a102=(a102*a078);
+  a013=(a013+a102);
+  a013=(a104*a013);
+  a036=sin(a036);
+  a036=(a036*a080);
+  a103=(a103*a036);
+  a013=(a013-a103);
+  a103=(a034*a004);
+  a080=(a090*a078);
+  a103=(a103+a080);
+  a038=(a038*a103);
+  a106=(a106*a079);
+  a038=(a038+a106);
+  a013=(a013-a038);
+  a038=(a032*a012);
+  a106=(a033*a026);
+  a038=(a038+a106);
+  a034=(a034*a038);
+  a078=(a107*a078);
+  a034=(a034+a078);
+  a104=(a104*a034);
+  a108=(a108*a036);
+  a104=(a104-a108);
+  a013=(a013-a104);
+  a104=(a101*a013);
+  a099=(a099+a104);
+  a099=(a100*a099);
+  a109=(a109*a095);
+  a099=(a099+a109);
+  a002=(a002+a099);
+  a099=(a110*a091);
+  a109=(2.*a032);
+  a109=(a109*a026);
+  a104=(a101*a109);
+  a099=(a099+a104);
+  a099=(a037*a099);
+  a111=(a111*a088);
+  a099=(a099-a111);
+  a002=(a002-a099);
+  a099=(a033*a014);
+  a111=(a098*a012);
+  a099=(a099+a111);
+  a105=(a105*a099);
+  a013=(a112*a013);
+  a105=(a105+a013);
+  a105=(a037*a105);
+  a113=(a113*a088);
+  a105=(a105-a113);
+  a002=(a002-a105);
+  a110=(a110*a099);
+  a109=(a112*a109);
+  a110=(a110+a109);
+  a110=(a100*a110);
+  a114=(a114*a095);
+  a110=(a110+a114);
+  a002=(a002-a110);
+  a110=(a056*a014);
+  a110=(a032*a110);
+  a115=(a115*a026);
+  a110=(a110+a115);
+  a110=(a090*a110);
+  a116=(a116*a004);
+  a110=(a110+a116);
+  a110=(a037*a110);
+  a117=(a117*a088);
+  a110=(a110-a117);
+  a002=(a002+a110);
+  a110=(a060*a026);
+  a060=(a060/a093);
+  a060=(a060*a015);
+  a060=(a032*a060);
+  a110=(a110-a060);
+  a110=(a090*a110);
+  a118=(a118*a004);
+  a110=(a110+a118);
+  a110=(a100*a110);
+  a119=(a119*a095);
+  a110=(a110+a119);
+  a002=(a002+a110);
+  a002=(a122*a002);
+  a121=(a121+a002);
+  a121=(a121-a065);
+  a002=(a087*a121);
+  a005=(a005+a002);
+  a002=4.0000000000000001e-02;
+  a110=5.0000000000000000e-01;
+  a119=arg[1]? arg[1][24] : 0;
+  a118=(a030*a022);
+  a119=(a119+a118);
+  a118=(a053*a029);
+  a119=(a119+a118);
+  a118=(a066*a119);
+  a060=(a110*a118);
+  a117=casadi_fabs(a060);
+  a116=5.0000000000000003e-02;
+  a117=(a117<a116);
+  a115=-2.5052108385441720e-08;
+  a114=casadi_sq(a060);
+  a109=(a115*a114);
+  a105=2.7557319223985893e-06;
+  a109=(a109+a105);
+  a113=(a109*a114);
+  a013=-1.9841269841269841e-04;
+  a113=(a113+a013);
+  a111=(a113*a114);
+  a104=8.3333333333333332e-03;
+  a111=(a111+a104);
+  a108=(a111*a114);
+  a036=-1.6666666666666666e-01;
+  a108=(a108+a036);
+  a034=(a108*a114);
+  a034=(a034+a010);
+  a034=(a117?a034:0);
+  a078=(!a117);
+  a106=sin(a060);
+  a079=(a117?a010:0);
+  a103=(a078?a060:0);
+  a079=(a079+a103);
+  a103=(a106/a079);
+  a080=(a078?a103:0);
+  a034=(a034+a080);
+  a080=(a002*a034);
+  a102=(a080*a106);
+  a089=7.4999999999999997e-02;
+  a097=cos(a060);
+  a075=(a110*a097);
+  a007=-2.2546897546897547e-06;
+  a031=(a007*a114);
+  a024=1.5432098765432101e-04;
+  a031=(a031+a024);
+  a094=(a031*a114);
+  a081=-5.9523809523809521e-03;
+  a094=(a094+a081);
+  a019=(a094*a114);
+  a092=1.0000000000000001e-01;
+  a019=(a019+a092);
+  a074=(a019*a114);
+  a011=-3.3333333333333331e-01;
+  a074=(a074+a011);
+  a074=(a117?a074:0);
+  a068=(a097-a103);
+  a067=(2.*a068);
+  a067=(a067/a079);
+  a123=(a106+a067);
+  a123=(a123/a079);
+  a124=(-a123);
+  a124=(a078?a124:0);
+  a074=(a074+a124);
+  a124=2.0000000000000000e-02;
+  a125=(a008/a016);
+  a126=(a125*a022);
+  a127=(a027*a008);
+  a128=(a127*a029);
+  a126=(a126+a128);
+  a128=(a030*a046);
+  a129=(a128*a029);
+  a126=(a126+a129);
+  a129=(a053*a046);
+  a130=(a129*a022);
+  a126=(a126-a130);
+  a130=(a066*a126);
+  a131=(2.*a130);
+  a126=(a126*a064);
+  a132=(a069/a016);
+  a133=(a125/a016);
+  a133=(a133*a072);
+  a132=(a132-a133);
+  a132=(a022*a132);
+  a125=(a125*a071);
+  a132=(a132-a125);
+  a125=(a008*a017);
+  a133=(a027*a069);
+  a125=(a125+a133);
+  a125=(a029*a125);
+  a127=(a127*a020);
+  a125=(a125+a127);
+  a132=(a132+a125);
+  a125=(a046*a009);
+  a127=(a030*a018);
+  a125=(a125+a127);
+  a125=(a029*a125);
+  a128=(a128*a020);
+  a125=(a125+a128);
+  a132=(a132+a125);
+  a046=(a046*a028);
+  a018=(a053*a018);
+  a046=(a046+a018);
+  a046=(a022*a046);
+  a129=(a129*a071);
+  a046=(a046-a129);
+  a132=(a132-a046);
+  a132=(a066*a132);
+  a126=(a126+a132);
+  a131=(a131*a126);
+  a132=(a124*a131);
+  a132=(a074*a132);
+  a046=casadi_sq(a130);
+  a129=(a124*a046);
+  a119=(a119*a064);
+  a018=arg[9]? arg[9][24] : 0;
+  a009=(a022*a009);
+  a030=(a030*a071);
+  a009=(a009-a030);
+  a009=(a018+a009);
+  a028=(a029*a028);
+  a053=(a053*a020);
+  a028=(a028+a053);
+  a009=(a009+a028);
+  a009=(a066*a009);
+  a119=(a119+a009);
+  a009=(a110*a119);
+  a028=(a118*a009);
+  a053=(a007*a028);
+  a053=(a114*a053);
+  a031=(a031*a028);
+  a053=(a053+a031);
+  a053=(a114*a053);
+  a094=(a094*a028);
+  a053=(a053+a094);
+  a053=(a114*a053);
+  a019=(a019*a028);
+  a053=(a053+a019);
+  a053=(a117?a053:0);
+  a019=cos(a060);
+  a019=(a019*a009);
+  a094=sin(a060);
+  a094=(a094*a009);
+  a031=(a019/a079);
+  a103=(a103/a079);
+  a103=(a103*a009);
+  a103=(-a103);
+  a103=(a078?a103:0);
+  a031=(a031+a103);
+  a103=(a094+a031);
+  a030=(-a103);
+  a030=(2.*a030);
+  a030=(a030/a079);
+  a067=(a067/a079);
+  a067=(a067*a009);
+  a067=(-a067);
+  a067=(a078?a067:0);
+  a030=(a030+a067);
+  a030=(a019+a030);
+  a030=(a030/a079);
+  a123=(a123/a079);
+  a123=(a123*a009);
+  a123=(-a123);
+  a123=(a078?a123:0);
+  a030=(a030+a123);
+  a030=(-a030);
+  a030=(a078?a030:0);
+  a053=(a053+a030);
+  a053=(a129*a053);
+  a132=(a132+a053);
+  a053=-2.5052108385441718e-07;
+  a030=(a053*a114);
+  a123=2.2045855379188714e-05;
+  a030=(a030+a123);
+  a067=(a030*a114);
+  a125=-1.1904761904761906e-03;
+  a067=(a067+a125);
+  a128=(a067*a114);
+  a127=3.3333333333333333e-02;
+  a128=(a128+a127);
+  a133=(a128*a114);
+  a133=(a133+a011);
+  a134=(a060*a133);
+  a134=(a117?a134:0);
+  a068=(a068/a079);
+  a135=(a078?a068:0);
+  a134=(a134+a135);
+  a135=(a002*a065);
+  a135=(a134*a135);
+  a023=(a066*a023);
+  a136=(a002*a023);
+  a133=(a133*a009);
+  a137=(a053*a028);
+  a137=(a114*a137);
+  a030=(a030*a028);
+  a137=(a137+a030);
+  a137=(a114*a137);
+  a067=(a067*a028);
+  a137=(a137+a067);
+  a137=(a114*a137);
+  a128=(a128*a028);
+  a137=(a137+a128);
+  a060=(a060*a137);
+  a133=(a133+a060);
+  a133=(a117?a133:0);
+  a068=(a068/a079);
+  a068=(a068*a009);
+  a068=(-a068);
+  a068=(a078?a068:0);
+  a103=(a103/a079);
+  a068=(a068-a103);
+  a068=(a078?a068:0);
+  a133=(a133+a068);
+  a068=(a136*a133);
+  a135=(a135+a068);
+  a132=(a132+a135);
+  a135=(a075*a132);
+  a129=(a129*a074);
+  a136=(a136*a134);
+  a129=(a129+a136);
+  a136=(a110*a094);
+  a074=(a129*a136);
+  a135=(a135-a074);
+  a074=(a002*a130);
+  a068=(a074*a134);
+  a103=-5.0000000000000000e-01;
+  a079=(a103*a126);
+  a009=(a068*a079);
+  a060=(a103*a130);
+  a137=(a002*a126);
+  a137=(a134*a137);
+  a074=(a074*a133);
+  a137=(a137+a074);
+  a074=(a060*a137);
+  a009=(a009+a074);
+  a009=(a106*a009);
+  a074=(a060*a068);
+  a128=(a074*a019);
+  a009=(a009+a128);
+  a135=(a135+a009);
+  a009=8.0000000000000002e-02;
+  a128=(a009*a034);
+  a067=-2.5000000000000000e-01;
+  a030=(a067*a065);
+  a030=(a128*a030);
+  a138=(a067*a023);
+  a139=(a115*a028);
+  a139=(a114*a139);
+  a109=(a109*a028);
+  a139=(a139+a109);
+  a139=(a114*a139);
+  a113=(a113*a028);
+  a139=(a139+a113);
+  a139=(a114*a139);
+  a111=(a111*a028);
+  a139=(a139+a111);
+  a114=(a114*a139);
+  a108=(a108*a028);
+  a114=(a114+a108);
+  a117=(a117?a114:0);
+  a078=(a078?a031:0);
+  a117=(a117+a078);
+  a078=(a009*a117);
+  a031=(a138*a078);
+  a030=(a030+a031);
+  a030=(a106*a030);
+  a138=(a138*a128);
+  a031=(a138*a019);
+  a030=(a030+a031);
+  a135=(a135+a030);
+  a030=-1.2500000000000000e-01;
+  a031=(a030*a097);
+  a114=(a031*a078);
+  a030=(a030*a094);
+  a030=(a128*a030);
+  a114=(a114-a030);
+  a114=(a046*a114);
+  a031=(a031*a128);
+  a030=(a031*a131);
+  a114=(a114+a030);
+  a135=(a135+a114);
+  a114=casadi_sq(a050);
+  a030=(a075*a078);
+  a108=(a128*a136);
+  a030=(a030-a108);
+  a108=(a114*a030);
+  a028=2.6300000000000001e-01;
+  a139=(a075*a128);
+  a111=(a028+a139);
+  a113=(2.*a050);
+  a113=(a113*a035);
+  a109=(a111*a113);
+  a108=(a108+a109);
+  a135=(a135-a108);
+  a108=(a110*a068);
+  a109=(a108*a106);
+  a140=(a003*a097);
+  a141=(a140*a130);
+  a142=(a141*a128);
+  a109=(a109+a142);
+  a142=(a056*a035);
+  a143=(a109*a142);
+  a144=(a056*a050);
+  a145=(a110*a137);
+  a145=(a106*a145);
+  a108=(a108*a019);
+  a145=(a145+a108);
+  a108=(a140*a126);
+  a146=(a003*a094);
+  a147=(a130*a146);
+  a108=(a108-a147);
+  a108=(a128*a108);
+  a141=(a141*a078);
+  a108=(a108+a141);
+  a145=(a145+a108);
+  a108=(a144*a145);
+  a143=(a143+a108);
+  a135=(a135+a143);
+  a143=(a089*a135);
+  a108=arg[1]? arg[1][0] : 0;
+  a141=(a108*a143);
+  a147=(a075*a129);
+  a074=(a074*a106);
+  a147=(a147+a074);
+  a138=(a138*a106);
+  a147=(a147+a138);
+  a031=(a031*a046);
+  a147=(a147+a031);
+  a031=(a111*a114);
+  a147=(a147-a031);
+  a031=(a144*a109);
+  a147=(a147+a031);
+  a031=(a089*a147);
+  a138=arg[9]? arg[9][0] : 0;
+  a074=(a031*a138);
+  a141=(a141+a074);
+  a141=(a143+a141);
+  a074=(a075*a068);
+  a148=(a067*a130);
+  a149=(a148*a128);
+  a150=(a149*a106);
+  a074=(a074+a150);
+  a150=(a058*a061);
+  a151=(a063*a057);
+  a150=(a150+a151);
+  a151=(a074+a150);
+  a152=(a050*a102);
+  a151=(a151-a152);
+  a152=(a052*a061);
+  a153=(a054*a057);
+  a152=(a152+a153);
+  a153=(a151-a152);
+  a154=(a097*a153);
+  a109=(a109+a059);
+  a155=(a050*a111);
+  a109=(a109+a155);
+  a155=(a109-a076);
+  a156=(a106*a155);
+  a154=(a154+a156);
+  a156=casadi_fabs(a154);
+  a157=2.6879999999999997e+00;
+  a158=arg[9]? arg[9][2] : 0;
+  a159=(a157*a158);
+  a159=(a154*a159);
+  a160=arg[1]? arg[1][2] : 0;
+  a157=(a157*a160);
+  a161=(a075*a137);
+  a162=(a068*a136);
+  a161=(a161-a162);
+  a162=(a067*a126);
+  a162=(a128*a162);
+  a148=(a148*a078);
+  a162=(a162+a148);
+  a162=(a106*a162);
+  a149=(a149*a019);
+  a162=(a162+a149);
+  a161=(a161+a162);
+  a044=(a061*a044);
+  a058=(a058*a042);
+  a044=(a044-a058);
+  a045=(a057*a045);
+  a063=(a063*a062);
+  a045=(a045+a063);
+  a044=(a044+a045);
+  a045=(a161+a044);
+  a063=(a102*a035);
+  a058=(a002*a117);
+  a162=(a106*a058);
+  a149=(a080*a019);
+  a162=(a162+a149);
+  a149=(a050*a162);
+  a063=(a063+a149);
+  a045=(a045-a063);
+  a061=(a061*a083);
+  a052=(a052*a042);
+  a061=(a061-a052);
+  a057=(a057*a077);
+  a054=(a054*a062);
+  a057=(a057+a054);
+  a061=(a061+a057);
+  a057=(a045-a061);
+  a054=(a097*a057);
+  a062=(a153*a094);
+  a054=(a054-a062);
+  a062=(a155*a019);
+  a145=(a145+a047);
+  a077=(a111*a035);
+  a052=(a050*a030);
+  a077=(a077+a052);
+  a145=(a145+a077);
+  a077=(a145-a082);
+  a052=(a106*a077);
+  a062=(a062+a052);
+  a054=(a054+a062);
+  a062=(a157*a054);
+  a159=(a159+a062);
+  a159=(a156*a159);
+  a157=(a157*a154);
+  a154=casadi_sign(a154);
+  a154=(a154*a054);
+  a154=(a157*a154);
+  a159=(a159+a154);
+  a154=(a097*a159);
+  a157=(a157*a156);
+  a156=(a157*a094);
+  a154=(a154-a156);
+  a141=(a141+a154);
+  a156=(a097*a155);
+  a054=(a106*a153);
+  a156=(a156-a054);
+  a054=casadi_fabs(a156);
+  a062=3.3600000000000003e+00;
+  a052=arg[9]? arg[9][5] : 0;
+  a042=(a062*a052);
+  a042=(a156*a042);
+  a083=arg[1]? arg[1][5] : 0;
+  a062=(a062*a083);
+  a077=(a097*a077);
+  a155=(a155*a094);
+  a077=(a077-a155);
+  a153=(a153*a019);
+  a057=(a106*a057);
+  a153=(a153+a057);
+  a077=(a077-a153);
+  a153=(a062*a077);
+  a042=(a042+a153);
+  a042=(a054*a042);
+  a062=(a062*a156);
+  a156=casadi_sign(a156);
+  a156=(a156*a077);
+  a156=(a062*a156);
+  a042=(a042+a156);
+  a156=(a106*a042);
+  a062=(a062*a054);
+  a054=(a062*a019);
+  a156=(a156+a054);
+  a141=(a141-a156);
+  a054=arg[1]? arg[1][10] : 0;
+  a077=(a089*a054);
+  a153=(a077*a106);
+  a057=(a110*a132);
+  a057=(a106*a057);
+  a155=(a110*a129);
+  a063=(a155*a019);
+  a057=(a057+a063);
+  a063=(a075*a126);
+  a136=(a130*a136);
+  a063=(a063-a136);
+  a136=(a068*a063);
+  a075=(a075*a130);
+  a149=(a075*a137);
+  a136=(a136+a149);
+  a057=(a057+a136);
+  a136=-1.0000000000000000e-02;
+  a149=(a136*a117);
+  a149=(a106*a149);
+  a136=(a136*a034);
+  a148=(a136*a019);
+  a149=(a149+a148);
+  a149=(a046*a149);
+  a136=(a136*a106);
+  a148=(a136*a131);
+  a149=(a149+a148);
+  a057=(a057+a149);
+  a149=(a140*a065);
+  a146=(a023*a146);
+  a149=(a149-a146);
+  a149=(a128*a149);
+  a140=(a140*a023);
+  a146=(a140*a078);
+  a149=(a149+a146);
+  a057=(a057+a149);
+  a149=(a114*a162);
+  a146=(a102*a113);
+  a149=(a149+a146);
+  a057=(a057-a149);
+  a149=(2.*a035);
+  a146=(a074*a149);
+  a148=(2.*a050);
+  a161=(a148*a161);
+  a146=(a146+a161);
+  a057=(a057+a146);
+  a146=(a097*a057);
+  a155=(a155*a106);
+  a161=(a075*a068);
+  a155=(a155+a161);
+  a136=(a136*a046);
+  a155=(a155+a136);
+  a140=(a140*a128);
+  a155=(a155+a140);
+  a140=(a102*a114);
+  a155=(a155-a140);
+  a074=(a148*a074);
+  a155=(a155+a074);
+  a074=(a155*a094);
+  a146=(a146-a074);
+  a074=(a106*a135);
+  a140=(a147*a019);
+  a074=(a074+a140);
+  a146=(a146-a074);
+  a074=(a153*a146);
+  a140=(a155*a097);
+  a136=(a147*a106);
+  a140=(a140-a136);
+  a136=arg[9]? arg[9][10] : 0;
+  a161=(a089*a136);
+  a163=(a106*a161);
+  a164=(a077*a019);
+  a163=(a163+a164);
+  a164=(a140*a163);
+  a074=(a074+a164);
+  a141=(a141-a074);
+  a074=(a102*a141);
+  a164=(a031*a108);
+  a164=(a031+a164);
+  a165=(a157*a097);
+  a164=(a164+a165);
+  a166=(a062*a106);
+  a164=(a164-a166);
+  a167=(a140*a153);
+  a164=(a164-a167);
+  a167=(a164*a162);
+  a074=(a074+a167);
+  a005=(a005+a074);
+  a074=(a128*a106);
+  a167=arg[1]? arg[1][25] : 0;
+  a168=(a101*a037);
+  a167=(a167+a168);
+  a168=(a112*a100);
+  a167=(a167+a168);
+  a168=(a122*a167);
+  a168=(a168-a118);
+  a169=(a110*a168);
+  a170=casadi_fabs(a169);
+  a170=(a170<a116);
+  a116=casadi_sq(a169);
+  a171=(a115*a116);
+  a171=(a171+a105);
+  a105=(a171*a116);
+  a105=(a105+a013);
+  a013=(a105*a116);
+  a013=(a013+a104);
+  a104=(a013*a116);
+  a104=(a104+a036);
+  a036=(a104*a116);
+  a036=(a036+a010);
+  a036=(a170?a036:0);
+  a172=(!a170);
+  a173=sin(a169);
+  a010=(a170?a010:0);
+  a174=(a172?a169:0);
+  a010=(a010+a174);
+  a174=(a173/a010);
+  a175=(a172?a174:0);
+  a036=(a036+a175);
+  a175=(a002*a036);
+  a176=cos(a169);
+  a177=(a097*a106);
+  a177=(2.*a177);
+  a178=(a176*a177);
+  a179=casadi_sq(a097);
+  a180=casadi_sq(a106);
+  a181=(a179-a180);
+  a182=(a173*a181);
+  a178=(a178+a182);
+  a182=(a175*a178);
+  a182=(a074+a182);
+  a183=3.9300000000000002e-02;
+  a184=(a097*a132);
+  a185=(a129*a094);
+  a184=(a184-a185);
+  a185=-4.0000000000000001e-02;
+  a186=(a185*a034);
+  a187=(a186*a106);
+  a188=(a185*a036);
+  a189=(a188*a178);
+  a190=(a187+a189);
+  a191=(a190*a065);
+  a192=(a185*a117);
+  a192=(a106*a192);
+  a186=(a186*a019);
+  a192=(a192+a186);
+  a167=(a167*a120);
+  a186=arg[9]? arg[9][25] : 0;
+  a193=(a037*a091);
+  a194=(a101*a088);
+  a193=(a193-a194);
+  a193=(a186+a193);
+  a194=(a100*a099);
+  a195=(a112*a095);
+  a194=(a194+a195);
+  a193=(a193+a194);
+  a193=(a122*a193);
+  a167=(a167+a193);
+  a167=(a167-a119);
+  a193=(a110*a167);
+  a194=(a168*a193);
+  a115=(a115*a194);
+  a115=(a116*a115);
+  a171=(a171*a194);
+  a115=(a115+a171);
+  a115=(a116*a115);
+  a105=(a105*a194);
+  a115=(a115+a105);
+  a115=(a116*a115);
+  a013=(a013*a194);
+  a115=(a115+a013);
+  a115=(a116*a115);
+  a104=(a104*a194);
+  a115=(a115+a104);
+  a115=(a170?a115:0);
+  a104=cos(a169);
+  a104=(a104*a193);
+  a013=(a104/a010);
+  a105=(a174/a010);
+  a105=(a105*a193);
+  a105=(-a105);
+  a105=(a172?a105:0);
+  a013=(a013+a105);
+  a105=(a172?a013:0);
+  a115=(a115+a105);
+  a105=(a185*a115);
+  a105=(a178*a105);
+  a171=(a097*a019);
+  a195=(a106*a094);
+  a171=(a171-a195);
+  a171=(2.*a171);
+  a195=(a176*a171);
+  a196=sin(a169);
+  a196=(a196*a193);
+  a197=(a177*a196);
+  a195=(a195-a197);
+  a197=(a181*a104);
+  a198=(2.*a097);
+  a198=(a198*a094);
+  a199=(2.*a106);
+  a199=(a199*a019);
+  a200=(a198+a199);
+  a201=(a173*a200);
+  a197=(a197-a201);
+  a195=(a195+a197);
+  a188=(a188*a195);
+  a105=(a105+a188);
+  a188=(a192+a105);
+  a188=(a023*a188);
+  a191=(a191+a188);
+  a191=(a184+a191);
+  a188=(a176*a181);
+  a197=(a173*a177);
+  a188=(a188-a197);
+  a197=(a110*a188);
+  a201=(a007*a116);
+  a201=(a201+a024);
+  a024=(a201*a116);
+  a024=(a024+a081);
+  a081=(a024*a116);
+  a081=(a081+a092);
+  a092=(a081*a116);
+  a092=(a092+a011);
+  a092=(a170?a092:0);
+  a174=(a176-a174);
+  a202=(2.*a174);
+  a202=(a202/a010);
+  a203=(a173+a202);
+  a203=(a203/a010);
+  a204=(-a203);
+  a204=(a172?a204:0);
+  a092=(a092+a204);
+  a204=(a090/a093);
+  a205=(a204*a037);
+  a206=(a098*a090);
+  a207=(a206*a100);
+  a205=(a205+a207);
+  a207=(a101*a032);
+  a208=(a207*a100);
+  a205=(a205+a208);
+  a208=(a112*a032);
+  a209=(a208*a037);
+  a205=(a205-a209);
+  a209=(a122*a205);
+  a209=(a209-a130);
+  a210=(2.*a209);
+  a205=(a205*a120);
+  a211=(a004/a093);
+  a212=(a204/a093);
+  a212=(a212*a015);
+  a211=(a211-a212);
+  a211=(a037*a211);
+  a204=(a204*a088);
+  a211=(a211-a204);
+  a204=(a090*a014);
+  a212=(a098*a004);
+  a204=(a204+a212);
+  a204=(a100*a204);
+  a206=(a206*a095);
+  a204=(a204+a206);
+  a211=(a211+a204);
+  a091=(a032*a091);
+  a101=(a101*a026);
+  a091=(a091+a101);
+  a091=(a100*a091);
+  a207=(a207*a095);
+  a091=(a091+a207);
+  a211=(a211+a091);
+  a032=(a032*a099);
+  a112=(a112*a026);
+  a032=(a032+a112);
+  a032=(a037*a032);
+  a208=(a208*a088);
+  a032=(a032-a208);
+  a211=(a211-a032);
+  a211=(a122*a211);
+  a205=(a205+a211);
+  a205=(a205-a126);
+  a210=(a210*a205);
+  a210=(a124*a210);
+  a210=(a092*a210);
+  a211=casadi_sq(a209);
+  a211=(a124*a211);
+  a007=(a007*a194);
+  a007=(a116*a007);
+  a201=(a201*a194);
+  a007=(a007+a201);
+  a007=(a116*a007);
+  a024=(a024*a194);
+  a007=(a007+a024);
+  a007=(a116*a007);
+  a081=(a081*a194);
+  a007=(a007+a081);
+  a007=(a170?a007:0);
+  a013=(a196+a013);
+  a081=(-a013);
+  a081=(2.*a081);
+  a081=(a081/a010);
+  a202=(a202/a010);
+  a202=(a202*a193);
+  a202=(-a202);
+  a202=(a172?a202:0);
+  a081=(a081+a202);
+  a081=(a104+a081);
+  a081=(a081/a010);
+  a203=(a203/a010);
+  a203=(a203*a193);
+  a203=(-a203);
+  a203=(a172?a203:0);
+  a081=(a081+a203);
+  a081=(-a081);
+  a081=(a172?a081:0);
+  a007=(a007+a081);
+  a007=(a211*a007);
+  a210=(a210+a007);
+  a007=(a053*a116);
+  a007=(a007+a123);
+  a123=(a007*a116);
+  a123=(a123+a125);
+  a125=(a123*a116);
+  a125=(a125+a127);
+  a127=(a125*a116);
+  a127=(a127+a011);
+  a011=(a169*a127);
+  a011=(a170?a011:0);
+  a174=(a174/a010);
+  a081=(a172?a174:0);
+  a011=(a011+a081);
+  a081=(a002*a121);
+  a081=(a011*a081);
+  a096=(a122*a096);
+  a096=(a096-a023);
+  a203=(a002*a096);
+  a127=(a127*a193);
+  a053=(a053*a194);
+  a053=(a116*a053);
+  a007=(a007*a194);
+  a053=(a053+a007);
+  a053=(a116*a053);
+  a123=(a123*a194);
+  a053=(a053+a123);
+  a116=(a116*a053);
+  a125=(a125*a194);
+  a116=(a116+a125);
+  a116=(a169*a116);
+  a127=(a127+a116);
+  a170=(a170?a127:0);
+  a174=(a174/a010);
+  a174=(a174*a193);
+  a174=(-a174);
+  a174=(a172?a174:0);
+  a013=(a013/a010);
+  a174=(a174-a013);
+  a172=(a172?a174:0);
+  a170=(a170+a172);
+  a172=(a203*a170);
+  a081=(a081+a172);
+  a210=(a210+a081);
+  a081=(a197*a210);
+  a211=(a211*a092);
+  a203=(a203*a011);
+  a211=(a211+a203);
+  a181=(a181*a196);
+  a176=(a176*a200);
+  a181=(a181+a176);
+  a177=(a177*a104);
+  a173=(a173*a171);
+  a177=(a177+a173);
+  a181=(a181+a177);
+  a177=(a110*a181);
+  a173=(a211*a177);
+  a081=(a081-a173);
+  a191=(a191+a081);
+  a081=(a068*a126);
+  a173=(a130*a137);
+  a081=(a081+a173);
+  a081=(a106*a081);
+  a173=(a130*a068);
+  a171=(a173*a019);
+  a081=(a081+a171);
+  a191=(a191-a081);
+  a171=(a110*a209);
+  a104=(a130+a171);
+  a176=(a002*a205);
+  a176=(a011*a176);
+  a200=(a002*a209);
+  a196=(a200*a170);
+  a176=(a176+a196);
+  a196=(a178*a176);
+  a200=(a200*a011);
+  a203=(a200*a195);
+  a196=(a196+a203);
+  a203=(a104*a196);
+  a092=(a200*a178);
+  a172=(a110*a205);
+  a174=(a126+a172);
+  a013=(a092*a174);
+  a203=(a203+a013);
+  a191=(a191-a203);
+  a203=casadi_sq(a104);
+  a013=(a103*a188);
+  a010=(a009*a115);
+  a127=(a013*a010);
+  a009=(a009*a036);
+  a036=(a103*a181);
+  a036=(a009*a036);
+  a127=(a127-a036);
+  a127=(a203*a127);
+  a013=(a013*a009);
+  a036=(2.*a104);
+  a036=(a036*a174);
+  a116=(a013*a036);
+  a127=(a127+a116);
+  a191=(a191+a127);
+  a127=(a067*a097);
+  a116=(a127*a078);
+  a125=(a067*a094);
+  a125=(a128*a125);
+  a116=(a116-a125);
+  a116=(a046*a116);
+  a127=(a127*a128);
+  a125=(a127*a131);
+  a116=(a116+a125);
+  a191=(a191+a116);
+  a125=(a067*a121);
+  a125=(a009*a125);
+  a194=(a067*a096);
+  a053=(a194*a010);
+  a125=(a125+a053);
+  a125=(a178*a125);
+  a194=(a194*a009);
+  a053=(a194*a195);
+  a125=(a125+a053);
+  a191=(a191+a125);
+  a125=(a097*a078);
+  a053=(a128*a094);
+  a125=(a125-a053);
+  a053=(a197*a010);
+  a123=(a009*a177);
+  a053=(a053-a123);
+  a123=(a125+a053);
+  a007=(a114*a123);
+  a202=(a097*a128);
+  a024=(a028+a202);
+  a201=(a197*a009);
+  a024=(a024+a201);
+  a032=(a024*a113);
+  a007=(a007+a032);
+  a191=(a191-a007);
+  a007=(a068*a106);
+  a032=(a110*a200);
+  a208=(a032*a178);
+  a208=(a007+a208);
+  a112=(a075*a128);
+  a208=(a208+a112);
+  a026=(a201*a104);
+  a208=(a208+a026);
+  a142=(a208*a142);
+  a026=(a106*a137);
+  a099=(a068*a019);
+  a026=(a026+a099);
+  a099=(a110*a176);
+  a099=(a178*a099);
+  a032=(a032*a195);
+  a099=(a099+a032);
+  a099=(a026+a099);
+  a063=(a128*a063);
+  a075=(a075*a078);
+  a063=(a063+a075);
+  a099=(a099+a063);
+  a075=(a104*a053);
+  a032=(a201*a174);
+  a075=(a075+a032);
+  a099=(a099+a075);
+  a075=(a144*a099);
+  a142=(a142+a075);
+  a191=(a191+a142);
+  a142=(a183*a191);
+  a075=(a108*a142);
+  a032=(a097*a129);
+  a190=(a023*a190);
+  a190=(a032+a190);
+  a091=(a197*a211);
+  a190=(a190+a091);
+  a173=(a173*a106);
+  a190=(a190-a173);
+  a091=(a092*a104);
+  a190=(a190-a091);
+  a013=(a013*a203);
+  a190=(a190+a013);
+  a127=(a127*a046);
+  a190=(a190+a127);
+  a194=(a194*a178);
+  a190=(a190+a194);
+  a194=(a024*a114);
+  a190=(a190-a194);
+  a144=(a144*a208);
+  a190=(a190+a144);
+  a144=(a183*a190);
+  a194=(a144*a138);
+  a075=(a075+a194);
+  a075=(a142+a075);
+  a194=(a097*a068);
+  a013=(a197*a200);
+  a013=(a194+a013);
+  a091=(a060*a128);
+  a207=(a091*a106);
+  a013=(a013+a207);
+  a101=(a189*a104);
+  a013=(a013+a101);
+  a101=(a013+a150);
+  a204=(a050*a182);
+  a101=(a101-a204);
+  a204=(a101-a152);
+  a206=(a188*a204);
+  a208=(a208+a059);
+  a212=(a050*a024);
+  a208=(a208+a212);
+  a212=(a208-a076);
+  a213=(a178*a212);
+  a206=(a206+a213);
+  a213=casadi_fabs(a206);
+  a214=1.1340000000000001e+00;
+  a158=(a214*a158);
+  a158=(a206*a158);
+  a214=(a214*a160);
+  a160=(a097*a137);
+  a215=(a068*a094);
+  a160=(a160-a215);
+  a197=(a197*a176);
+  a177=(a200*a177);
+  a197=(a197-a177);
+  a197=(a160+a197);
+  a079=(a128*a079);
+  a060=(a060*a078);
+  a079=(a079+a060);
+  a079=(a106*a079);
+  a091=(a091*a019);
+  a079=(a079+a091);
+  a197=(a197+a079);
+  a091=(a104*a105);
+  a060=(a189*a174);
+  a091=(a091+a060);
+  a197=(a197+a091);
+  a091=(a197+a044);
+  a060=(a182*a035);
+  a078=(a106*a078);
+  a128=(a128*a019);
+  a078=(a078+a128);
+  a115=(a002*a115);
+  a115=(a178*a115);
+  a175=(a175*a195);
+  a115=(a115+a175);
+  a115=(a078+a115);
+  a175=(a050*a115);
+  a060=(a060+a175);
+  a091=(a091-a060);
+  a060=(a091-a061);
+  a175=(a188*a060);
+  a128=(a204*a181);
+  a175=(a175-a128);
+  a128=(a212*a195);
+  a099=(a099+a047);
+  a177=(a024*a035);
+  a215=(a050*a123);
+  a177=(a177+a215);
+  a099=(a099+a177);
+  a177=(a099-a082);
+  a215=(a178*a177);
+  a128=(a128+a215);
+  a175=(a175+a128);
+  a128=(a214*a175);
+  a158=(a158+a128);
+  a158=(a213*a158);
+  a214=(a214*a206);
+  a206=casadi_sign(a206);
+  a206=(a206*a175);
+  a206=(a214*a206);
+  a158=(a158+a206);
+  a206=(a188*a158);
+  a214=(a214*a213);
+  a213=(a214*a181);
+  a206=(a206-a213);
+  a075=(a075+a206);
+  a213=(a188*a212);
+  a175=(a178*a204);
+  a213=(a213-a175);
+  a175=casadi_fabs(a213);
+  a128=2.1600000000000006e+00;
+  a052=(a128*a052);
+  a052=(a213*a052);
+  a128=(a128*a083);
+  a177=(a188*a177);
+  a212=(a212*a181);
+  a177=(a177-a212);
+  a204=(a204*a195);
+  a060=(a178*a060);
+  a204=(a204+a060);
+  a177=(a177-a204);
+  a204=(a128*a177);
+  a052=(a052+a204);
+  a052=(a175*a052);
+  a128=(a128*a213);
+  a213=casadi_sign(a213);
+  a213=(a213*a177);
+  a213=(a128*a213);
+  a052=(a052+a213);
+  a213=(a178*a052);
+  a128=(a128*a175);
+  a175=(a128*a195);
+  a213=(a213+a175);
+  a075=(a075-a213);
+  a175=(a183*a054);
+  a177=(a175*a178);
+  a204=(a139+a201);
+  a060=(a204*a065);
+  a212=(a030+a053);
+  a212=(a023*a212);
+  a060=(a060+a212);
+  a132=(a106*a132);
+  a212=(a129*a019);
+  a132=(a132+a212);
+  a060=(a060+a132);
+  a212=(a110*a210);
+  a212=(a178*a212);
+  a083=(a110*a211);
+  a215=(a083*a195);
+  a212=(a212+a215);
+  a060=(a060+a212);
+  a212=(a097*a126);
+  a215=(a130*a094);
+  a212=(a212-a215);
+  a212=(a068*a212);
+  a215=(a097*a130);
+  a137=(a215*a137);
+  a212=(a212+a137);
+  a060=(a060+a212);
+  a137=(a188*a176);
+  a216=(a200*a181);
+  a137=(a137-a216);
+  a216=(a104*a137);
+  a217=(a188*a200);
+  a218=(a217*a174);
+  a216=(a216+a218);
+  a060=(a060+a216);
+  a216=(a203*a105);
+  a218=(a189*a036);
+  a216=(a216+a218);
+  a060=(a060+a216);
+  a216=-2.0000000000000000e-02;
+  a218=(a216*a117);
+  a218=(a106*a218);
+  a216=(a216*a034);
+  a219=(a216*a019);
+  a218=(a218+a219);
+  a218=(a046*a218);
+  a216=(a216*a106);
+  a131=(a216*a131);
+  a218=(a218+a131);
+  a060=(a060+a218);
+  a131=(a003*a188);
+  a219=(a131*a121);
+  a220=(a003*a181);
+  a220=(a096*a220);
+  a219=(a219-a220);
+  a219=(a009*a219);
+  a131=(a131*a096);
+  a220=(a131*a010);
+  a219=(a219+a220);
+  a060=(a060+a219);
+  a219=(a114*a115);
+  a220=(a182*a113);
+  a219=(a219+a220);
+  a060=(a060-a219);
+  a219=(a013*a149);
+  a197=(a148*a197);
+  a219=(a219+a197);
+  a060=(a060+a219);
+  a219=(a188*a060);
+  a204=(a023*a204);
+  a129=(a129*a106);
+  a204=(a204+a129);
+  a083=(a083*a178);
+  a204=(a204+a083);
+  a215=(a215*a068);
+  a204=(a204+a215);
+  a068=(a217*a104);
+  a204=(a204+a068);
+  a068=(a189*a203);
+  a204=(a204+a068);
+  a216=(a216*a046);
+  a204=(a204+a216);
+  a131=(a131*a009);
+  a204=(a204+a131);
+  a131=(a182*a114);
+  a204=(a204-a131);
+  a013=(a148*a013);
+  a204=(a204+a013);
+  a013=(a204*a181);
+  a219=(a219-a013);
+  a013=(a178*a191);
+  a131=(a190*a195);
+  a013=(a013+a131);
+  a219=(a219-a013);
+  a013=(a177*a219);
+  a131=(a204*a188);
+  a046=(a190*a178);
+  a131=(a131-a046);
+  a046=(a183*a136);
+  a068=(a178*a046);
+  a083=(a175*a195);
+  a068=(a068+a083);
+  a083=(a131*a068);
+  a013=(a013+a083);
+  a075=(a075-a013);
+  a013=(a182*a075);
+  a083=(a144*a108);
+  a083=(a144+a083);
+  a197=(a214*a188);
+  a083=(a083+a197);
+  a220=(a128*a178);
+  a083=(a083-a220);
+  a221=(a131*a177);
+  a083=(a083-a221);
+  a221=(a083*a115);
+  a013=(a013+a221);
+  a005=(a005+a013);
+  a013=6.7699999999999996e-02;
+  a221=arg[0]? arg[0][3] : 0;
+  a222=cos(a221);
+  a223=(a222*a178);
+  a224=sin(a221);
+  a225=(a188*a224);
+  a223=(a223+a225);
+  a225=(a013*a223);
+  a225=(a225+a074);
+  a074=(a009*a178);
+  a225=(a225+a074);
+  a226=6.1499999999999999e-02;
+  a227=(a188*a210);
+  a228=(a211*a181);
+  a227=(a227-a228);
+  a184=(a184+a227);
+  a227=-6.7699999999999996e-02;
+  a228=(a227*a223);
+  a229=(a228-a074);
+  a229=(a229+a187);
+  a187=(a229*a065);
+  a230=(a222*a195);
+  a231=sin(a221);
+  a232=arg[8]? arg[8][3] : 0;
+  a231=(a231*a232);
+  a233=(a178*a231);
+  a230=(a230-a233);
+  a233=cos(a221);
+  a233=(a233*a232);
+  a234=(a188*a233);
+  a235=(a224*a181);
+  a234=(a234-a235);
+  a230=(a230+a234);
+  a234=(a227*a230);
+  a235=(a178*a010);
+  a236=(a009*a195);
+  a235=(a235+a236);
+  a236=(a234-a235);
+  a236=(a236+a192);
+  a236=(a023*a236);
+  a187=(a187+a236);
+  a184=(a184+a187);
+  a187=-3.3849999999999998e-02;
+  a236=(a187*a223);
+  a189=(a236+a189);
+  a192=(a189*a121);
+  a237=(a187*a230);
+  a105=(a237+a105);
+  a105=(a096*a105);
+  a192=(a192+a105);
+  a184=(a184+a192);
+  a192=(a187*a209);
+  a105=arg[0]? arg[0][7] : 0;
+  a238=(a227*a105);
+  a192=(a192+a238);
+  a238=(a227*a130);
+  a192=(a192+a238);
+  a238=(a222*a188);
+  a239=(a224*a178);
+  a238=(a238-a239);
+  a239=arg[8]? arg[8][7] : 0;
+  a240=(a239+a126);
+  a240=(a240+a172);
+  a172=(a238*a240);
+  a241=(a105+a130);
+  a241=(a241+a171);
+  a231=(a188*a231);
+  a222=(a222*a181);
+  a231=(a231+a222);
+  a233=(a178*a233);
+  a224=(a224*a195);
+  a233=(a233+a224);
+  a231=(a231+a233);
+  a233=(a241*a231);
+  a172=(a172-a233);
+  a172=(a192*a172);
+  a233=(a238*a241);
+  a187=(a187*a205);
+  a224=(a227*a239);
+  a187=(a187+a224);
+  a227=(a227*a126);
+  a187=(a187+a227);
+  a187=(a233*a187);
+  a172=(a172+a187);
+  a184=(a184+a172);
+  a010=(a188*a010);
+  a172=(a009*a181);
+  a010=(a010-a172);
+  a172=(a203*a010);
+  a009=(a188*a009);
+  a187=(a009*a036);
+  a172=(a172+a187);
+  a184=(a184-a172);
+  a184=(a184-a081);
+  a081=(a056*a176);
+  a081=(a178*a081);
+  a056=(a056*a200);
+  a172=(a056*a195);
+  a081=(a081+a172);
+  a081=(a104*a081);
+  a056=(a056*a178);
+  a172=(a056*a174);
+  a081=(a081+a172);
+  a184=(a184+a081);
+  a184=(a184+a116);
+  a116=(a013*a231);
+  a125=(a125-a116);
+  a125=(a125+a010);
+  a081=(a114*a125);
+  a172=(a013*a238);
+  a028=(a028+a172);
+  a028=(a028+a202);
+  a028=(a028+a009);
+  a202=(a028*a113);
+  a081=(a081+a202);
+  a184=(a184-a081);
+  a007=(a007+a092);
+  a092=(a172*a104);
+  a007=(a007+a092);
+  a092=(a009*a104);
+  a007=(a007+a092);
+  a007=(a007+a112);
+  a112=(a172*a105);
+  a092=(a007+a112);
+  a081=(a092*a149);
+  a026=(a026+a196);
+  a196=(a172*a174);
+  a202=(a104*a116);
+  a196=(a196-a202);
+  a026=(a026+a196);
+  a196=(a104*a010);
+  a202=(a009*a174);
+  a196=(a196+a202);
+  a026=(a026+a196);
+  a026=(a026+a063);
+  a063=(a172*a239);
+  a196=(a105*a116);
+  a063=(a063-a196);
+  a196=(a026+a063);
+  a196=(a148*a196);
+  a081=(a081+a196);
+  a184=(a184-a081);
+  a081=(a226*a184);
+  a196=(a108*a081);
+  a202=(a188*a211);
+  a032=(a032+a202);
+  a229=(a023*a229);
+  a032=(a032+a229);
+  a189=(a096*a189);
+  a032=(a032+a189);
+  a233=(a233*a192);
+  a032=(a032+a233);
+  a233=(a009*a203);
+  a032=(a032-a233);
+  a032=(a032-a173);
+  a056=(a056*a104);
+  a032=(a032+a056);
+  a032=(a032+a127);
+  a127=(a028*a114);
+  a032=(a032-a127);
+  a092=(a148*a092);
+  a032=(a032-a092);
+  a092=(a226*a032);
+  a127=(a092*a138);
+  a196=(a196+a127);
+  a196=(a081+a196);
+  a194=(a194+a217);
+  a217=(a228*a104);
+  a194=(a194+a217);
+  a217=(a074*a104);
+  a194=(a194-a217);
+  a194=(a194+a207);
+  a207=(a194+a150);
+  a217=(a228*a105);
+  a207=(a207+a217);
+  a127=(a050*a225);
+  a207=(a207-a127);
+  a127=(a207-a152);
+  a056=(a238*a127);
+  a007=(a007+a059);
+  a007=(a007+a112);
+  a112=(a050*a028);
+  a007=(a007+a112);
+  a076=(a007-a076);
+  a112=(a223*a076);
+  a056=(a056+a112);
+  a112=casadi_fabs(a056);
+  a059=6.4000000000000001e-01;
+  a173=arg[9]? arg[9][3] : 0;
+  a173=(a059*a173);
+  a173=(a056*a173);
+  a233=arg[1]? arg[1][3] : 0;
+  a059=(a059*a233);
+  a160=(a160+a137);
+  a137=(a104*a234);
+  a233=(a228*a174);
+  a137=(a137+a233);
+  a160=(a160+a137);
+  a137=(a104*a235);
+  a233=(a074*a174);
+  a137=(a137+a233);
+  a160=(a160-a137);
+  a160=(a160+a079);
+  a079=(a160+a044);
+  a137=(a105*a234);
+  a233=(a228*a239);
+  a137=(a137+a233);
+  a079=(a079+a137);
+  a233=(a225*a035);
+  a192=(a013*a230);
+  a192=(a192+a078);
+  a192=(a192+a235);
+  a078=(a050*a192);
+  a233=(a233+a078);
+  a079=(a079-a233);
+  a233=(a079-a061);
+  a078=(a238*a233);
+  a189=(a127*a231);
+  a078=(a078-a189);
+  a189=(a076*a230);
+  a026=(a026+a047);
+  a026=(a026+a063);
+  a063=(a028*a035);
+  a047=(a050*a125);
+  a063=(a063+a047);
+  a026=(a026+a063);
+  a082=(a026-a082);
+  a063=(a223*a082);
+  a189=(a189+a063);
+  a078=(a078+a189);
+  a189=(a059*a078);
+  a173=(a173+a189);
+  a173=(a112*a173);
+  a059=(a059*a056);
+  a189=casadi_sign(a056);
+  a189=(a189*a078);
+  a189=(a059*a189);
+  a173=(a173+a189);
+  a189=(a238*a173);
+  a059=(a059*a112);
+  a112=(a059*a231);
+  a189=(a189-a112);
+  a196=(a196+a189);
+  a112=arg[1]? arg[1][6] : 0;
+  a063=(a238*a076);
+  a047=(a223*a127);
+  a063=(a063-a047);
+  a047=casadi_fabs(a063);
+  a229=(a112*a047);
+  a202=2.6699999999999999e+00;
+  a082=(a238*a082);
+  a076=(a076*a231);
+  a082=(a082-a076);
+  a127=(a127*a230);
+  a233=(a223*a233);
+  a127=(a127+a233);
+  a082=(a082-a127);
+  a127=(a202*a082);
+  a233=(a223*a127);
+  a202=(a202*a063);
+  a076=(a202*a230);
+  a233=(a233+a076);
+  a076=(a229*a233);
+  a187=(a202*a223);
+  a227=arg[9]? arg[9][6] : 0;
+  a047=(a047*a227);
+  a227=casadi_sign(a063);
+  a227=(a227*a082);
+  a112=(a112*a227);
+  a047=(a047+a112);
+  a112=(a187*a047);
+  a076=(a076+a112);
+  a196=(a196-a076);
+  a076=arg[1]? arg[1][8] : 0;
+  a112=9.9999999999999998e-13;
+  a227=casadi_sq(a056);
+  a112=(a112+a227);
+  a227=casadi_sq(a063);
+  a112=(a112+a227);
+  a112=sqrt(a112);
+  a227=(a076*a112);
+  a224=(a227*a233);
+  a222=arg[9]? arg[9][8] : 0;
+  a222=(a112*a222);
+  a056=(2.*a056);
+  a056=(a056*a078);
+  a063=(2.*a063);
+  a063=(a063*a082);
+  a056=(a056+a063);
+  a112=(2.*a112);
+  a056=(a056/a112);
+  a076=(a076*a056);
+  a222=(a222+a076);
+  a076=(a187*a222);
+  a224=(a224+a076);
+  a196=(a196-a224);
+  a224=(a226*a054);
+  a076=(a224*a223);
+  a056=(a172+a009);
+  a056=(a056+a139);
+  a139=(a056*a065);
+  a112=(a010-a116);
+  a112=(a112+a030);
+  a112=(a023*a112);
+  a139=(a139+a112);
+  a112=3.3849999999999998e-02;
+  a063=(a112*a238);
+  a201=(a063+a201);
+  a082=(a201*a121);
+  a078=(a112*a231);
+  a053=(a053-a078);
+  a053=(a096*a053);
+  a082=(a082+a053);
+  a139=(a139+a082);
+  a139=(a139+a132);
+  a210=(a178*a210);
+  a132=(a211*a195);
+  a210=(a210+a132);
+  a139=(a139+a210);
+  a139=(a139+a212);
+  a212=(a203*a235);
+  a036=(a074*a036);
+  a212=(a212+a036);
+  a139=(a139-a212);
+  a212=(a112*a209);
+  a036=(a013*a105);
+  a212=(a212+a036);
+  a130=(a013*a130);
+  a212=(a212+a130);
+  a130=(a241*a230);
+  a240=(a223*a240);
+  a130=(a130+a240);
+  a130=(a212*a130);
+  a241=(a223*a241);
+  a112=(a112*a205);
+  a240=(a013*a239);
+  a112=(a112+a240);
+  a013=(a013*a126);
+  a112=(a112+a013);
+  a112=(a241*a112);
+  a130=(a130+a112);
+  a139=(a139-a130);
+  a130=(-a181);
+  a130=(2.*a130);
+  a130=(a200*a130);
+  a112=(2.*a188);
+  a176=(a112*a176);
+  a130=(a130+a176);
+  a130=(a104*a130);
+  a112=(a112*a200);
+  a174=(a112*a174);
+  a130=(a130+a174);
+  a139=(a139+a130);
+  a139=(a139+a218);
+  a218=(a114*a192);
+  a130=(a225*a113);
+  a218=(a218+a130);
+  a139=(a139-a218);
+  a194=(a194+a217);
+  a149=(a194*a149);
+  a160=(a160+a137);
+  a160=(a148*a160);
+  a149=(a149+a160);
+  a139=(a139+a149);
+  a149=(a238*a139);
+  a056=(a023*a056);
+  a201=(a096*a201);
+  a056=(a056+a201);
+  a056=(a056+a129);
+  a211=(a211*a178);
+  a056=(a056+a211);
+  a056=(a056+a215);
+  a203=(a074*a203);
+  a056=(a056-a203);
+  a241=(a241*a212);
+  a056=(a056-a241);
+  a112=(a112*a104);
+  a056=(a056+a112);
+  a056=(a056+a216);
+  a216=(a225*a114);
+  a056=(a056-a216);
+  a148=(a148*a194);
+  a056=(a056+a148);
+  a148=(a056*a231);
+  a149=(a149-a148);
+  a148=(a223*a184);
+  a194=(a032*a230);
+  a148=(a148+a194);
+  a149=(a149-a148);
+  a148=(a076*a149);
+  a194=(a056*a238);
+  a216=(a032*a223);
+  a194=(a194-a216);
+  a216=(a226*a136);
+  a112=(a223*a216);
+  a104=(a224*a230);
+  a112=(a112+a104);
+  a104=(a194*a112);
+  a148=(a148+a104);
+  a196=(a196-a148);
+  a148=(a225*a196);
+  a104=(a092*a108);
+  a104=(a092+a104);
+  a241=(a059*a238);
+  a104=(a104+a241);
+  a212=(a187*a229);
+  a104=(a104-a212);
+  a212=(a187*a227);
+  a104=(a104-a212);
+  a212=(a194*a076);
+  a104=(a104-a212);
+  a212=(a104*a192);
+  a148=(a148+a212);
+  a005=(a005+a148);
+  a148=(a089*a057);
+  a212=(a097*a161);
+  a203=(a077*a094);
+  a212=(a212-a203);
+  a203=(a140*a212);
+  a215=(a077*a097);
+  a146=(a215*a146);
+  a203=(a203+a146);
+  a203=(a148+a203);
+  a042=(a097*a042);
+  a146=(a062*a094);
+  a042=(a042-a146);
+  a203=(a203+a042);
+  a159=(a106*a159);
+  a146=(a157*a019);
+  a159=(a159+a146);
+  a203=(a203+a159);
+  a146=(a108*a148);
+  a211=(a089*a155);
+  a129=(a211*a138);
+  a146=(a146+a129);
+  a203=(a203+a146);
+  a146=(a111*a203);
+  a140=(a215*a140);
+  a140=(a211+a140);
+  a062=(a062*a097);
+  a140=(a140+a062);
+  a157=(a157*a106);
+  a140=(a140+a157);
+  a129=(a211*a108);
+  a140=(a140+a129);
+  a129=(a140*a030);
+  a146=(a146+a129);
+  a005=(a005-a146);
+  a146=(a183*a060);
+  a129=(a188*a046);
+  a201=(a175*a181);
+  a129=(a129-a201);
+  a201=(a131*a129);
+  a160=(a175*a188);
+  a219=(a160*a219);
+  a201=(a201+a219);
+  a201=(a146+a201);
+  a052=(a188*a052);
+  a219=(a128*a181);
+  a052=(a052-a219);
+  a201=(a201+a052);
+  a158=(a178*a158);
+  a219=(a214*a195);
+  a158=(a158+a219);
+  a201=(a201+a158);
+  a219=(a108*a146);
+  a137=(a183*a204);
+  a217=(a137*a138);
+  a219=(a219+a217);
+  a201=(a201+a219);
+  a219=(a024*a201);
+  a131=(a160*a131);
+  a131=(a137+a131);
+  a128=(a128*a188);
+  a131=(a131+a128);
+  a214=(a214*a178);
+  a131=(a131+a214);
+  a217=(a137*a108);
+  a131=(a131+a217);
+  a217=(a131*a123);
+  a219=(a219+a217);
+  a005=(a005-a219);
+  a219=(a226*a139);
+  a217=(a238*a216);
+  a218=(a224*a231);
+  a217=(a217-a218);
+  a218=(a194*a217);
+  a130=(a224*a238);
+  a149=(a130*a149);
+  a218=(a218+a149);
+  a218=(a219+a218);
+  a149=(a202*a238);
+  a174=(a149*a047);
+  a127=(a238*a127);
+  a202=(a202*a231);
+  a127=(a127-a202);
+  a202=(a229*a127);
+  a174=(a174+a202);
+  a218=(a218+a174);
+  a173=(a223*a173);
+  a174=(a059*a230);
+  a173=(a173+a174);
+  a218=(a218+a173);
+  a174=(a149*a222);
+  a202=(a227*a127);
+  a174=(a174+a202);
+  a218=(a218+a174);
+  a174=(a108*a219);
+  a202=(a226*a056);
+  a200=(a202*a138);
+  a174=(a174+a200);
+  a218=(a218+a174);
+  a174=(a028*a218);
+  a194=(a130*a194);
+  a194=(a202+a194);
+  a200=(a229*a149);
+  a194=(a194+a200);
+  a059=(a059*a223);
+  a194=(a194+a059);
+  a200=(a227*a149);
+  a194=(a194+a200);
+  a200=(a202*a108);
+  a194=(a194+a200);
+  a200=(a194*a125);
+  a174=(a174+a200);
+  a005=(a005-a174);
+  a174=casadi_fabs(a050);
+  a200=arg[9]? arg[9][9] : 0;
+  a176=(a050*a200);
+  a013=arg[1]? arg[1][9] : 0;
+  a126=(a013*a035);
+  a176=(a176+a126);
+  a176=(a174*a176);
+  a126=(a013*a050);
+  a050=casadi_sign(a050);
+  a050=(a050*a035);
+  a035=(a126*a050);
+  a176=(a176+a035);
+  a005=(a005-a176);
+  a176=-1.7100000000000001e+01;
+  a085=(a085*a049);
+  a035=(a176*a085);
+  a240=(a140+a131);
+  a240=(a240+a194);
+  a035=(a035-a240);
+  a240=(a153*a097);
+  a036=(a177*a188);
+  a240=(a240+a036);
+  a036=(a076*a238);
+  a240=(a240+a036);
+  a036=2.4600000000000000e+00;
+  a210=(a036*a108);
+  a210=(a036+a210);
+  a132=casadi_sq(a178);
+  a082=(a175*a132);
+  a082=(a210+a082);
+  a053=casadi_sq(a223);
+  a171=(a224*a053);
+  a082=(a082+a171);
+  a171=(a077*a180);
+  a082=(a082+a171);
+  a240=(a240/a082);
+  a171=-5.8500000000000005e+00;
+  a242=arg[1]? arg[1][1] : 0;
+  a243=(a171*a242);
+  a152=(a150-a152);
+  a244=(a243*a152);
+  a245=casadi_fabs(a152);
+  a246=(a244*a245);
+  a247=-3.0037229999999998e-01;
+  a248=(a247*a114);
+  a249=(a248+a164);
+  a249=(a249+a083);
+  a249=(a249+a104);
+  a250=(a248*a108);
+  a249=(a249+a250);
+  a246=(a246-a249);
+  a249=(a240*a246);
+  a035=(a035+a249);
+  a249=(a089*a030);
+  a250=(a108*a249);
+  a251=(a089*a111);
+  a252=(a251*a138);
+  a250=(a250+a252);
+  a249=(a249+a250);
+  a250=(a097*a111);
+  a252=(a102*a106);
+  a250=(a250+a252);
+  a212=(a250*a212);
+  a252=(a097*a030);
+  a253=(a111*a094);
+  a252=(a252-a253);
+  a253=(a106*a162);
+  a254=(a102*a019);
+  a253=(a253+a254);
+  a252=(a252+a253);
+  a253=(a215*a252);
+  a212=(a212+a253);
+  a249=(a249+a212);
+  a212=(a183*a123);
+  a253=(a188*a123);
+  a254=(a024*a181);
+  a253=(a253-a254);
+  a254=(a178*a115);
+  a255=(a182*a195);
+  a254=(a254+a255);
+  a253=(a253+a254);
+  a254=(a160*a253);
+  a255=(a188*a024);
+  a256=(a182*a178);
+  a255=(a255+a256);
+  a129=(a255*a129);
+  a254=(a254+a129);
+  a254=(a212+a254);
+  a212=(a108*a212);
+  a129=(a183*a024);
+  a256=(a129*a138);
+  a212=(a212+a256);
+  a254=(a254+a212);
+  a212=(a249+a254);
+  a256=(a226*a125);
+  a257=(a238*a125);
+  a258=(a028*a231);
+  a257=(a257-a258);
+  a258=(a223*a192);
+  a259=(a225*a230);
+  a258=(a258+a259);
+  a257=(a257+a258);
+  a258=(a130*a257);
+  a259=(a238*a028);
+  a260=(a225*a223);
+  a259=(a259+a260);
+  a260=(a259*a217);
+  a258=(a258+a260);
+  a258=(a256+a258);
+  a256=(a108*a256);
+  a260=(a226*a028);
+  a261=(a260*a138);
+  a256=(a256+a261);
+  a258=(a258+a256);
+  a212=(a212+a258);
+  a256=3.0037229999999998e-01;
+  a261=(a256*a138);
+  a212=(a212+a261);
+  a261=(a256*a136);
+  a212=(a212+a261);
+  a261=(a183*a115);
+  a262=(a108*a261);
+  a263=(a183*a182);
+  a264=(a263*a138);
+  a262=(a262+a264);
+  a261=(a261+a262);
+  a253=(a177*a253);
+  a262=(a255*a068);
+  a253=(a253+a262);
+  a261=(a261+a253);
+  a253=(a226*a192);
+  a262=(a108*a253);
+  a264=(a226*a225);
+  a265=(a264*a138);
+  a262=(a262+a265);
+  a253=(a253+a262);
+  a257=(a076*a257);
+  a262=(a259*a112);
+  a257=(a257+a262);
+  a253=(a253+a257);
+  a257=(a261+a253);
+  a262=(a089*a162);
+  a265=(a250*a163);
+  a252=(a153*a252);
+  a265=(a265+a252);
+  a265=(a262+a265);
+  a262=(a108*a262);
+  a252=(a089*a102);
+  a266=(a252*a138);
+  a262=(a262+a266);
+  a265=(a265+a262);
+  a257=(a257+a265);
+  a257=(a257/a082);
+  a262=(a263*a108);
+  a263=(a263+a262);
+  a262=(a255*a177);
+  a263=(a263+a262);
+  a262=(a264*a108);
+  a264=(a264+a262);
+  a262=(a259*a076);
+  a264=(a264+a262);
+  a262=(a263+a264);
+  a266=(a153*a250);
+  a266=(a252+a266);
+  a252=(a252*a108);
+  a266=(a266+a252);
+  a262=(a262+a266);
+  a262=(a262/a082);
+  a252=(a262/a082);
+  a036=(a036*a138);
+  a132=(a132*a046);
+  a267=(2.*a178);
+  a267=(a267*a195);
+  a267=(a175*a267);
+  a132=(a132+a267);
+  a132=(a036+a132);
+  a053=(a053*a216);
+  a267=(2.*a223);
+  a267=(a267*a230);
+  a267=(a224*a267);
+  a053=(a053+a267);
+  a132=(a132+a053);
+  a180=(a180*a161);
+  a199=(a077*a199);
+  a180=(a180+a199);
+  a132=(a132+a180);
+  a252=(a252*a132);
+  a257=(a257-a252);
+  a252=(a240*a257);
+  a163=(a097*a163);
+  a153=(a153*a094);
+  a163=(a163-a153);
+  a068=(a188*a068);
+  a177=(a177*a181);
+  a068=(a068-a177);
+  a163=(a163+a068);
+  a068=(a238*a112);
+  a177=(a076*a231);
+  a068=(a068-a177);
+  a163=(a163+a068);
+  a163=(a163/a082);
+  a068=(a240/a082);
+  a068=(a068*a132);
+  a163=(a163-a068);
+  a068=(a262*a163);
+  a252=(a252+a068);
+  a252=(a082*a252);
+  a068=(a262*a240);
+  a177=(a068*a132);
+  a252=(a252+a177);
+  a212=(a212-a252);
+  a252=2.2841999999999998e+00;
+  a177=(a252*a054);
+  a210=(a210+a177);
+  a177=casadi_sq(a188);
+  a153=(a175*a177);
+  a210=(a210+a153);
+  a153=casadi_sq(a238);
+  a180=(a224*a153);
+  a210=(a210+a180);
+  a180=(a077*a179);
+  a210=(a210+a180);
+  a180=casadi_sq(a240);
+  a199=(a180*a082);
+  a210=(a210-a199);
+  a212=(a212/a210);
+  a199=(a251*a108);
+  a251=(a251+a199);
+  a215=(a215*a250);
+  a251=(a251+a215);
+  a215=(a256+a251);
+  a255=(a255*a160);
+  a255=(a129+a255);
+  a129=(a129*a108);
+  a255=(a255+a129);
+  a215=(a215+a255);
+  a259=(a259*a130);
+  a259=(a260+a259);
+  a260=(a260*a108);
+  a259=(a259+a260);
+  a215=(a215+a259);
+  a260=(a256*a108);
+  a215=(a215+a260);
+  a256=(a256*a054);
+  a215=(a215+a256);
+  a068=(a068*a082);
+  a215=(a215-a068);
+  a215=(a215/a210);
+  a068=(a215/a210);
+  a256=(a252*a136);
+  a036=(a036+a256);
+  a177=(a177*a046);
+  a256=(2.*a188);
+  a256=(a256*a181);
+  a256=(a175*a256);
+  a177=(a177-a256);
+  a036=(a036+a177);
+  a153=(a153*a216);
+  a177=(2.*a238);
+  a177=(a177*a231);
+  a177=(a224*a177);
+  a153=(a153-a177);
+  a036=(a036+a153);
+  a179=(a179*a161);
+  a198=(a077*a198);
+  a179=(a179-a198);
+  a036=(a036+a179);
+  a179=(2.*a240);
+  a179=(a179*a163);
+  a179=(a082*a179);
+  a180=(a180*a132);
+  a179=(a179+a180);
+  a036=(a036-a179);
+  a068=(a068*a036);
+  a212=(a212-a068);
+  a068=(a035*a212);
+  a176=(a176*a040);
+  a203=(a203+a201);
+  a203=(a203+a218);
+  a176=(a176-a203);
+  a203=(a246*a163);
+  a201=arg[9]? arg[9][1] : 0;
+  a171=(a171*a201);
+  a171=(a152*a171);
+  a061=(a044-a061);
+  a243=(a243*a061);
+  a171=(a171+a243);
+  a171=(a245*a171);
+  a243=casadi_sign(a152);
+  a243=(a243*a061);
+  a244=(a244*a243);
+  a171=(a171+a244);
+  a247=(a247*a113);
+  a141=(a247+a141);
+  a141=(a141+a075);
+  a141=(a141+a196);
+  a247=(a108*a247);
+  a248=(a248*a138);
+  a247=(a247+a248);
+  a141=(a141+a247);
+  a171=(a171-a141);
+  a141=(a240*a171);
+  a203=(a203+a141);
+  a176=(a176+a203);
+  a203=(a215*a176);
+  a068=(a068+a203);
+  a203=(a246*a257);
+  a141=(a262*a171);
+  a203=(a203+a141);
+  a068=(a068-a203);
+  a005=(a005-a068);
+  a068=5.4398792981249992e-02;
+  a203=3.9498957449999997e-02;
+  a141=(a203*a108);
+  a068=(a068+a141);
+  a141=(a203*a054);
+  a068=(a068+a141);
+  a141=(a263*a182);
+  a068=(a068+a141);
+  a141=(a264*a225);
+  a068=(a068+a141);
+  a141=(a251*a111);
+  a068=(a068+a141);
+  a141=(a255*a024);
+  a068=(a068+a141);
+  a141=(a259*a028);
+  a068=(a068+a141);
+  a141=(a266*a102);
+  a068=(a068+a141);
+  a141=casadi_sq(a262);
+  a247=(a141*a082);
+  a248=casadi_sq(a215);
+  a075=(a248*a210);
+  a247=(a247+a075);
+  a068=(a068-a247);
+  a247=(a005/a068);
+  a001=(a001*a023);
+  a051=(a051*a085);
+  a001=(a001+a051);
+  a087=(a087*a096);
+  a001=(a001+a087);
+  a164=(a164*a102);
+  a001=(a001+a164);
+  a083=(a083*a182);
+  a001=(a001+a083);
+  a083=(a104*a225);
+  a001=(a001+a083);
+  a140=(a140*a111);
+  a001=(a001-a140);
+  a131=(a131*a024);
+  a001=(a001-a131);
+  a131=(a194*a028);
+  a001=(a001-a131);
+  a126=(a126*a174);
+  a001=(a001-a126);
+  a126=(a215*a035);
+  a131=(a262*a246);
+  a126=(a126-a131);
+  a001=(a001-a126);
+  a126=(a001/a068);
+  a131=(a126/a068);
+  a140=(a203*a138);
+  a203=(a203*a136);
+  a140=(a140+a203);
+  a261=(a182*a261);
+  a263=(a263*a115);
+  a261=(a261+a263);
+  a140=(a140+a261);
+  a253=(a225*a253);
+  a264=(a264*a192);
+  a253=(a253+a264);
+  a140=(a140+a253);
+  a249=(a111*a249);
+  a251=(a251*a030);
+  a249=(a249+a251);
+  a140=(a140+a249);
+  a254=(a024*a254);
+  a255=(a255*a123);
+  a254=(a254+a255);
+  a140=(a140+a254);
+  a258=(a028*a258);
+  a259=(a259*a125);
+  a258=(a258+a259);
+  a140=(a140+a258);
+  a265=(a102*a265);
+  a266=(a266*a162);
+  a265=(a265+a266);
+  a140=(a140+a265);
+  a265=(2.*a262);
+  a265=(a265*a257);
+  a265=(a082*a265);
+  a141=(a141*a132);
+  a265=(a265+a141);
+  a141=(2.*a215);
+  a141=(a141*a212);
+  a141=(a210*a141);
+  a248=(a248*a036);
+  a141=(a141+a248);
+  a265=(a265+a141);
+  a140=(a140-a265);
+  a131=(a131*a140);
+  a247=(a247-a131);
+  a131=-4.9672140625000009e-05;
+  a265=(a131*a096);
+  a141=-9.9344281250000018e-05;
+  a248=(a141*a023);
+  a265=(a265+a248);
+  a248=(a228*a104);
+  a265=(a265-a248);
+  a248=(a172*a194);
+  a265=(a265-a248);
+  a248=arg[1]? arg[1][11] : 0;
+  a209=(a103*a209);
+  a105=(a105+a209);
+  a209=(a248*a105);
+  a265=(a265-a209);
+  a209=arg[1]? arg[1][7] : 0;
+  a266=(a103*a209);
+  a258=(2.*a221);
+  a258=(a258-a168);
+  a259=(a266*a258);
+  a265=(a265+a259);
+  a259=-4.1635499999999994e-03;
+  a254=(a259*a223);
+  a255=(a254*a108);
+  a255=(a254+a255);
+  a249=(a172*a238);
+  a251=(a228*a223);
+  a249=(a249-a251);
+  a251=(a249*a076);
+  a255=(a255-a251);
+  a251=(a255/a082);
+  a253=(a251*a246);
+  a264=4.1635499999999994e-03;
+  a261=(a264*a238);
+  a263=(a249*a130);
+  a263=(a261+a263);
+  a203=(a261*a108);
+  a263=(a263+a203);
+  a203=(a251*a240);
+  a083=(a203*a082);
+  a083=(a263+a083);
+  a083=(a083/a210);
+  a164=(a083*a035);
+  a253=(a253+a164);
+  a164=9.9344281250000018e-05;
+  a087=(a263*a028);
+  a087=(a164+a087);
+  a051=(a255*a225);
+  a087=(a087-a051);
+  a051=(a083*a215);
+  a085=(a051*a210);
+  a075=(a251*a262);
+  a244=(a075*a082);
+  a085=(a085-a244);
+  a087=(a087-a085);
+  a087=(a087/a068);
+  a085=(a087*a001);
+  a253=(a253+a085);
+  a265=(a265-a253);
+  a253=(a228*a255);
+  a253=(a164+a253);
+  a085=(a172*a263);
+  a253=(a253+a085);
+  a085=casadi_sq(a251);
+  a244=(a085*a082);
+  a040=casadi_sq(a083);
+  a179=(a040*a210);
+  a244=(a244+a179);
+  a179=casadi_sq(a087);
+  a180=(a179*a068);
+  a244=(a244+a180);
+  a253=(a253-a244);
+  a265=(a265/a253);
+  a217=(a249*a217);
+  a244=(a238*a116);
+  a180=(a172*a231);
+  a244=(a244+a180);
+  a180=(a223*a234);
+  a198=(a228*a230);
+  a180=(a180+a198);
+  a244=(a244+a180);
+  a130=(a130*a244);
+  a217=(a217-a130);
+  a264=(a264*a231);
+  a217=(a217-a264);
+  a261=(a261*a138);
+  a264=(a108*a264);
+  a261=(a261-a264);
+  a217=(a217+a261);
+  a261=(a028*a217);
+  a264=(a263*a125);
+  a261=(a261+a264);
+  a259=(a259*a230);
+  a264=(a108*a259);
+  a254=(a254*a138);
+  a264=(a264+a254);
+  a259=(a259+a264);
+  a249=(a249*a112);
+  a076=(a076*a244);
+  a249=(a249-a076);
+  a259=(a259-a249);
+  a249=(a225*a259);
+  a076=(a255*a192);
+  a249=(a249+a076);
+  a261=(a261-a249);
+  a249=(a259/a082);
+  a076=(a251/a082);
+  a076=(a076*a132);
+  a249=(a249-a076);
+  a076=(a240*a249);
+  a244=(a251*a163);
+  a076=(a076+a244);
+  a076=(a082*a076);
+  a203=(a203*a132);
+  a076=(a076+a203);
+  a076=(a217+a076);
+  a076=(a076/a210);
+  a203=(a083/a210);
+  a203=(a203*a036);
+  a076=(a076-a203);
+  a203=(a215*a076);
+  a244=(a083*a212);
+  a203=(a203+a244);
+  a203=(a210*a203);
+  a051=(a051*a036);
+  a203=(a203+a051);
+  a051=(a262*a249);
+  a244=(a251*a257);
+  a051=(a051+a244);
+  a051=(a082*a051);
+  a075=(a075*a132);
+  a051=(a051+a075);
+  a203=(a203-a051);
+  a261=(a261-a203);
+  a261=(a261/a068);
+  a203=(a087/a068);
+  a203=(a203*a140);
+  a261=(a261-a203);
+  a203=(a265*a261);
+  a131=(a131*a121);
+  a141=(a141*a065);
+  a131=(a131+a141);
+  a104=(a104*a234);
+  a196=(a228*a196);
+  a104=(a104+a196);
+  a131=(a131-a104);
+  a218=(a172*a218);
+  a194=(a194*a116);
+  a218=(a218-a194);
+  a131=(a131-a218);
+  a218=arg[9]? arg[9][11] : 0;
+  a194=(a105*a218);
+  a205=(a103*a205);
+  a239=(a239+a205);
+  a205=(a248*a239);
+  a194=(a194+a205);
+  a131=(a131-a194);
+  a194=arg[9]? arg[9][7] : 0;
+  a205=(a103*a194);
+  a258=(a258*a205);
+  a205=(2.*a232);
+  a205=(a205-a167);
+  a266=(a266*a205);
+  a258=(a258+a266);
+  a131=(a131+a258);
+  a258=(a246*a249);
+  a266=(a251*a171);
+  a258=(a258+a266);
+  a266=(a035*a076);
+  a205=(a083*a176);
+  a266=(a266+a205);
+  a258=(a258+a266);
+  a001=(a001*a261);
+  a005=(a087*a005);
+  a001=(a001+a005);
+  a258=(a258+a001);
+  a131=(a131-a258);
+  a131=(a131/a253);
+  a253=(a265/a253);
+  a255=(a255*a234);
+  a259=(a228*a259);
+  a255=(a255+a259);
+  a217=(a172*a217);
+  a263=(a263*a116);
+  a217=(a217-a263);
+  a255=(a255+a217);
+  a217=(2.*a251);
+  a217=(a217*a249);
+  a217=(a082*a217);
+  a085=(a085*a132);
+  a217=(a217+a085);
+  a085=(2.*a083);
+  a085=(a085*a076);
+  a085=(a210*a085);
+  a040=(a040*a036);
+  a085=(a085+a040);
+  a217=(a217+a085);
+  a085=(2.*a087);
+  a085=(a085*a261);
+  a068=(a068*a085);
+  a179=(a179*a140);
+  a068=(a068+a179);
+  a217=(a217+a068);
+  a255=(a255-a217);
+  a253=(a253*a255);
+  a131=(a131-a253);
+  a253=(a087*a131);
+  a203=(a203+a253);
+  a247=(a247-a203);
+  a203=(a000*a247);
+  a253=1.4248138125000001e-04;
+  a255=(a253*a065);
+  a203=(a203+a255);
+  a255=6.3040690625000011e-05;
+  a217=(a255*a121);
+  a203=(a203+a217);
+  a217=(a164*a131);
+  a203=(a203+a217);
+  a217=(a110*a009);
+  a068=(a080*a097);
+  a179=(a002*a134);
+  a140=(a179*a106);
+  a068=(a068+a140);
+  a140=(a217+a068);
+  a035=(a035/a210);
+  a087=(a087*a265);
+  a126=(a126-a087);
+  a087=(a215*a126);
+  a085=(a083*a265);
+  a087=(a087+a085);
+  a087=(a035-a087);
+  a085=(a126*a024);
+  a261=(a087+a085);
+  a261=(a261+a204);
+  a204=(a261*a188);
+  a246=(a246/a082);
+  a040=(a251*a265);
+  a263=(a240*a087);
+  a259=(a262*a126);
+  a263=(a263+a259);
+  a040=(a040-a263);
+  a040=(a246-a040);
+  a190=(a040+a190);
+  a263=(a126*a182);
+  a190=(a190-a263);
+  a259=(a190*a178);
+  a204=(a204-a259);
+  a046=(a204*a046);
+  a176=(a176/a210);
+  a035=(a035/a210);
+  a035=(a035*a036);
+  a176=(a176-a035);
+  a212=(a126*a212);
+  a215=(a215*a247);
+  a212=(a212+a215);
+  a076=(a265*a076);
+  a083=(a083*a131);
+  a076=(a076+a083);
+  a212=(a212+a076);
+  a176=(a176-a212);
+  a024=(a024*a247);
+  a123=(a126*a123);
+  a024=(a024+a123);
+  a123=(a176+a024);
+  a123=(a123+a060);
+  a060=(a188*a123);
+  a212=(a261*a181);
+  a060=(a060-a212);
+  a171=(a171/a082);
+  a246=(a246/a082);
+  a246=(a246*a132);
+  a171=(a171-a246);
+  a249=(a265*a249);
+  a251=(a251*a131);
+  a249=(a249+a251);
+  a163=(a087*a163);
+  a240=(a240*a176);
+  a163=(a163+a240);
+  a257=(a126*a257);
+  a262=(a262*a247);
+  a257=(a257+a262);
+  a163=(a163+a257);
+  a249=(a249-a163);
+  a171=(a171-a249);
+  a191=(a171+a191);
+  a182=(a182*a247);
+  a115=(a126*a115);
+  a182=(a182+a115);
+  a191=(a191-a182);
+  a115=(a178*a191);
+  a249=(a190*a195);
+  a115=(a115+a249);
+  a060=(a060-a115);
+  a060=(a175*a060);
+  a046=(a046+a060);
+  a060=(a188*a046);
+  a175=(a175*a204);
+  a204=(a175*a181);
+  a060=(a060-a204);
+  a052=(a052+a158);
+  a158=(a060+a052);
+  a204=(a183*a176);
+  a158=(a158+a204);
+  a024=(a183*a024);
+  a158=(a158+a024);
+  a158=(a158+a146);
+  a146=(a183*a108);
+  a024=(a146*a123);
+  a204=(a183*a138);
+  a115=(a261*a204);
+  a024=(a024+a115);
+  a158=(a158+a024);
+  a024=(a140*a158);
+  a115=(a175*a188);
+  a128=(a128+a214);
+  a214=(a115+a128);
+  a249=(a183*a087);
+  a214=(a214+a249);
+  a085=(a183*a085);
+  a214=(a214+a085);
+  a214=(a214+a137);
+  a137=(a261*a146);
+  a214=(a214+a137);
+  a137=(a110*a010);
+  a058=(a097*a058);
+  a080=(a080*a094);
+  a058=(a058-a080);
+  a080=(a002*a133);
+  a080=(a106*a080);
+  a179=(a179*a019);
+  a080=(a080+a179);
+  a058=(a058+a080);
+  a080=(a137+a058);
+  a080=(a214*a080);
+  a024=(a024+a080);
+  a203=(a203+a024);
+  a024=(a110*a074);
+  a080=(a185*a134);
+  a179=(a080*a097);
+  a179=(a102+a179);
+  a085=(a024+a179);
+  a249=(a206-a213);
+  a046=(a178*a046);
+  a163=(a175*a195);
+  a046=(a046+a163);
+  a249=(a249-a046);
+  a163=(a183*a171);
+  a249=(a249+a163);
+  a249=(a249+a142);
+  a142=-3.9300000000000002e-02;
+  a182=(a142*a182);
+  a249=(a249+a182);
+  a182=(a190*a204);
+  a163=(a146*a191);
+  a182=(a182+a163);
+  a249=(a249+a182);
+  a182=(a085*a249);
+  a163=(a197-a220);
+  a175=(a175*a178);
+  a163=(a163-a175);
+  a183=(a183*a040);
+  a163=(a163+a183);
+  a163=(a163+a144);
+  a142=(a142*a263);
+  a163=(a163+a142);
+  a142=(a146*a190);
+  a163=(a163+a142);
+  a142=(a110*a235);
+  a185=(a185*a133);
+  a185=(a097*a185);
+  a080=(a080*a094);
+  a185=(a185-a080);
+  a185=(a162+a185);
+  a080=(a142+a185);
+  a080=(a163*a080);
+  a182=(a182+a080);
+  a203=(a203-a182);
+  a068=(a009+a068);
+  a068=(a068+a172);
+  a182=(a172*a265);
+  a080=(a087+a182);
+  a263=(a126*a028);
+  a080=(a080+a263);
+  a080=(a080+a056);
+  a056=(a080*a238);
+  a144=(a228*a265);
+  a183=(a040+a144);
+  a183=(a183+a032);
+  a032=(a126*a225);
+  a183=(a183-a032);
+  a257=(a183*a223);
+  a056=(a056-a257);
+  a216=(a056*a216);
+  a172=(a172*a131);
+  a257=(a265*a116);
+  a172=(a172-a257);
+  a257=(a176+a172);
+  a028=(a028*a247);
+  a125=(a126*a125);
+  a028=(a028+a125);
+  a257=(a257+a028);
+  a257=(a257+a139);
+  a139=(a238*a257);
+  a125=(a080*a231);
+  a139=(a139-a125);
+  a125=(a265*a234);
+  a262=(a228*a131);
+  a125=(a125+a262);
+  a262=(a171+a125);
+  a262=(a262+a184);
+  a225=(a225*a247);
+  a192=(a126*a192);
+  a225=(a225+a192);
+  a262=(a262-a225);
+  a192=(a223*a262);
+  a184=(a183*a230);
+  a192=(a192+a184);
+  a139=(a139-a192);
+  a139=(a224*a139);
+  a216=(a216+a139);
+  a139=(a238*a216);
+  a224=(a224*a056);
+  a231=(a224*a231);
+  a139=(a139-a231);
+  a231=(a227*a127);
+  a056=(a149*a222);
+  a231=(a231+a056);
+  a056=(a139+a231);
+  a127=(a229*a127);
+  a192=(a149*a047);
+  a127=(a127+a192);
+  a127=(a127+a173);
+  a056=(a056+a127);
+  a173=(a226*a176);
+  a056=(a056+a173);
+  a172=(a226*a172);
+  a056=(a056+a172);
+  a028=(a226*a028);
+  a056=(a056+a028);
+  a056=(a056+a219);
+  a219=(a226*a108);
+  a028=(a219*a257);
+  a172=(a226*a138);
+  a173=(a080*a172);
+  a028=(a028+a173);
+  a056=(a056+a028);
+  a028=(a068*a056);
+  a238=(a224*a238);
+  a173=(a149*a227);
+  a192=(a238+a173);
+  a149=(a149*a229);
+  a149=(a149+a059);
+  a192=(a192+a149);
+  a059=(a226*a087);
+  a192=(a192+a059);
+  a182=(a226*a182);
+  a192=(a192+a182);
+  a263=(a226*a263);
+  a192=(a192+a263);
+  a192=(a192+a202);
+  a202=(a080*a219);
+  a192=(a192+a202);
+  a058=(a010+a058);
+  a058=(a058-a116);
+  a058=(a192*a058);
+  a028=(a028+a058);
+  a203=(a203+a028);
+  a179=(a074+a179);
+  a228=(a228-a179);
+  a047=(a187*a047);
+  a179=(a229*a233);
+  a047=(a047+a179);
+  a179=(a189-a047);
+  a222=(a187*a222);
+  a233=(a227*a233);
+  a222=(a222+a233);
+  a179=(a179-a222);
+  a216=(a223*a216);
+  a230=(a224*a230);
+  a216=(a216+a230);
+  a179=(a179-a216);
+  a230=(a226*a171);
+  a179=(a179+a230);
+  a125=(a226*a125);
+  a179=(a179+a125);
+  a179=(a179+a081);
+  a081=-6.1499999999999999e-02;
+  a225=(a081*a225);
+  a179=(a179+a225);
+  a225=(a183*a172);
+  a125=(a219*a262);
+  a225=(a225+a125);
+  a179=(a179+a225);
+  a225=(a228*a179);
+  a229=(a229*a187);
+  a125=(a241-a229);
+  a227=(a227*a187);
+  a125=(a125-a227);
+  a224=(a224*a223);
+  a125=(a125-a224);
+  a223=(a226*a040);
+  a125=(a125+a223);
+  a226=(a226*a144);
+  a125=(a125+a226);
+  a125=(a125+a092);
+  a081=(a081*a032);
+  a125=(a125+a081);
+  a081=(a219*a183);
+  a125=(a125+a081);
+  a185=(a235+a185);
+  a234=(a234-a185);
+  a234=(a125*a234);
+  a225=(a225+a234);
+  a203=(a203+a225);
+  a062=(a062+a157);
+  a157=(a126*a111);
+  a225=(a087+a157);
+  a225=(a225+a155);
+  a155=(a225*a097);
+  a147=(a040+a147);
+  a234=(a126*a102);
+  a147=(a147-a234);
+  a185=(a147*a106);
+  a155=(a155-a185);
+  a185=(a077*a155);
+  a081=(a185*a097);
+  a032=(a062+a081);
+  a092=(a089*a087);
+  a032=(a032+a092);
+  a157=(a089*a157);
+  a032=(a032+a157);
+  a032=(a032+a211);
+  a211=(a089*a108);
+  a157=(a225*a211);
+  a032=(a032+a157);
+  a117=(a124*a117);
+  a157=(a097*a117);
+  a034=(a124*a034);
+  a092=(a034*a094);
+  a157=(a157-a092);
+  a133=(a124*a133);
+  a092=(a106*a133);
+  a134=(a124*a134);
+  a226=(a134*a019);
+  a092=(a092+a226);
+  a157=(a157+a092);
+  a157=(a032*a157);
+  a092=(a034*a097);
+  a226=(a134*a106);
+  a092=(a092+a226);
+  a042=(a042+a159);
+  a155=(a155*a161);
+  a111=(a111*a247);
+  a030=(a126*a030);
+  a111=(a111+a030);
+  a030=(a176+a111);
+  a030=(a030+a057);
+  a057=(a097*a030);
+  a161=(a225*a094);
+  a057=(a057-a161);
+  a135=(a171+a135);
+  a102=(a102*a247);
+  a162=(a126*a162);
+  a102=(a102+a162);
+  a135=(a135-a102);
+  a162=(a106*a135);
+  a161=(a147*a019);
+  a162=(a162+a161);
+  a057=(a057-a162);
+  a077=(a077*a057);
+  a155=(a155+a077);
+  a077=(a097*a155);
+  a057=(a185*a094);
+  a077=(a077-a057);
+  a057=(a042+a077);
+  a162=(a089*a176);
+  a057=(a057+a162);
+  a111=(a089*a111);
+  a057=(a057+a111);
+  a057=(a057+a148);
+  a148=(a211*a030);
+  a111=(a089*a138);
+  a162=(a225*a111);
+  a148=(a148+a162);
+  a057=(a057+a148);
+  a057=(a092*a057);
+  a157=(a157+a057);
+  a203=(a203+a157);
+  a157=(a165-a166);
+  a057=(a185*a106);
+  a157=(a157-a057);
+  a148=(a089*a040);
+  a157=(a157+a148);
+  a157=(a157+a031);
+  a031=-7.4999999999999997e-02;
+  a234=(a031*a234);
+  a157=(a157+a234);
+  a234=(a211*a147);
+  a157=(a157+a234);
+  a133=(a097*a133);
+  a094=(a134*a094);
+  a133=(a133-a094);
+  a117=(a106*a117);
+  a094=(a034*a019);
+  a117=(a117+a094);
+  a133=(a133-a117);
+  a133=(a157*a133);
+  a134=(a134*a097);
+  a034=(a034*a106);
+  a134=(a134-a034);
+  a034=(a154-a156);
+  a106=(a106*a155);
+  a185=(a185*a019);
+  a106=(a106+a185);
+  a034=(a034-a106);
+  a089=(a089*a171);
+  a034=(a034+a089);
+  a034=(a034+a143);
+  a031=(a031*a102);
+  a034=(a034+a031);
+  a031=(a147*a111);
+  a102=(a211*a135);
+  a031=(a031+a102);
+  a034=(a034+a031);
+  a034=(a134*a034);
+  a133=(a133+a034);
+  a203=(a203+a133);
+  a133=1.2500000000000000e+01;
+  a034=arg[9]? arg[9][30] : 0;
+  a034=(a133*a034);
+  a034=(a118*a034);
+  a031=arg[1]? arg[1][30] : 0;
+  a031=(a133*a031);
+  a119=(a031*a119);
+  a034=(a034+a119);
+  a203=(a203+a034);
+  if (res[0]!=0) res[0][0]=a203;
+  a034=3.1520345312500006e-05;
+  a121=(a034*a121);
+  a119=(a255*a247);
+  a121=(a121+a119);
+  a065=(a255*a065);
+  a121=(a121+a065);
+  a065=4.9672140625000009e-05;
+  a131=(a065*a131);
+  a121=(a121+a131);
+  a009=(a003*a009);
+  a131=(a124*a011);
+  a119=(a131*a178);
+  a009=(a009+a119);
+  a158=(a009*a158);
+  a003=(a003*a010);
+  a124=(a124*a170);
+  a010=(a178*a124);
+  a119=(a131*a195);
+  a010=(a010+a119);
+  a003=(a003+a010);
+  a003=(a214*a003);
+  a158=(a158+a003);
+  a121=(a121+a158);
+  a074=(a067*a074);
+  a158=(a131*a188);
+  a074=(a074+a158);
+  a249=(a074*a249);
+  a067=(a067*a235);
+  a124=(a188*a124);
+  a131=(a131*a181);
+  a124=(a124-a131);
+  a067=(a067+a124);
+  a067=(a163*a067);
+  a249=(a249+a067);
+  a121=(a121+a249);
+  a217=(a217+a063);
+  a011=(a002*a011);
+  a063=(a011*a178);
+  a217=(a217+a063);
+  a056=(a217*a056);
+  a137=(a137-a078);
+  a002=(a002*a170);
+  a178=(a178*a002);
+  a195=(a011*a195);
+  a178=(a178+a195);
+  a137=(a137+a178);
+  a137=(a192*a137);
+  a056=(a056+a137);
+  a121=(a121+a056);
+  a236=(a236-a024);
+  a024=(a011*a188);
+  a236=(a236+a024);
+  a179=(a236*a179);
+  a237=(a237-a142);
+  a188=(a188*a002);
+  a011=(a011*a181);
+  a188=(a188-a011);
+  a237=(a237+a188);
+  a237=(a125*a237);
+  a179=(a179+a237);
+  a121=(a121+a179);
+  a169=(a169-a221);
+  a194=(a110*a194);
+  a194=(a169*a194);
+  a110=(a110*a209);
+  a193=(a193-a232);
+  a193=(a110*a193);
+  a194=(a194+a193);
+  a121=(a121+a194);
+  a194=(a103*a239);
+  a194=(a248*a194);
+  a103=(a103*a105);
+  a193=(a103*a218);
+  a194=(a194+a193);
+  a121=(a121+a194);
+  a194=arg[9]? arg[9][31] : 0;
+  a194=(a133*a194);
+  a194=(a168*a194);
+  a193=arg[1]? arg[1][31] : 0;
+  a133=(a133*a193);
+  a167=(a133*a167);
+  a194=(a194+a167);
+  a121=(a121+a194);
+  if (res[0]!=0) res[0][1]=a121;
+  a000=(a000*a126);
+  a253=(a253*a023);
+  a000=(a000+a253);
+  a253=(a255*a096);
+  a000=(a000+a253);
+  a164=(a164*a265);
+  a000=(a000+a164);
+  a140=(a214*a140);
+  a000=(a000+a140);
+  a085=(a163*a085);
+  a000=(a000-a085);
+  a068=(a192*a068);
+  a000=(a000+a068);
+  a228=(a125*a228);
+  a000=(a000+a228);
+  a092=(a092*a032);
+  a000=(a000+a092);
+  a134=(a134*a157);
+  a000=(a000+a134);
+  a031=(a031*a118);
+  a000=(a000+a031);
+  a034=(a034*a096);
+  a096=(a255*a126);
+  a034=(a034+a096);
+  a255=(a255*a023);
+  a034=(a034+a255);
+  a065=(a065*a265);
+  a034=(a034+a065);
+  a214=(a214*a009);
+  a034=(a034+a214);
+  a163=(a163*a074);
+  a034=(a034+a163);
+  a192=(a192*a217);
+  a034=(a034+a192);
+  a125=(a125*a236);
+  a034=(a034+a125);
+  a110=(a110*a169);
+  a034=(a034+a110);
+  a103=(a103*a248);
+  a034=(a034+a103);
+  a133=(a133*a168);
+  a034=(a034+a133);
+  a000=(a000-a034);
+  a064=(a000*a064);
+  a203=(a203-a121);
+  a203=(a066*a203);
+  a064=(a064+a203);
+  if (res[1]!=0) res[1][0]=a064;
+  a120=(a034*a120);
+  a121=(a122*a121);
+  a120=(a120+a121);
+  if (res[1]!=0) res[1][1]=a120;
+  a121=(a022/a016);
+  a203=(a121*a008);
+  a133=(a027*a029);
+  a168=(a133*a008);
+  a203=(a203+a168);
+  a168=(a029/a016);
+  a103=(a168*a048);
+  a203=(a203+a103);
+  a103=(a027*a022);
+  a110=(a103*a048);
+  a203=(a203-a110);
+  a203=(a203*a064);
+  a066=(a066*a000);
+  a000=(a121*a069);
+  a064=(a071/a016);
+  a110=(a121/a016);
+  a110=(a110*a072);
+  a064=(a064+a110);
+  a110=(a008*a064);
+  a000=(a000-a110);
+  a029=(a029*a017);
+  a110=(a027*a020);
+  a029=(a029+a110);
+  a008=(a008*a029);
+  a069=(a133*a069);
+  a008=(a008+a069);
+  a000=(a000+a008);
+  a020=(a020/a016);
+  a016=(a168/a016);
+  a016=(a016*a072);
+  a020=(a020-a016);
+  a020=(a048*a020);
+  a168=(a168*a041);
+  a020=(a020+a168);
+  a000=(a000+a020);
+  a022=(a022*a017);
+  a027=(a027*a071);
+  a022=(a022-a027);
+  a048=(a048*a022);
+  a103=(a103*a041);
+  a048=(a048+a103);
+  a000=(a000-a048);
+  a066=(a066*a000);
+  a203=(a203+a066);
+  if (res[2]!=0) res[2][0]=a203;
+  a203=(a037/a093);
+  a066=(a203*a090);
+  a048=(a098*a100);
+  a103=(a048*a090);
+  a066=(a066+a103);
+  a103=(a100/a093);
+  a041=(a103*a107);
+  a066=(a066+a041);
+  a041=(a098*a037);
+  a022=(a041*a107);
+  a066=(a066-a022);
+  a066=(a066*a120);
+  a122=(a122*a034);
+  a034=(a203*a004);
+  a120=(a088/a093);
+  a022=(a203/a093);
+  a022=(a022*a015);
+  a120=(a120+a022);
+  a022=(a090*a120);
+  a034=(a034-a022);
+  a100=(a100*a014);
+  a022=(a098*a095);
+  a100=(a100+a022);
+  a090=(a090*a100);
+  a004=(a048*a004);
+  a090=(a090+a004);
+  a034=(a034+a090);
+  a095=(a095/a093);
+  a093=(a103/a093);
+  a093=(a093*a015);
+  a095=(a095-a093);
+  a095=(a107*a095);
+  a103=(a103*a038);
+  a095=(a095+a103);
+  a034=(a034+a095);
+  a037=(a037*a014);
+  a098=(a098*a088);
+  a037=(a037-a098);
+  a107=(a107*a037);
+  a041=(a041*a038);
+  a107=(a107+a041);
+  a034=(a034-a107);
+  a122=(a122*a034);
+  a066=(a066+a122);
+  if (res[2]!=0) res[2][1]=a066;
+  a121=(a121*a070);
+  a064=(a006*a064);
+  a121=(a121-a064);
+  a018=(a018+a121);
+  a006=(a006*a029);
+  a133=(a133*a070);
+  a006=(a006+a133);
+  a018=(a018+a006);
+  if (res[3]!=0) res[3][0]=a018;
+  a203=(a203*a012);
+  a120=(a033*a120);
+  a203=(a203-a120);
+  a186=(a186+a203);
+  a033=(a033*a100);
+  a048=(a048*a012);
+  a033=(a033+a048);
+  a186=(a186+a033);
+  if (res[3]!=0) res[3][1]=a186;
+  if (res[4]!=0) res[4][0]=a000;
+  if (res[4]!=0) res[4][1]=a034;
+  a042=(a109*a042);
+  a062=(a062*a145);
+  a042=(a042+a062);
+  a062=(a261*a208);
+  a034=(a062*a204);
+  a123=(a208*a123);
+  a261=(a261*a099);
+  a123=(a123+a261);
+  a261=(a146*a123);
+  a034=(a034+a261);
+  a042=(a042+a034);
+  a034=(a190*a101);
+  a261=(a034*a204);
+  a191=(a101*a191);
+  a190=(a190*a091);
+  a191=(a191+a190);
+  a190=(a146*a191);
+  a261=(a261+a190);
+  a042=(a042+a261);
+  a060=(a208*a060);
+  a115=(a115*a099);
+  a060=(a060+a115);
+  a042=(a042+a060);
+  a208=(a208*a052);
+  a128=(a128*a099);
+  a208=(a208+a128);
+  a042=(a042+a208);
+  a208=(a080*a007);
+  a128=(a208*a172);
+  a257=(a007*a257);
+  a080=(a080*a026);
+  a257=(a257+a080);
+  a080=(a219*a257);
+  a128=(a128+a080);
+  a042=(a042+a128);
+  a128=(a183*a207);
+  a080=(a128*a172);
+  a262=(a207*a262);
+  a183=(a183*a079);
+  a262=(a262+a183);
+  a183=(a219*a262);
+  a080=(a080+a183);
+  a042=(a042+a080);
+  a139=(a007*a139);
+  a238=(a238*a026);
+  a139=(a139+a238);
+  a042=(a042+a139);
+  a139=(a225*a109);
+  a238=(a139*a111);
+  a030=(a109*a030);
+  a225=(a225*a145);
+  a030=(a030+a225);
+  a225=(a211*a030);
+  a238=(a238+a225);
+  a042=(a042+a238);
+  a238=(a147*a151);
+  a225=(a238*a111);
+  a135=(a151*a135);
+  a147=(a147*a045);
+  a135=(a135+a147);
+  a147=(a211*a135);
+  a225=(a225+a147);
+  a042=(a042+a225);
+  a231=(a007*a231);
+  a173=(a173*a026);
+  a231=(a231+a173);
+  a042=(a042+a231);
+  a007=(a007*a127);
+  a149=(a149*a026);
+  a007=(a007+a149);
+  a042=(a042+a007);
+  a108=(a252*a108);
+  a007=-1.3150000000000001e-01;
+  a149=(a007*a114);
+  a040=(a040+a149);
+  a149=(a040*a044);
+  a007=(a007*a113);
+  a171=(a171+a007);
+  a171=(a150*a171);
+  a149=(a149+a171);
+  a171=(a108*a149);
+  a040=(a150*a040);
+  a138=(a252*a138);
+  a007=(a040*a138);
+  a171=(a171+a007);
+  a042=(a042+a171);
+  a126=(a055*a126);
+  a087=(a087+a126);
+  a126=(a043*a087);
+  a171=(a126*a138);
+  a087=(a087*a073);
+  a055=(a055*a247);
+  a176=(a176+a055);
+  a176=(a043*a176);
+  a087=(a087+a176);
+  a176=(a108*a087);
+  a171=(a171+a176);
+  a042=(a042+a171);
+  a109=(a109*a077);
+  a081=(a081*a145);
+  a109=(a109+a081);
+  a042=(a042+a109);
+  a109=casadi_sq(a105);
+  a109=(a109*a218);
+  a105=(2.*a105);
+  a105=(a105*a239);
+  a248=(a248*a105);
+  a109=(a109+a248);
+  a042=(a042+a109);
+  a106=(a151*a106);
+  a057=(a057*a045);
+  a106=(a106+a057);
+  a042=(a042-a106);
+  a062=(a062+a034);
+  a062=(a062*a204);
+  a123=(a123+a191);
+  a146=(a146*a123);
+  a062=(a062+a146);
+  a042=(a042-a062);
+  a046=(a101*a046);
+  a175=(a175*a091);
+  a046=(a046+a175);
+  a042=(a042-a046);
+  a208=(a208+a128);
+  a208=(a208*a172);
+  a257=(a257+a262);
+  a219=(a219*a257);
+  a208=(a208+a219);
+  a042=(a042-a208);
+  a139=(a139+a238);
+  a139=(a139*a111);
+  a030=(a030+a135);
+  a211=(a211*a030);
+  a139=(a139+a211);
+  a042=(a042-a139);
+  a222=(a207*a222);
+  a227=(a227*a079);
+  a222=(a222+a227);
+  a042=(a042-a222);
+  a216=(a207*a216);
+  a224=(a224*a079);
+  a216=(a216+a224);
+  a042=(a042-a216);
+  a040=(a040+a126);
+  a040=(a040*a138);
+  a149=(a149+a087);
+  a108=(a108*a149);
+  a040=(a040+a108);
+  a042=(a042-a040);
+  a166=(a166-a165);
+  a166=(a166*a045);
+  a156=(a156-a154);
+  a151=(a151*a156);
+  a166=(a166+a151);
+  a042=(a042-a166);
+  a220=(a220-a197);
+  a220=(a220*a091);
+  a213=(a213-a206);
+  a101=(a101*a213);
+  a220=(a220+a101);
+  a042=(a042-a220);
+  a229=(a229-a241);
+  a229=(a229*a079);
+  a047=(a047-a189);
+  a207=(a207*a047);
+  a229=(a229+a207);
+  a042=(a042-a229);
+  a087=(a252*a087);
+  a054=(a054*a087);
+  a252=(a252*a126);
+  a252=(a252*a136);
+  a054=(a054+a252);
+  a042=(a042+a054);
+  a200=(a114*a200);
+  a113=(a013*a113);
+  a200=(a200+a113);
+  a174=(a174*a200);
+  a013=(a013*a114);
+  a013=(a013*a050);
+  a174=(a174+a013);
+  a042=(a042+a174);
+  a174=1.7100000000000001e+01;
+  a039=(a174*a039);
+  a039=(a021*a039);
+  a174=(a174*a025);
+  a084=(a174*a084);
+  a039=(a039+a084);
+  a039=(a043*a039);
+  a174=(a174*a021);
+  a073=(a174*a073);
+  a039=(a039+a073);
+  a049=(a049*a039);
+  a174=(a174*a043);
+  a174=(a174*a086);
+  a049=(a049+a174);
+  a042=(a042+a049);
+  a049=5.8500000000000005e+00;
+  a201=(a049*a201);
+  a201=(a150*a201);
+  a049=(a049*a242);
+  a044=(a049*a044);
+  a201=(a201+a044);
+  a201=(a152*a201);
+  a049=(a049*a150);
+  a061=(a049*a061);
+  a201=(a201+a061);
+  a245=(a245*a201);
+  a049=(a049*a152);
+  a049=(a049*a243);
+  a245=(a245+a049);
+  a042=(a042+a245);
+  if (res[5]!=0) res[5][0]=a042;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f22(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_servo_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_servo_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_fwd1_servo_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_servo_n_in(void) { return 10;}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_fwd1_servo_n_out(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_fwd1_servo_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_servo_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    case 2: return "out_Q_beta";
+    case 3: return "out_tau";
+    case 4: return "out_P";
+    case 5: return "out_A";
+    case 6: return "out_dA";
+    case 7: return "out_P_water";
+    case 8: return "fwd_x";
+    case 9: return "fwd_p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_fwd1_servo_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "fwd_Q_beta";
+    case 1: return "fwd_tau";
+    case 2: return "fwd_P";
+    case 3: return "fwd_A";
+    case 4: return "fwd_dA";
+    case 5: return "fwd_P_water";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_servo_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s13;
+    case 3: return casadi_s13;
+    case 4: return casadi_s13;
+    case 5: return casadi_s13;
+    case 6: return casadi_s13;
+    case 7: return casadi_s14;
+    case 8: return casadi_s0;
+    case 9: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_fwd1_servo_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s4;
+    case 2: return casadi_s4;
+    case 3: return casadi_s4;
+    case 4: return casadi_s4;
+    case 5: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 10;
+  if (sz_res) *sz_res = 6;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 10*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 6*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

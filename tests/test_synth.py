@@ -18,6 +18,7 @@ from werofi_cg.cli.synth import main
 from werofi_cg.errors import UsageError
 from werofi_cg.measurements.dataset import load_dataset
 from werofi_cg.measurements.synth import DEMO, Spec, make_dataset, paper_preset, parse_spec, reel_angles
+from werofi_cg.model.fingerprint import dynamics_fingerprint
 from werofi_cg.model.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -294,8 +295,8 @@ def test_bundled_demo():
 def test_bundled_demo_is_the_model_plus_the_seeded_noise(model):
     """The 'turn' run of the demo is its truth simulated, plus the 10th draw of the seeded stream."""
     truth = json.loads((DEMO / "synth.json").read_text())
-    if truth["model_c_sha256"] != model.manifest.get("c_sha256"):
-        pytest.skip("the demo was made by another build of the model; regenerate it (python -m werofi_cg.synth)")
+    # The dynamics, not the C: a new symbol prefix or function leaves the demo's tracks as they are.
+    assert truth["model_dynamics"] == dynamics_fingerprint(model), "the dynamics changed: regenerate the demo"
     rng = np.random.default_rng(truth["seed"])
     for e in truth["experiments"]:
         noise = rng.normal(0.0, truth["noise_m"], size=(e["samples"], 2))
