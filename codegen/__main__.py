@@ -1,4 +1,4 @@
-"""``python -m codegen [--out DIR] [--effects DIR ...] [--name STEM --prefix PREFIX]``: derive the model, write DIR.
+"""``python -m codegen [--fish FILE] [--out DIR] [--effects DIR ...] [--name STEM --prefix PREFIX]``: derive, write DIR.
 
 Writes DIR/werofi.c, DIR/werofi.h (CasADi's C, with the state and parameter
 layout in a comment), DIR/werofi_sim.c, DIR/werofi_sim.h (the simulation loop),
@@ -7,9 +7,14 @@ DIR/manifest.json (layout, parameter table, chain, operation counts, the prefix 
 file names, a hash of the C). Output is byte-for-byte reproducible for a
 given SymPy and CasADi version (both pinned in pyproject.toml).
 
-``--name`` is the file stem (``werofi``) and ``--prefix`` the start of every global symbol
-of the C (``werofi_``; its macros carry it in upper case): models generated with different
-prefixes link into one program. generated/ is the library fish's, with the defaults.
+``--fish FILE`` is the fish, a description file (docs/fishes.md; default
+``fishes/werofi.toml``, WE-Rofi): the same derivation writes any chain of arcs, servo joints
+and passive joints. A malformed file is one line on stderr naming the file and the key, and
+exit code 2, before any derivation. ``--name`` is the file stem and ``--prefix`` the start of
+every global symbol of the C (default the fish's ``symbol``, ``werofi`` and ``werofi_``; its
+macros carry the prefix in upper case): models generated with different prefixes link into
+one program. generated/ is the library fish's, with the defaults; other fishes go to the
+runtime's cache (werofi_cg.model.fishes) or a folder the user names.
 
 ``--effects DIR`` (repeatable) adds the effect files of DIR after the library's
 (see codegen/effects/__init__.py for the order). For older scripts the folders
@@ -35,15 +40,17 @@ import casadi as ca
 import sympy as sp
 
 from codegen import capi
-from codegen.chain import WEROFI
+from codegen.chain import ArcJoint, Chain, CpgDrive, HoldDrive, PassiveJoint, PrescribedJoint, SineDrive
 from codegen.csim import sources
 from codegen.derive import Model, derive
 from codegen.effects import EffectError, library
 from codegen.emit import functions
-from codegen.parameters import A_REF, GAMMA_REF, STATE
+from codegen.fish import FishError, library_fish, load_fish
+from codegen.parameters import A_REF, GAMMA_REF, state_names
 from codegen.sensitivity import Sensitivity
 from codegen.sensitivity import generate as sensitivity_code
 
+#: The library fish's file stem and prefix (fishes/werofi.toml's symbol); another fish's come from its file.
 NAME = "werofi"
 PREFIX = "werofi_"
 #: CasADi's functions are <prefix>casadi_<name> (its calling convention, apart from the API's names).
@@ -70,27 +77,36 @@ def check_names(name: str, prefix: str) -> None:
 
 
 def generate(
-    out: Path, extra_folders: Sequence[Path] = (), name: str = NAME, prefix: str = PREFIX
+    out: Path,
+    extra_folders: Sequence[Path] = (),
+    name: str | None = None,
+    prefix: str | None = None,
+    chain: Chain | None = None,
 ) -> dict[str, object]:
-    """Derive (with the effects of ``extra_folders`` after the library's), emit and write ``out``; the manifest.
+    """Derive ``chain`` (default the library fish) with the effects of ``extra_folders``, emit, write ``out``.
 
-    ``name`` is the stem of the files, ``prefix`` the start of every global symbol. Nothing
-    is written until everything is derived and emitted, so a refused effect
-    (``EffectError``) or any other failure leaves ``out`` as it was.
+    ``name`` is the stem of the files, ``prefix`` the start of every global symbol (default:
+    the fish's ``symbol`` and that with ``_``). Nothing is written until everything is
+    derived and emitted, so a refused effect (``EffectError``) or any other failure leaves
+    ``out`` as it was. Returns the manifest.
     """
+    chain = chain if chain is not None else library_fish()
+    name = chain.stem if name is None else name
+    prefix = f"{chain.stem}_" if prefix is None else prefix
     check_names(name, prefix)
-    model = derive(WEROFI, library(extra_folders))
+    model = derive(chain, library(extra_folders))
+    state = state_names(chain)
     funcs, counts = functions(model, prefix + CASADI)
     c_code, h_code = casadi_c(funcs, name, prefix)
     layout = (
         "/* werofi_cg generated model (do not edit; run `make codegen`).\n"
-        f" * state x[{len(STATE)}]: {', '.join(STATE)}\n"
+        f" * state x[{len(state)}]: {', '.join(state)}\n"
         f" * parameters p[{len(model.params)}]: {', '.join(q.name for q in model.params)}\n"
         " */\n"
     )
     c_code, h_code = layout + c_code, layout + h_code
     by_name = {f.name().removeprefix(prefix + CASADI): f for f in funcs}
-    sens = sensitivity_code(by_name["ode"], by_name["marker"], [q.group for q in model.params])
+    sens = sensitivity_code(by_name["ode"], by_name["marker"], [q.group for q in model.params], 2 * model.mass.shape[0])
     sim_h, sim_c = sources(by_name["rk4"], sens, layout, [q.name for q in model.params], name, prefix)
     manifest = manifest_of(model, funcs, counts, sens, name, prefix)
     manifest["dependencies"] = dependencies(by_name)
@@ -177,6 +193,7 @@ def manifest_of(
     prefix: str = PREFIX,
 ) -> dict[str, object]:
     """The manifest the runtime reads (layout, parameter table, effects, chain, sensitivities), without the C's hash."""
+    state = list(state_names(model.chain))
     return {
         "model": model.chain.name,
         "generator": {"sympy": sp.__version__, "casadi": ca.__version__},
@@ -186,8 +203,8 @@ def manifest_of(
             "api": [f"{name}_api.c"],
             "headers": [f"{name}.h", f"{name}_sim.h", f"{name}_api.h"],
         },
-        "state": list(STATE),
-        "state_units": capi.state_units(STATE),
+        "state": state,
+        "state_units": capi.state_units(state),
         "parameters": [q.as_dict() for q in model.params],
         "effects": [
             {
@@ -205,7 +222,7 @@ def manifest_of(
             "simulate": f"{prefix}simulate_sens(x0, S0, p, P, h, n_steps, traj, straj) in {name}_sim.c",
             "marker": f"{prefix}marker_sens(n, xs, Ss, p, P, pos, dpos, vel, dvel, speed, dspeed) in {name}_sim.c",
             "directions": sens.lanes,
-            "states": list(STATE[: sens.n_mech]),
+            "states": state[: sens.n_mech],
             "parameters": [model.params[i].name for i in sens.parameters],
         },
         "chain": {
@@ -227,6 +244,54 @@ def manifest_of(
         },
         "amplitude": {"a_ref": A_REF, "gamma_ref": list(GAMMA_REF)},
         "operation_counts": counts,
+        "fish": fish_block(model.chain),
+    }
+
+
+def fish_block(chain: Chain) -> dict[str, object]:
+    """What the runtime needs of a fish beyond the layout: its name, coordinates, joint inputs, the passive
+    joints' rest angles (half an input, or 0), the servos (drive, what they move, limits) and what a
+    tail-tip amplitude scales. The tail tip is ``shape``'s ``tip``: the end of the last link, head frame.
+    """
+    rest, prev = [], None
+    for lk in chain.links:
+        if isinstance(lk.joint, PassiveJoint):
+            rest.append({"coordinate": lk.joint.coordinate, "rest": prev})
+        prev = lk.joint.beta if isinstance(lk.joint, ArcJoint) else None
+    moves = {w.servo: ("wire", list(w.spans)) for w in chain.wires}
+    moves |= {
+        lk.joint.servo: ("joint", [lk.joint.angle]) for lk in chain.links if isinstance(lk.joint, PrescribedJoint)
+    }
+    servos = []
+    for s in chain.servos:
+        d = s.drive
+        if isinstance(d, SineDrive):
+            drive: dict[str, object] = {"kind": "sine", "amplitude": d.amplitude, "phase": d.phase, "bias": d.bias}
+        elif isinstance(d, HoldDrive):
+            drive = {"kind": "hold", "angle": d.angle}
+        else:
+            drive = {"kind": "cpg", "oscillator": d.oscillator, "gain": d.gain}
+        kind, inputs = moves[s.name]
+        servos.append(
+            {
+                "name": s.name,
+                "drive": drive,
+                "moves": kind,
+                "inputs": inputs,
+                "torque_limit": s.torque_limit,
+                "power_limit": s.power_limit,
+                "speed_limit": s.speed_limit,
+                "angle_limit": s.angle_limit,
+            }
+        )
+    return {
+        "name": chain.name,
+        "coordinates": list(chain.coordinates),
+        "inputs": list(chain.prescribed_inputs),
+        "passive": rest,
+        "servos": servos,
+        "amplitude_scale": chain.amplitude,
+        "cpg_driven": [s.name for s in chain.servos if isinstance(s.drive, CpgDrive)],
     }
 
 
@@ -255,20 +320,33 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help=f"a folder of extra effect files, after the library's (repeatable; also read from ${ENV_EFFECTS})",
     )
-    parser.add_argument("--name", default=NAME, metavar="STEM", help=f"file stem of the C (default {NAME})")
     parser.add_argument(
-        "--prefix", default=PREFIX, metavar="PREFIX", help=f"start of every global C symbol (default {PREFIX})"
+        "--fish",
+        type=Path,
+        metavar="FILE",
+        help="a fish description file (docs/fishes.md; default fishes/werofi.toml, the library fish)",
+    )
+    parser.add_argument("--name", metavar="STEM", help=f"file stem of the C (default the fish's symbol, {NAME})")
+    parser.add_argument(
+        "--prefix", metavar="PREFIX", help=f"start of every global C symbol (default the fish's symbol and _, {PREFIX})"
     )
     args = parser.parse_args(argv)
     start = time.perf_counter()
     try:
-        check_names(args.name, args.prefix)
+        chain = load_fish(args.fish) if args.fish is not None else library_fish()
+    except FishError as exc:
+        print(f"codegen: error: {exc}", file=sys.stderr)
+        return 2
+    name = args.name if args.name is not None else chain.stem
+    prefix = args.prefix if args.prefix is not None else f"{chain.stem}_"
+    try:
+        check_names(name, prefix)
     except ValueError as exc:
         print(f"codegen: error: --name/--prefix: {exc}", file=sys.stderr)
         return 2
     try:
-        manifest = generate(args.out, effect_folders(args.effects), args.name, args.prefix)
-    except EffectError as exc:
+        manifest = generate(args.out, effect_folders(args.effects), name, prefix, chain)
+    except (EffectError, FishError) as exc:
         print(f"codegen: error: {exc}", file=sys.stderr)
         return 2
     counts = manifest["operation_counts"]

@@ -90,7 +90,7 @@ int {P}get_param(const {P}model *m, const char *name, double *value);
 int {P}set_gait({P}model *m, double frequency_hz, double amplitude_m, double bias_rad);
 
 /* At rest at time 0: heading Theta [rad], the nose O_0 (head frame origin) at (x, y) [m],
- * every rate zero, the CPG at zero, Phi at its rest angle beta_2(0)/2. */
+ * every rate zero, the CPG at zero{rest_doc}. */
 int {P}reset({P}model *m, double heading_rad, double x_m, double y_m);
 
 /* One classical Runge-Kutta step of h > 0 seconds of the whole state (the CPG included).
@@ -101,9 +101,9 @@ int {P}step({P}model *m, double h_s);
  * position [m] and velocity [m/s]. Either pointer may be NULL. */
 int {P}marker({P}model *m, double pos[2], double vel[2]);
 
-/* The servos at the current state: reel torques tau1, tau2 [N m] and mechanical powers
- * P1, P2 [W] (positive: the servo does work on the wires). Either pointer may be NULL. */
-int {P}servo({P}model *m, double tau[2], double power[2]);
+/* The servos at the current state: {torques} {tau_names} [N m] and mechanical powers
+ * {power_names} [W] (positive: the servo does work on the {driven}). Either pointer may be NULL. */
+int {P}servo({P}model *m, double tau[{n_servo}], double power[{n_servo}]);
 
 /* Lower level, for simulators: the time since reset [s], the state vector, dx/dt. */
 double {P}time(const {P}model *m);
@@ -159,6 +159,54 @@ def state_units(state: Sequence[str]) -> list[str]:
     return units
 
 
+def _rest(manifest: Mapping[str, object]) -> list[tuple[str, int | None]]:
+    """Each passive joint's coordinate and the index (into the joint inputs) of the arc whose half is its rest."""
+    fish = manifest["fish"]
+    inputs = list(fish["inputs"])
+    return [(row["coordinate"], None if row["rest"] is None else inputs.index(row["rest"])) for row in fish["passive"]]
+
+
+def _state_enum(manifest: Mapping[str, object], state: Sequence[str]) -> dict[str, object]:
+    """The C's enum of the state indices it uses, and reset's lines that put each passive joint at rest."""
+    rest = _rest(manifest)
+    names = ["THETA", *(c.upper() for c, _ in rest), "X", "Y"]
+    if len(set(names)) != len(names):
+        raise ValueError(f"passive joints {[c for c, _ in rest]}: their upper-case names clash in the C API")
+    index = [state.index("Theta"), *(state.index(c) for c, _ in rest), state.index("X"), state.index("Y")]
+    lines = "".join(f"    x0[I_{c.upper()}] = beta[{j}] / 2;\n" for c, j in rest if j is not None)
+    return {
+        "state_enum": ", ".join(f"I_{n} = {i}" for n, i in zip(names, index)),
+        "n_inputs": max(len(manifest["fish"]["inputs"]), 1),
+        "rest_lines": lines,
+        "rest_doc": "".join(
+            f", {c} at its rest angle {_subscript(manifest['fish']['inputs'][j])}(0)/2"
+            if j is not None
+            else f", {c} at 0"
+            for c, j in rest
+        ),
+    }
+
+
+def _subscript(name: str) -> str:
+    """beta2 -> beta_2, as the paper writes it."""
+    stem = name.rstrip("0123456789")
+    return f"{stem}_{name[len(stem) :]}" if stem != name and stem else name
+
+
+def _servo_doc(manifest: Mapping[str, object]) -> dict[str, object]:
+    """The servo call's size and the words its comment uses (reels on wires, or servo joints)."""
+    servos = manifest["fish"]["servos"]
+    kinds = {row["moves"] for row in servos}
+    driven = {frozenset({"wire"}): "wires", frozenset({"joint"}): "joint"}.get(frozenset(kinds), "wires or joint")
+    return {
+        "n_servo": max(len(servos), 1),
+        "torques": "reel torques" if kinds == {"wire"} else "servo torques",
+        "tau_names": ", ".join(f"tau{i + 1}" for i in range(len(servos))),
+        "power_names": ", ".join(f"P{i + 1}" for i in range(len(servos))),
+        "driven": driven,
+    }
+
+
 def sources(manifest: Mapping[str, object], by_name: Mapping[str, ca.Function], name: str) -> tuple[str, str]:
     """(<name>_api.h, <name>_api.c) for the model of ``manifest``, whose generated functions are ``by_name``.
 
@@ -188,7 +236,9 @@ def sources(manifest: Mapping[str, object], by_name: Mapping[str, ca.Function], 
         for i, row in enumerate(params)
     )
     state_doc = "\n".join(f" *  {i:2d} {s} [{u}]" for i, (s, u) in enumerate(zip(state, units)))
-    header = HEADER.format(**ids, param_doc=param_doc, state_doc=state_doc)
+    header = HEADER.format(
+        **ids, **_servo_doc(manifest), **_state_enum(manifest, state), param_doc=param_doc, state_doc=state_doc
+    )
     rows = ",\n".join(
         f"    {{{_c_string(row['name'])}, {_c_string(row['unit'])}, {_c_double(float(row['default']))}, "
         f"{_c_double(_minimum(row))}}}"
@@ -196,11 +246,12 @@ def sources(manifest: Mapping[str, object], by_name: Mapping[str, ca.Function], 
     )
     source = SOURCE.format(
         **ids,
+        **_servo_doc(manifest),
         sz_arg=max(max(f.sz_arg() for f in used), 1),
         sz_res=max(max(f.sz_res() for f in used), 1),
         sz_iw=max(max(f.sz_iw() for f in used), 1),
         sz_w=max(max(f.sz_w() for f in used), 1),
-        **{f"i_{s.lower()}": state.index(s) for s in ("Theta", "Phi", "X", "Y")},
+        **_state_enum(manifest, state),
         **{f"i_{p}": index[p] for p in ("nu1", "nu2", "gamma1", "gamma2", "b1", "b2")},
         param_rows=rows,
         state_names=", ".join(_c_string(s) for s in state),

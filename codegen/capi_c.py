@@ -14,7 +14,7 @@ SOURCE = """\
 #include "{name}_api.h"
 
 enum {{ NX = {nx}, NP = {np}, SZ_ARG = {sz_arg}, SZ_RES = {sz_res}, SZ_IW = {sz_iw}, SZ_W = {sz_w} }};
-enum {{ I_THETA = {i_theta}, I_PHI = {i_phi}, I_X = {i_x}, I_Y = {i_y} }};
+enum {{ {state_enum} }};
 enum {{ I_NU1 = {i_nu1}, I_NU2 = {i_nu2}, I_GAMMA1 = {i_gamma1}, I_GAMMA2 = {i_gamma2}, I_B1 = {i_b1}, I_B2 = {i_b2} }};
 
 typedef struct {{
@@ -116,7 +116,7 @@ int {P}set_gait({P}model *m, double frequency_hz, double amplitude_m, double bia
 int {P}reset({P}model *m, double heading_rad, double x_m, double y_m) {{
     if (!m) return {U}ERR_NULL;
     if (!(isfinite(heading_rad) && isfinite(x_m) && isfinite(y_m))) return {U}ERR_RANGE;
-    double x0[NX] = {{0}}, beta[2];
+    double x0[NX] = {{0}}, beta[{n_inputs}];
     x0[I_THETA] = heading_rad;
     m->arg[0] = x0;
     m->arg[1] = m->p;
@@ -125,8 +125,7 @@ int {P}reset({P}model *m, double heading_rad, double x_m, double y_m) {{
     m->res[2] = NULL; /* tail tip */
     const int status = run(m, {P}casadi_shape);
     if (status != {U}OK) return status;
-    x0[I_PHI] = beta[1] / 2;
-    x0[I_X] = x_m;
+{rest_lines}    x0[I_X] = x_m;
     x0[I_Y] = y_m;
     memcpy(m->x, x0, sizeof(x0));
     m->t = 0.0;
@@ -159,7 +158,7 @@ int {P}marker({P}model *m, double pos[2], double vel[2]) {{
     return run(m, {P}casadi_marker);
 }}
 
-int {P}servo({P}model *m, double tau[2], double power[2]) {{
+int {P}servo({P}model *m, double tau[{n_servo}], double power[{n_servo}]) {{
     if (!m) return {U}ERR_NULL;
     m->arg[0] = m->x;
     m->arg[1] = m->p;

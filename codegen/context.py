@@ -57,7 +57,7 @@ class Context:
 
 def build_context(chain: Chain, kin: ChainKinematics, p: dict[str, sp.Symbol], state: dict[str, sp.Symbol]) -> Context:
     """The context of ``chain``'s kinematics ``kin`` with parameter symbols ``p`` and state symbols ``state``."""
-    rate = {"Theta": state["dTheta"], "Phi": state["dPhi"]}
+    rate = {"Theta": state["dTheta"]} | {c: state[f"d{c}"] for c in chain.passive_coordinates}
     rate.update({name: sym[1] for name, sym in kin.inputs.items()})
     rest_rate = {coord: kin.scalars.dt(rest) for coord, _, rest, _ in kin.springs}
     nu, amplitude = (p["nu1"], p["nu2"]), (state["chi1"], state["chi2"])

@@ -24,7 +24,7 @@ With D the time derivative along the CPG (D chi_j = dchi_j, D dchi_j = ddchi_j):
 
 (c, s = cos, sin of psi_i; ddxi_i by the chain rule of dxi_i). D(f) = sum_j f_j dchi_j and
 D2(f) = sum_jk f_jk dchi_j dchi_k + sum_j f_j ddchi_j, f_j = df/dchi_j: exact, no finite
-differences. The wires bend the arcs by beta_1 = k1 phi_D1 and beta_2 = k2 phi_D2 - beta_1.
+differences. The servos and the wires take it from there (actuation.py).
 
 Why P_i and Q_i are named symbols multiplying each term rather than folded into chi_i:
 with every servo effect off they are exactly 1.0 and 0.0 in floating point (and L_i's
@@ -157,10 +157,3 @@ def _named(
         defs.append((sym, value))
         out.append(sym)
     return (out[0], out[1], out[2]), defs
-
-
-def wire_angles(reel: tuple[tuple[sp.Expr, ...], ...], p: dict[str, sp.Symbol]) -> dict[str, tuple[sp.Expr, ...]]:
-    """Arc central angles (and their two rates) from the reel angles: Eq. 3."""
-    beta1 = tuple(p["k1"] * a for a in reel[0])
-    beta2 = tuple(p["k2"] * a2 - b1 for a2, b1 in zip(reel[1], beta1))
-    return {"beta1": beta1, "beta2": beta2}

@@ -33,14 +33,15 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from codegen.actuation import Actuation, actuation
 from codegen.chain import Chain
 from codegen.context import SPEED_EPS, Context, build_context
-from codegen.cpg import CpgTerms, cpg, wire_angles
 from codegen.effects import in_layout_order, library, parameter_layout
 from codegen.effects.base import Effect, GeneralizedForce, LinkForce, LinkMoment, Load
+from codegen.fish_tables import FishError
 from codegen.kinematics import ChainKinematics, chain_kinematics, perp, rot
 from codegen.loads import Gathered, gather
-from codegen.parameters import STATE, Param
+from codegen.parameters import Param, state_names
 from codegen.special import sinc0, sinc1, sinc2
 
 __all__ = ["SPEED_EPS", "Context", "Model", "derive"]
@@ -65,7 +66,7 @@ class Model:
     angular_momentum: sp.Expr  # about the system CM
     marker_pos: sp.Matrix  # world
     marker_vel: sp.Matrix  # world
-    reel: tuple[sp.Expr, ...]  # A_1, A_2
+    reel: tuple[sp.Expr, ...]  # every servo's angle (WE-Rofi: the reel angles A_1, A_2)
     tail_tip_head: sp.Matrix  # head-frame tail tip
 
 
@@ -76,15 +77,14 @@ def derive(chain: Chain, effects: Sequence[Effect] | None = None) -> Model:
     into the model, before any of the expensive steps.
     """
     effects = in_layout_order(library() if effects is None else effects)
-    params = parameter_layout(effects)
-    xs = {n: sp.Symbol(n) for n in STATE}
+    params = parameter_layout(effects, chain)
+    xs = {n: sp.Symbol(n) for n in state_names(chain)}
     p = {q.name: sp.Symbol(q.name) for q in params}
     kin = chain_kinematics(chain)
-    if kin.springs and [s[0] for s in kin.springs] != ["Phi"]:
-        raise ValueError("the state layout has one passive coordinate, Phi")
     ctx = build_context(chain, kin, p, xs)
     gathered = gather(effects, ctx, tuple(kin.coordinate_index))
-    defs, cpg_terms = definitions(chain, kin, xs, p, gathered)
+    defs, act = definitions(chain, kin, xs, p, gathered)
+    _check_names(chain, defs, kin, set(xs) | set(p))
     resid = residual(kin, gathered.loads)
     potential = add_springs(kin, p, resid)
     resid = sp.Matrix(resid)
@@ -101,16 +101,29 @@ def derive(chain: Chain, effects: Sequence[Effect] | None = None) -> Model:
         defs,
         mass,
         force,
-        cpg_terms.rhs,
+        act.rhs,
         kinetic,
         potential,
         lin_mom,
         ang_mom,
         pos,
         vel,
-        tuple(r[0] for r in cpg_terms.reel),
+        tuple(r[0] for r in act.servo_angles),
         kin.tail_tip,
     )
+
+
+def _check_names(chain: Chain, defs: list[tuple[sp.Symbol, sp.Expr]], kin: ChainKinematics, names: set[str]) -> None:
+    """Refuse a fish whose parameter or state names are ones the derivation uses for its own symbols."""
+    inputs = set(chain.prescribed_inputs)
+    own = {s.name for s, _ in defs if s.name not in inputs} | {s.name for s in kin.unknowns}
+    own |= {s.name for s in kin.speeds[:2]} | {s.name for s in kin.water}
+    clash = sorted(own & names)
+    if clash:
+        raise FishError(
+            f"{chain.source or chain.name}: the name {clash[0]!r} is one the derivation uses for its own symbols; "
+            "rename it"
+        )
 
 
 def _head_frame(load: LinkForce, kin: ChainKinematics) -> sp.Matrix:
@@ -164,12 +177,13 @@ def add_springs(kin: ChainKinematics, p: dict[str, sp.Symbol], resid: list[sp.Ex
 
 def definitions(
     chain: Chain, kin: ChainKinematics, xs: dict[str, sp.Symbol], p: dict[str, sp.Symbol], gathered: Gathered
-) -> tuple[list[tuple[sp.Symbol, sp.Expr]], CpgTerms]:
-    """How each intermediate symbol follows from x and p, in evaluation order; and the CPG's terms.
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], Actuation]:
+    """How each intermediate symbol follows from x and p, in evaluation order; and the actuation's terms.
 
     Order: head-frame speeds, the water's head-frame velocity, the CPG rates and
-    reel angles (with the effects' phase lags and gains), the arc angles, the chord lengths,
-    then the kinematics' own named scalars, which use all of these.
+    reel angles (with the effects' phase lags and gains), the joint inputs (arc angles,
+    servo joints' angles) in chain order, the chord lengths, then the kinematics' own named
+    scalars, which use all of these.
     """
     theta = xs["Theta"]
     c, s = sp.cos(theta), sp.sin(theta)
@@ -180,10 +194,10 @@ def definitions(
         (kin.water[0], c * current[0] + s * current[1]),
         (kin.water[1], -s * current[0] + c * current[1]),
     ]
-    terms = cpg(xs, p, gathered.lags, gathered.gains)
-    defs.extend(terms.definitions)
-    for name, derivs in wire_angles(terms.reel, p).items():
-        defs.extend(zip(kin.inputs[name], derivs))
+    act = actuation(chain, xs, p, gathered.lags, gathered.gains)
+    defs.extend(act.definitions)
+    for name in chain.prescribed_inputs:
+        defs.extend(zip(kin.inputs[name], act.inputs[name]))
     for i, (l_, dl, ddl) in kin.lengths.items():
         beta, dbeta, ddbeta = kin.inputs[chain.links[i].joint.beta]
         half = beta / 2
@@ -194,7 +208,7 @@ def definitions(
             (ddl, lh * (sinc2(half) * dbeta**2 / 4 + sinc1(half) * ddbeta / 2)),
         ]
     defs.extend(kin.scalars.definitions)
-    return defs, terms
+    return defs, act
 
 
 def _cross(a: sp.Matrix, b: sp.Matrix) -> sp.Expr:

@@ -1,8 +1,9 @@
 """Named CasADi functions of the derived model, and the C code CasADi writes.
 
-Every function takes the state ``x`` (14, ``parameters.STATE``) and the
-parameter vector ``p`` (``parameters.layout``); the layout is written to
-generated/manifest.json next to the code. Each is named ``<prefix><name>`` in the C
+Every function takes the state ``x`` (``parameters.state_names``: 14 for WE-Rofi, 2n + 6
+for a fish of n coordinates, one more with a sine-driven servo) and the parameter vector
+``p`` (``parameters.layout``); the layout is written to the manifest next to the code.
+The shapes below are WE-Rofi's (4 coordinates q, 2 inputs beta, 2 servos). Each is named ``<prefix><name>`` in the C
 (``werofi_casadi_ode`` for the library fish: the model's prefix and ``casadi_``, CasADi's
 calling convention, apart from the C API's ``werofi_marker``), so that two generated
 models link into one program; the names below are without the prefix.
@@ -12,11 +13,12 @@ models link into one program; the names below are without the prefix.
     marker(x, p) -> pos (2), vel (2), speed   the tracked point, world frame
     energy(x, p) -> T, V                      kinetic (physical masses) and spring energy
     momentum(x, p) -> P (2), H                linear momentum (world), angular momentum about the CM
-    shape(x, p) -> A (2), beta (2), tip (2)   reel angles, arc angles, tail tip in the head frame
+    shape(x, p) -> A (2), beta (2), tip (2)   servo (reel) angles, joint inputs (arc angles), tail tip
+                                              in the head frame
     servo(x, p) -> Q_beta (2), tau (2), P (2), A (2), dA (2), P_water
-                                              inverse dynamics of the wires along the state (servo.py):
-                                              generalized forces on beta, reel torques, servo powers,
-                                              reel angles and rates, the power the water takes
+                                              inverse dynamics of the servos along the state (servo.py):
+                                              generalized forces on the joint inputs, servo torques and
+                                              powers, servo angles and rates, the power the water takes
     servo_map256(x (14x256), p) -> the same, one column per state (a swim in chunks)
     marker_map256(x (14x256), p) -> pos, vel, speed of the marker, one column per state
     rk4(x, p, h) -> xf                        one classical Runge-Kutta step of size h
@@ -42,6 +44,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
+from codegen.actuation import servo_torques
 from codegen.derive import Model
 from codegen.servo import servo_terms
 from codegen.to_casadi import Translator, translate_cse
@@ -88,11 +91,14 @@ def servo_functions(
     reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_srv"), order="canonical")
     for sym, sub in reps:
         tr.bind(sym, sub)
-    q1, q2, a1, a2, da1, da2, water = (tr(e) for e in reduced)
-    k1, k2 = p[model.p.index(sp.Symbol("k1"))], p[model.p.index(sp.Symbol("k2"))]
-    tau = ca.vertcat(k1 * (q1 - q2), k2 * q2)
-    da = ca.vertcat(da1, da2)
-    outputs = [ca.vertcat(q1, q2), tau, tau * da, ca.vertcat(a1, a2), da, water]
+    values = [tr(e) for e in reduced]
+    n_in, n_servo = len(terms.q_beta), len(terms.reel)
+    q, angle = values[:n_in], values[n_in : n_in + n_servo]
+    rate, water = values[n_in + n_servo : n_in + 2 * n_servo], values[-1]
+    forces = dict(zip(model.chain.prescribed_inputs, q))
+    tau = ca.vertcat(*servo_torques(model.chain, forces, lambda gain: p[model.p.index(sp.Symbol(gain))]))
+    da = ca.vertcat(*rate)
+    outputs = [ca.vertcat(*q), tau, tau * da, ca.vertcat(*angle), da, water]
     names = ["Q_beta", "tau", "P", "A", "dA", "P_water"]
     servo = ca.Function(f"{prefix}servo", [x, p], outputs, ["x", "p"], names, {"cse": True})
     return servo, servo.map(f"{prefix}servo_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
@@ -132,8 +138,8 @@ def functions(model: Model, prefix: str = "") -> tuple[list[ca.Function], dict[s
     cpg_rhs = ca.vertcat(*sx[k + n :])
     z = ldl_solve(mass, force)
     c, s = ca.cos(x[2]), ca.sin(x[2])
-    ddq = ca.vertcat(c * z[0] - s * z[1], s * z[0] + c * z[1], z[2], z[3])
-    xdot = ca.vertcat(x[4:8], ddq, cpg_rhs)
+    ddq = ca.vertcat(c * z[0] - s * z[1], s * z[0] + c * z[1], *(z[i] for i in range(2, n)))
+    xdot = ca.vertcat(x[n : 2 * n], ddq, cpg_rhs)
     opts = {"cse": True}
     ode = ca.Function(f"{prefix}ode", [x, p], [xdot], ["x", "p"], ["xdot"], opts)
 
@@ -152,7 +158,8 @@ def functions(model: Model, prefix: str = "") -> tuple[list[ca.Function], dict[s
     mom_h = [tr(e) for e in model.momentum_head]
     mom = ca.vertcat(c * mom_h[0] - s * mom_h[1], s * mom_h[0] + c * mom_h[1])
     momentum = ca.Function(f"{prefix}momentum", [x, p], [mom, tr(model.angular_momentum)], ["x", "p"], ["P", "H"], opts)
-    beta = [tr(sym) for sym, _ in model.definitions if sym.name in ("beta1", "beta2")]
+    inputs = set(model.chain.prescribed_inputs)
+    beta = [tr(sym) for sym, _ in model.definitions if sym.name in inputs]
     shape = ca.Function(
         f"{prefix}shape",
         [x, p],

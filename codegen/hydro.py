@@ -19,9 +19,8 @@ from codegen.effects.base import LinkForce, Load
 def paper_loads(ctx: Context) -> tuple[Load, ...]:
     """Added-mass and drag loads on every link."""
     loads: list[Load] = []
-    c_m = ctx.p["c_m"]
     for i, link in enumerate(ctx.links):
-        added = -c_m * link.mass * link.a
+        added = -ctx.p[link.link.added_mass] * link.mass * link.a
         loads.append(LinkForce(i, (added[0], added[1]), "head"))
         vx, vy = link.v_rel
         c_f, c_d = ctx.p[link.link.friction], ctx.p[link.link.drag]

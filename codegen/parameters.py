@@ -1,25 +1,31 @@
 """Every parameter of the generated model: name, unit, default, bounds (the one place).
 
 The parameter vector ``p`` of every generated function is ``layout()`` in order:
-the paper's eight identified hydrodynamic parameters (MODEL.md Sec. 4), then the
-parameters of the library's first effects (``effects.FIRST``), then the CPG (Table I),
-the wire ratios, the marker offset, the spine's bending stiffness (MODEL.md Sec. 6:
-it loads the servos but never moves q, so only the ``servo`` function reads it),
-the parameters of every library effect added since (``effects.APPENDED``, in the
-order they joined: ``tau_s`` of servo_bandwidth is p[32]), and last the parameters
-of a user's own effects (``effects.parameter_layout``).
+the fish's identified parameters (for WE-Rofi the paper's eight hydrodynamic ones,
+docs/model.md, Hydrodynamics), then the parameters of the library's first effects
+(``effects.FIRST``), then the CPG (Table I), the fish's drive gains (WE-Rofi's wire
+ratios), the marker offset, the spine's bending stiffness (it loads the servos but never
+moves q, so only the ``servo`` function reads it), the parameters of every library effect
+added since (``effects.APPENDED``, in the order they joined: ``tau_s`` of servo_bandwidth
+is p[32] of WE-Rofi), and last the parameters of a user's own effects
+(``effects.parameter_layout``). A fish's own blocks (identified, drive, marker, spine)
+are declared in its description file (``fish.py``); the CPG's and the effects' are the
+same for every fish, and the bounds of an identified parameter follow its kind (``KINDS``).
 The vector is an ABI: whatever the library gains is appended at the end of its
 block, so it moves no library index that a user's code or data hold (only a user's
 own parameters, which always follow the library's, move). The spine went there
 first, after the marker; a new library effect goes after the spine.
-``emit.py`` writes this table into ``generated/manifest.json``; the runtime reads
-it from there.
+``__main__.py`` writes this table into the manifest; the runtime reads it from there.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from codegen.chain import Chain
 
 INF = math.inf
 
@@ -62,21 +68,45 @@ class Param:
         }
 
 
-def _hydro(name: str, default: float, lo: float, hi: float, start: float, unit: str, what: str) -> Param:
-    return Param(name, unit, default, what, "hydro", lo, hi, start, 0.0)
+#: The identified parameters' bounds and starts by kind (docs/model.md, Hydrodynamics): a fish's
+#: coefficients (its description file's ``[[coefficient]]``) take these unless they give their own.
+KINDS: dict[str, dict[str, object]] = {
+    "added_mass": {"unit": "-", "lower": 0.01, "upper": 10.0, "start": 0.1},
+    "friction": {"unit": "-", "lower": 0.01, "upper": 1.0, "start": 0.1},
+    "drag": {"unit": "-", "lower": 0.01, "upper": 10.0, "start": 1.28},
+    "stiffness": {"unit": "N m/rad", "lower": 0.01, "upper": 5.0, "start": 1.0},
+}
 
 
-#: MODEL.md Sec. 4: bounds and starts of the identification; defaults are the paper's Table III.
-HYDRO = (
-    _hydro("c_m", 0.0100, 0.01, 10.0, 0.1, "-", "added-mass coefficient, all links"),
-    _hydro("c_f0", 0.0123, 0.01, 1.0, 0.1, "-", "axial friction coefficient, head"),
-    _hydro("c_f12", 0.5949, 0.01, 1.0, 0.1, "-", "axial friction coefficient, tail links L1, L2"),
-    _hydro("c_f3", 1.0000, 0.01, 1.0, 0.1, "-", "axial friction coefficient, caudal fin"),
-    _hydro("c_d0", 2.1413, 0.01, 10.0, 1.28, "-", "lateral drag coefficient, head"),
-    _hydro("c_d12", 10.00, 0.01, 10.0, 1.28, "-", "lateral drag coefficient, tail links L1, L2"),
-    _hydro("c_d3", 0.7232, 0.01, 10.0, 1.28, "-", "lateral drag coefficient, caudal fin"),
-    _hydro("K_s", 1.5867, 0.01, 5.0, 1.0, "N m/rad", "PF-joint torsion spring"),
-)
+def hydro_param(
+    name: str,
+    kind: str,
+    default: float,
+    what: str,
+    lower: float | None = None,
+    upper: float | None = None,
+    start: float | None = None,
+) -> Param:
+    """An identified parameter of ``kind`` (KINDS), >= 0 in a simulation."""
+    k = KINDS[kind]
+    lo = k["lower"] if lower is None else lower
+    hi = k["upper"] if upper is None else upper
+    return Param(name, str(k["unit"]), default, what, "hydro", lo, hi, k["start"] if start is None else start, 0.0)
+
+
+def drive_param(name: str, default: float, what: str) -> Param:
+    """A drive gain (a wire ratio R_D / r, or a servo's command gain), >= 0."""
+    return Param(name, "-", default, what, "drive", minimum=0.0)
+
+
+def marker_params(x: float, y: float, what: tuple[str, str]) -> tuple[Param, Param]:
+    """The marker's coordinates in the head frame C0 (the assumption marker_offset)."""
+    return Param("marker_x", "m", x, what[0], "marker"), Param("marker_y", "m", y, what[1], "marker")
+
+
+def spine_param(name: str, default: float, what: str) -> Param:
+    """An elastic arc's bending stiffness EI (Eq. 15): it loads the servos, never moves q."""
+    return Param(name, "N m^2", default, what, "spine", minimum=0.0)
 
 
 def _cpg(name: str, default: float, unit: str, what: str, minimum: float = -INF) -> Param:
@@ -98,43 +128,31 @@ CPG = (
     _cpg("b2", 0.0, "rad", "oscillator 2 offset (turning bias)"),
 )
 
-DRIVE = (
-    Param("k1", "-", 0.67, "wire ratio R_D1 / r_1", "drive", minimum=0.0),
-    Param("k2", "-", 0.67, "wire ratio R_D2 / r_2", "drive", minimum=0.0),
-)
-
-MARKER = (
-    Param("marker_x", "m", 0.1315, "tracked point in the head frame C0, along X_0", "marker"),
-    Param("marker_y", "m", 0.0, "tracked point in the head frame C0, along Y_0", "marker"),
-)
-
-#: MODEL.md Sec. 6 (Eq. 15): E_i = 1/2 (EI_i / lh_i) beta_i^2, one per elastic arc, in chain order.
-#: An assumption: the paper gives no spine thickness; 0.05 N m^2 is MODEL.md's default.
-SPINE = (
-    Param(
-        "EI_1", "N m^2", 0.05, "bending stiffness of spine arc 1 (assumed: the paper gives none)", "spine", minimum=0.0
-    ),
-    Param(
-        "EI_2", "N m^2", 0.05, "bending stiffness of spine arc 2 (assumed: the paper gives none)", "spine", minimum=0.0
-    ),
-)
-
 #: The reference amplitude behind Table I's gamma: gamma_i = gamma_ref_i * a / A_REF.
 A_REF = 0.085
 GAMMA_REF = (0.66, 0.57)
+#: The CPG's state, after the mechanical one: phases, amplitudes and their rates (Eq. 1).
+CPG_STATE = ("xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
+#: The clock of sine-driven servos (chain.SineDrive), last: present only in a fish that has one.
+SINE_STATE = ("xi0",)
 
 
 def layout(
-    effect_params: tuple[Param, ...], appended_params: tuple[Param, ...] = (), user_params: tuple[Param, ...] = ()
+    effect_params: tuple[Param, ...],
+    appended_params: tuple[Param, ...] = (),
+    user_params: tuple[Param, ...] = (),
+    chain: Chain | None = None,
 ) -> tuple[Param, ...]:
-    """The full parameter vector in order.
+    """The full parameter vector of ``chain`` (default: the library fish) in order.
 
-    ``effect_params``: the parameters of the library's first effects (between the
-    hydrodynamics and the CPG); ``appended_params``: those of the library effects added
-    since, after the spine; ``user_params``: a user's effects', last. The vector is an
+    The fish's identified parameters, ``effect_params`` (the library's first effects), the
+    CPG, the fish's drive gains and marker, its spine, ``appended_params`` (the library
+    effects added since) and ``user_params`` (a user's effects), last. The vector is an
     ABI: nothing added later moves an index that existed before.
     """
-    params = HYDRO + effect_params + CPG + DRIVE + MARKER + SPINE + appended_params + user_params
+    chain = chain if chain is not None else _library_fish()
+    params = chain.hydro + effect_params + CPG + chain.drive + chain.marker + chain.spine
+    params += appended_params + user_params
     names = [p.name for p in params]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -142,5 +160,26 @@ def layout(
     return params
 
 
-#: The state vector of every generated function, in order.
-STATE = ("X", "Y", "Theta", "Phi", "dX", "dY", "dTheta", "dPhi", "xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
+def state_names(chain: Chain) -> tuple[str, ...]:
+    """The state vector of ``chain``'s generated functions: q, dq (``d`` + each name), the CPG, the sine clock."""
+    q = chain.coordinates
+    return (*q, *(f"d{n}" for n in q), *CPG_STATE, *(SINE_STATE if chain.has_sine else ()))
+
+
+def _library_fish() -> Chain:
+    from codegen.fish import library_fish
+
+    return library_fish()
+
+
+#: The library fish's blocks (read from fishes/werofi.toml on first use): HYDRO, DRIVE, MARKER,
+#: SPINE and its state vector STATE.
+_LIBRARY = {"HYDRO": "hydro", "DRIVE": "drive", "MARKER": "marker", "SPINE": "spine"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LIBRARY:
+        return getattr(_library_fish(), _LIBRARY[name])
+    if name == "STATE":
+        return state_names(_library_fish())
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

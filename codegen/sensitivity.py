@@ -37,6 +37,7 @@ SENSITIVITY_GROUPS = ("hydro", "effect", "drive", "marker")
 #: Directions per pass: eight covers the paper's parameters in one sweep.
 LANES = 8
 #: The mechanical state (q, dq) carries the sensitivities; the CPG's does not depend on them.
+#: WE-Rofi's is 8 (q = X, Y, Theta, Phi); a fish's is twice its number of coordinates.
 N_MECH = 8
 #: Variants of the stage function: plain C for any compiler; AVX2 and AVX-512 vectors on
 #: x86-64 with GCC/Clang, chosen at run time (csim.py), where the default target's SSE2
@@ -60,7 +61,7 @@ class Sensitivity:
     marker_c: str  # static C werofi_sens_marker(x, p, S, P, pos, dpos, vel, dvel, speed, dspeed)
 
 
-def parameter_indices(groups: Sequence[str], ode: ca.Function | None = None) -> tuple[int, ...]:
+def parameter_indices(groups: Sequence[str], ode: ca.Function | None = None, n_mech: int = N_MECH) -> tuple[int, ...]:
     """Indices (into p) of the parameters whose group may be identified, and (given ``ode``)
     on which the CPG does not depend: a user's effect that moved the CPG would need the whole
     state's sensitivity, so its parameters get none and the fit differentiates them by CasADi."""
@@ -68,44 +69,47 @@ def parameter_indices(groups: Sequence[str], ode: ca.Function | None = None) -> 
     if ode is None:
         return idx
     x, p = ca.SX.sym("x", ode.nnz_in(0)), ca.SX.sym("p", ode.nnz_in(1))
-    cpg = ode(x, p)[N_MECH:]
+    cpg = ode(x, p)[n_mech:]
     return tuple(i for i in idx if not ca.depends_on(cpg, p[i]))
 
 
-def _seeded(f: ca.Function, idx: Sequence[int]) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
+def _seeded(f: ca.Function, idx: Sequence[int], n_mech: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
     """Symbols x, p, S, P and the seed pair (where, direction) for jtimes."""
     x, p = ca.SX.sym("x", f.nnz_in(0)), ca.SX.sym("p", f.nnz_in(1))
-    s, q = ca.SX.sym("S", N_MECH), ca.SX.sym("P", len(idx))
-    return x, p, s, q, ca.vertcat(x[:N_MECH], p[list(idx)]), ca.vertcat(s, q)
+    s, q = ca.SX.sym("S", n_mech), ca.SX.sym("P", len(idx))
+    return x, p, s, q, ca.vertcat(x[:n_mech], p[list(idx)]), ca.vertcat(s, q)
 
 
-def ode_tangent(ode: ca.Function, idx: Sequence[int]) -> ca.Function:
+def ode_tangent(ode: ca.Function, idx: Sequence[int], n_mech: int = N_MECH) -> ca.Function:
     """(x, p, S, P) -> (xdot, Sdot): ``ode`` and its derivative along (dx[:8], dp[idx]) = (S, P).
 
     Refuses a model whose CPG would depend on (q, dq) or on a parameter of ``idx``
     (``parameter_indices`` leaves those out): its sensitivity would need the whole state.
     """
-    x, p, s, q, at, seed = _seeded(ode, idx)
+    x, p, s, q, at, seed = _seeded(ode, idx, n_mech)
     xdot = ode(x, p)
-    if ca.depends_on(xdot[N_MECH:], at):
+    if ca.depends_on(xdot[n_mech:], at):
         raise ValueError("the CPG right-hand side depends on the mechanical state or an identified parameter")
-    sdot = ca.jtimes(xdot[:N_MECH], at, seed)
+    sdot = ca.jtimes(xdot[:n_mech], at, seed)
     return ca.Function("ode_tangent", [x, p, s, q], [xdot, ca.densify(sdot)], {"cse": True})
 
 
-def marker_tangent(marker: ca.Function, idx: Sequence[int]) -> ca.Function:
+def marker_tangent(marker: ca.Function, idx: Sequence[int], n_mech: int = N_MECH) -> ca.Function:
     """(x, p, S, P) -> (pos, dpos, vel, dvel, speed, dspeed): the marker and its derivative along (S, P)."""
-    x, p, s, q, at, seed = _seeded(marker, idx)
+    x, p, s, q, at, seed = _seeded(marker, idx, n_mech)
     outs = []
     for e in marker(x, p):
         outs += [ca.densify(e), ca.densify(ca.jtimes(e, at, seed))]
     return ca.Function("marker_tangent", [x, p, s, q], outs, {"cse": True})
 
 
-def generate(ode: ca.Function, marker: ca.Function, groups: Sequence[str]) -> Sensitivity:
-    """The C of the stage and marker sensitivities for the parameters of ``groups`` (one entry per p)."""
-    idx = parameter_indices(groups, ode)
-    stage = ode_tangent(ode, idx)
+def generate(ode: ca.Function, marker: ca.Function, groups: Sequence[str], n_mech: int = N_MECH) -> Sensitivity:
+    """The C of the stage and marker sensitivities for the parameters of ``groups`` (one entry per p).
+
+    ``n_mech``: the mechanical state's size (q and dq), the states that carry sensitivities.
+    """
+    idx = parameter_indices(groups, ode, n_mech)
+    stage = ode_tangent(ode, idx, n_mech)
     stage_c = {}
     for variant, (lanes, attribute) in VARIANTS.items():
         sig = Signature(
@@ -123,5 +127,5 @@ def generate(ode: ca.Function, marker: ca.Function, groups: Sequence[str]) -> Se
         tangent_in=frozenset({2, 3}),
         tangent_out=frozenset({1, 3, 5}),
     )
-    marker_c = emit(marker_tangent(marker, idx), marker_sig, Lanes(LANES))
-    return Sensitivity(idx, LANES, N_MECH, stage_c, marker_c)
+    marker_c = emit(marker_tangent(marker, idx, n_mech), marker_sig, Lanes(LANES))
+    return Sensitivity(idx, LANES, n_mech, stage_c, marker_c)

@@ -1,26 +1,30 @@
-"""Servo load and power (MODEL.md Sec. 6): beta_1, beta_2 as extra coordinates of the same Lagrangian.
+"""Servo load and power: every joint input as an extra coordinate of the same Lagrangian (docs/model.md).
 
-The equations of motion prescribe beta through the wires, so they never ask what
-the wires pull with. Here beta is a coordinate like q, and its Lagrange equation,
-evaluated along the motion, is the force the wires must supply:
+The equations of motion prescribe the joint inputs (an arc's central angle beta_j bent
+through the wires, a servo joint's angle), so they never ask what the servos push with.
+Here each input is a coordinate like q, and its Lagrange equation, evaluated along the
+motion, is the generalized force the joint must be given:
 
-    Q_beta_j = d/dt dL/d(dbeta_j) - dL/dbeta_j - Q^loads_beta_j
-             = sum_i dw_i/d(dbeta_j) . (m_i a_i - F_i) + domega_i/d(dbeta_j) (I_i alpha_i - tau_i)
-               - Q^gen_beta_j + dV/dbeta_j + (EI_j / lh_j) beta_j,
+    Q_j = d/dt dL/d(dbeta_j) - dL/dbeta_j - Q^loads_j
+        = sum_i dw_i/d(dbeta_j) . (m_i a_i - F_i) + domega_i/d(dbeta_j) (I_i alpha_i - tau_i)
+          - Q^gen_j + dV/dbeta_j + (EI_j / lh_j) beta_j,
 
 the same d'Alembert form as ``derive`` (Lagrange's identity), with every load
-(added mass, drag, every effect's forces and moments) projected on beta by
-virtual work. V is the fin spring 1/2 K_s (Phi - beta_2/2)^2, which depends on
-beta_2; the last term is the spine's E_j = 1/2 (EI_j / lh_j) beta_j^2 (Eq. 15).
-The partial velocities dw_i/d(dbeta_j) run through the chord lengths too:
-dl_j/d(dbeta_j) = lh_j sinc'(beta_j/2) / 2.
+(added mass, drag, every effect's forces and moments) projected on the input by
+virtual work. V holds the passive joints' springs, 1/2 K_s (Phi - beta_2/2)^2 for
+WE-Rofi's fin, which depends on beta_2; the last term is an arc's spine,
+E_j = 1/2 (EI_j / lh_j) beta_j^2 (Eq. 15). For an arc the partial velocities
+dw_i/d(dbeta_j) run through the chord length too: dl_j/d(dbeta_j) = lh_j sinc'(beta_j/2) / 2.
 
-Q_beta is linear in the unknown accelerations z = (A_x, A_y, ddTheta, ddPhi);
-``emit`` evaluates it at the z the model's own M z = F gives, so the function
-needs only (x, p). The reels turn by A_i with beta_1 = k1 A_1 and
-beta_2 = k2 A_2 - beta_1, so by virtual work (Q_beta . dbeta = tau . dA)
+Q_j is linear in the unknown accelerations z = (A_x, A_y, ddTheta, dd<passive>...);
+``emit`` evaluates it at the z the model's own M z = F gives, so the function needs
+only (x, p), and turns it into the servos' torques by virtual work
+(actuation.servo_torques): WE-Rofi's reels turn by A_i with beta_1 = k1 A_1 and
+beta_2 = k2 A_2 - beta_1, so (Q . dbeta = tau . dA)
 
-    tau_D1 = k1 (Q_beta1 - Q_beta2),   tau_D2 = k2 Q_beta2,   P_i = tau_Di dA_i/dt.
+    tau_D1 = k1 (Q_beta1 - Q_beta2),   tau_D2 = k2 Q_beta2,   P_i = tau_Di dA_i/dt,
+
+and a servo joint's torque is its own Q_j, its power Q_j times the joint's rate.
 
 How a generalized force of an effect reaches beta (the effect API names only the
 coordinate it acts on): a generalized force on Theta is a moment on the head, so
@@ -45,35 +49,34 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from codegen.chain import ArcJoint
+from codegen.actuation import actuation
+from codegen.chain import ArcJoint, PrescribedJoint
 from codegen.context import build_context
-from codegen.cpg import cpg
 from codegen.derive import Model
 from codegen.effects.base import GeneralizedForce, LinkForce, LinkMoment, Load
 from codegen.kinematics import ChainKinematics, LinkKinematics, chain_kinematics
 from codegen.loads import gather
 from codegen.special import sinc1
 
-#: The spine stiffness parameters, one per elastic arc in chain order (``parameters.SPINE``).
-SPINE_PARAMS = ("EI_1", "EI_2")
-
 
 @dataclass(frozen=True)
 class ServoTerms:
     """The servo quantities in the model's symbols; ``q_beta`` and ``water_power`` are linear in ``unknowns``."""
 
-    q_beta: tuple[sp.Expr, ...]  # the wires' generalized forces on beta_1, beta_2 [N m]
-    reel: tuple[sp.Expr, ...]  # A_1, A_2 [rad]
-    reel_rate: tuple[sp.Expr, ...]  # dA_1/dt, dA_2/dt [rad/s]
+    q_beta: tuple[sp.Expr, ...]  # the generalized forces the joints need, per joint input [N m]
+    reel: tuple[sp.Expr, ...]  # every servo's angle (WE-Rofi: the reels' A_1, A_2) [rad]
+    reel_rate: tuple[sp.Expr, ...]  # their rates [rad/s]
     water_power: sp.Expr  # power the water (and every effect) takes from the fish [W]
-    unknowns: tuple[sp.Symbol, ...]  # z = (A_x, A_y, ddTheta, ddPhi), head frame
+    unknowns: tuple[sp.Symbol, ...]  # z = (A_x, A_y, ddTheta, dd<passive>...), head frame
 
 
 def servo_terms(model: Model) -> ServoTerms:
-    """Q_beta, the reel angles and rates and the water power of ``model``, in its own symbols.
+    """Q of every joint input, the servo angles and rates and the water power of ``model``, in its own symbols.
 
     The kinematics and loads are rebuilt from the chain and effects: they name their
-    symbols by name, so they are the very symbols ``model.definitions`` binds.
+    symbols by name, so they are the very symbols ``model.definitions`` binds. The
+    inputs are the chain's (``Chain.prescribed_inputs``): arcs' central angles, whose
+    chords change length with them, and servo joints' angles.
     """
     chain = model.chain
     xs = {s.name: s for s in model.x}
@@ -81,24 +84,25 @@ def servo_terms(model: Model) -> ServoTerms:
     kin = chain_kinematics(chain)
     ctx = build_context(chain, kin, p, xs)
     gathered = gather(model.effects, ctx, tuple(kin.coordinate_index))
-    arcs = [i for i, lk in enumerate(chain.links) if isinstance(lk.joint, ArcJoint)]
-    if len(arcs) != len(SPINE_PARAMS):
-        raise ValueError(f"the servo model drives {len(SPINE_PARAMS)} elastic arcs; the chain has {len(arcs)}")
-    betas = [kin.inputs[chain.links[i].joint.beta] for i in arcs]
     q_beta = []
-    for j, arc in enumerate(arcs):
-        beta = betas[j][0]
-        lin, ang = _beta_partials(kin, arcs, betas, j)
-        q = _projected(kin, gathered.loads, lin, ang, beta)
-        q += sum((sp.diff(k_s * (v - rest) ** 2 / 2, beta) for _, v, rest, k_s in _springs(kin, p)), sp.Integer(0))
-        q += p[SPINE_PARAMS[j]] / sp.Float(chain.links[arc].length) * beta
+    for i, link in enumerate(chain.links):
+        joint = link.joint
+        if not isinstance(joint, ArcJoint | PrescribedJoint):
+            continue  # the head and passive joints: no input
+        name = joint.beta if isinstance(joint, ArcJoint) else joint.angle
+        value, rate, _ = kin.inputs[name]
+        lin, ang = _input_partials(kin, i, value, rate, isinstance(joint, ArcJoint))
+        q = _projected(kin, gathered.loads, lin, ang, value)
+        q += sum((sp.diff(k_s * (v - rest) ** 2 / 2, value) for _, v, rest, k_s in _springs(kin, p)), sp.Integer(0))
+        if isinstance(joint, ArcJoint) and joint.spine is not None:
+            q += p[joint.spine] / sp.Float(link.length) * value
         q_beta.append(q)
-    reel = cpg(xs, p, gathered.lags, gathered.gains).reel
+    angles = actuation(chain, xs, p, gathered.lags, gathered.gains).servo_angles
     return ServoTerms(
         tuple(q_beta),
-        tuple(r[0] for r in reel),
-        tuple(r[1] for r in reel),
-        water_power(kin, gathered.loads, ctx.rate, ctx.rest_rate, p["c_m"]),
+        tuple(r[0] for r in angles),
+        tuple(r[1] for r in angles),
+        water_power(kin, gathered.loads, ctx.rate, ctx.rest_rate, p),
         tuple(kin.unknowns),
     )
 
@@ -107,25 +111,25 @@ def _springs(kin: ChainKinematics, p: dict[str, sp.Symbol]) -> list[tuple[str, s
     return [(coord, value, rest, p[stiffness]) for coord, value, rest, stiffness in kin.springs]
 
 
-def _beta_partials(
-    kin: ChainKinematics, arcs: list[int], betas: list[tuple[sp.Symbol, ...]], j: int
+def _input_partials(
+    kin: ChainKinematics, index: int, value: sp.Symbol, rate: sp.Symbol, arc: bool
 ) -> tuple[list[sp.Matrix], list[sp.Expr]]:
-    """dw_i/d(dbeta_j) (head frame) and domega_i/d(dbeta_j) of every link.
+    """dw_i/d(dinput) (head frame) and domega_i/d(dinput) of every link, for the input of link ``index``.
 
     The CM velocity is rebuilt from the unnamed position (start joint plus the CM
-    offset along the link) so that it can be differentiated in dbeta_j, through the
-    joint phasors and through the chord length l_j (dl_j = lh_j sinc'(beta_j/2) dbeta_j/2).
+    offset along the link) so that it can be differentiated in the input's rate, through
+    the joint phasors and, for an arc, through its chord length l_j
+    (dl_j = lh_j sinc'(beta_j/2) dbeta_j/2).
     """
-    dbeta = betas[j][1]
-    arc = arcs[j]
-    dl = kin.lengths[arc][1]
-    dl_ddbeta = sp.Float(kin.links[arc].link.length) * sinc1(betas[j][0] / 2) / 2
+    if arc:
+        dl = kin.lengths[index][1]
+        dl_ddbeta = sp.Float(kin.links[index].link.length) * sinc1(value / 2) / 2
     lin, ang = [], []
     for lk in kin.links:
         cm = lk.length / 2 if lk.link.cm is None else sp.Float(lk.link.cm)
         drho = kin.scalars.dt(lk.start + cm * sp.Matrix([lk.cos_psi, lk.sin_psi]))
-        lin.append(drho.diff(dbeta) + drho.diff(dl) * dl_ddbeta)
-        ang.append(sp.diff(lk.dpsi, dbeta))
+        lin.append(drho.diff(rate) + drho.diff(dl) * dl_ddbeta if arc else drho.diff(rate))
+        ang.append(sp.diff(lk.dpsi, rate))
     return lin, ang
 
 
@@ -165,7 +169,7 @@ def water_power(
     loads: tuple[Load, ...],
     rate: dict[str, sp.Expr],
     rest_rate: dict[str, sp.Expr],
-    c_m: sp.Symbol,
+    p: dict[str, sp.Symbol],
 ) -> sp.Expr:
     """Power taken from the fish by every load but the isotropic added mass (a kinetic energy)."""
     power = sp.Integer(0)
@@ -177,5 +181,5 @@ def water_power(
             power += load.moment * kin.links[load.link].omega
         elif isinstance(load, GeneralizedForce):
             power += load.value * (rate[load.coordinate] - rest_rate.get(load.coordinate, 0))
-    isotropic = sum((-c_m * lk.mass * (lk.a.T * lk.w)[0] for lk in kin.links), sp.Integer(0))
+    isotropic = sum((-p[lk.link.added_mass] * lk.mass * (lk.a.T * lk.w)[0] for lk in kin.links), sp.Integer(0))
     return -(power - isotropic)

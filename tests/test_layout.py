@@ -144,8 +144,9 @@ def test_wheel_lists_every_package():
     listed = set(conf["packages"])
     on_disk = {_module_name(p) for p in PKG.rglob("__init__.py")}
     on_disk |= {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "codegen").rglob("__init__.py")}
-    assert on_disk | {"werofi_cg._generated"} == listed
+    assert on_disk | {"werofi_cg._generated", "codegen.fishes"} == listed
     assert conf["package-dir"]["werofi_cg._generated"] == "generated"
+    assert conf["package-dir"]["codegen.fishes"] == "fishes"  # the fish files, data only
 
 
 def test_long_functions_say_why():

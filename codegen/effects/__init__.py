@@ -32,9 +32,13 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from codegen.effects.base import Effect
-from codegen.parameters import CPG, DRIVE, HYDRO, MARKER, SPINE, STATE, Param, layout
+from codegen.parameters import CPG, Param, layout, state_names
+
+if TYPE_CHECKING:
+    from codegen.chain import Chain
 
 #: Module-name prefix of effects loaded from user folders (not importable by name).
 USER_PREFIX = "werofi_user_effects"
@@ -128,10 +132,18 @@ def _is_first(effect: Effect) -> bool:
     return module == __name__ and name in FIRST
 
 
-def check(effects: Sequence[Effect]) -> None:
-    """Refuse effects whose metadata cannot go into the model: names, parameters, clashes."""
-    reserved = {q.name: "a library parameter" for q in HYDRO + CPG + DRIVE + MARKER + SPINE}
-    reserved |= {name: "a state variable" for name in STATE}
+def check(effects: Sequence[Effect], chain: Chain | None = None) -> None:
+    """Refuse effects whose metadata cannot go into the model of ``chain`` (default the library fish).
+
+    Names, parameters, clashes with each other and with the fish's parameters and states.
+    """
+    if chain is None:
+        from codegen.fish import library_fish
+
+        chain = library_fish()
+    fish = f"a parameter of the fish {chain.name!r}" + (f" ({chain.source})" if chain.source else "")
+    reserved = {q.name: "a library parameter" for q in CPG} | {q.name: fish for q in chain.parameters}
+    reserved |= {name: "a state variable" for name in state_names(chain)}
     names: dict[str, str] = {}
     for eff in effects:
         where = origin(eff)
@@ -156,14 +168,15 @@ def check(effects: Sequence[Effect]) -> None:
             reserved[q.name] = f"a parameter of effect {name!r} ({where})"
 
 
-def parameter_layout(effects: Sequence[Effect]) -> tuple[Param, ...]:
-    """The parameter vector for ``effects``: the library's in their ABI places, a user's at the end."""
-    check(effects)
+def parameter_layout(effects: Sequence[Effect], chain: Chain | None = None) -> tuple[Param, ...]:
+    """The parameter vector of ``chain`` (default the library fish) for ``effects``: the library's in their
+    ABI places, a user's at the end."""
+    check(effects, chain)
     ordered = in_layout_order(effects)
     first = tuple(q for e in ordered if _is_first(e) for q in e.parameters)
     appended = tuple(q for e in ordered if is_library(e) and not _is_first(e) for q in e.parameters)
     user = tuple(q for e in ordered if not is_library(e) for q in e.parameters)
-    return layout(first, appended, user)
+    return layout(first, appended, user, chain)
 
 
 def in_layout_order(effects: Sequence[Effect]) -> tuple[Effect, ...]:

@@ -1,11 +1,13 @@
 """Servo torque and power along a simulated swim (MODEL.md Sec. 6, the paper's Sec. V).
 
-The generated ``servo(x, p)`` is the wires' inverse dynamics: with beta as two more
-coordinates of the same Lagrangian (spine energy 1/2 (EI_i / lh_i) beta_i^2, the
-fin spring depending on beta_2) it returns what the wires must supply along the
-state, the reel torques tau_D1 = k1 (Q_beta1 - Q_beta2), tau_D2 = k2 Q_beta2 and
-the servo powers P_i = tau_Di dA_i/dt. This is mechanical power at the reel: a
-real servo draws more (electrical losses), which is what the paper measured.
+The generated ``servo(x, p)`` is the servos' inverse dynamics: with the joint inputs as
+more coordinates of the same Lagrangian (WE-Rofi's beta with the spine energy
+1/2 (EI_i / lh_i) beta_i^2 and the fin spring depending on beta_2) it returns what the
+servos must supply along the state: WE-Rofi's reel torques tau_D1 = k1 (Q_beta1 - Q_beta2),
+tau_D2 = k2 Q_beta2, a serial fish's joint torques, and the servo powers
+P_i = tau_i dA_i/dt, one column per servo (model/layout.py names them). This is mechanical
+power at the servo's output: a real servo draws more (electrical losses,
+model/servo_loss.py), which is what the paper measured.
 
 The measures are taken over the last whole *CPG* cycle of the states given: the
 coupled oscillators do not run at exactly the commanded nu (at 1 Hz, 8.5 cm about
@@ -29,31 +31,32 @@ from werofi_cg.model.compiled import CompiledModel
 class ServoMeasures:
     """Per-sample servo quantities and their measures over one steady cycle.
 
-    Arrays are (n, 2) per servo (``P_water`` is (n,)); the scalars per servo are
-    tuples (servo 1, servo 2). ``cot`` is (P1 + P2) / U in J/m, U the marker's mean
-    speed over the same cycle.
+    Arrays are (n, n_servos), a column per servo (``P_water`` is (n,)); the scalars per
+    servo are tuples (servo 1, servo 2, ...: WE-Rofi's two reels, or a serial fish's
+    servos in chain order). ``cot`` is the servos' total mean power over U in J/m, U the
+    marker's mean speed over the same cycle.
     """
 
     t: np.ndarray
-    tau: np.ndarray  # reel torques tau_D1, tau_D2 [N m]
+    tau: np.ndarray  # servo torques (WE-Rofi: reel torques tau_D1, tau_D2) [N m]
     P: np.ndarray  # noqa: N815 - the paper's symbol; mechanical servo power [W]
-    A: np.ndarray  # noqa: N815 - reel angles [rad]
+    A: np.ndarray  # noqa: N815 - servo angles (WE-Rofi: reel angles) [rad]
     P_water: np.ndarray  # noqa: N815 - power the water (and every effect) takes [W]
     cycle: tuple[float, float]  # the steady cycle [t_a, t_b] the measures are taken over
-    mean_power: tuple[float, float]  # [W]
-    ptp_power: tuple[float, float]  # max - min over the cycle [W]
-    mean_abs_tau: tuple[float, float]  # [N m]
+    mean_power: tuple[float, ...]  # [W]
+    ptp_power: tuple[float, ...]  # max - min over the cycle [W]
+    mean_abs_tau: tuple[float, ...]  # [N m]
     U: float  # noqa: N815 - mean marker speed over the cycle [m/s]
-    cot: float  # (P1 + P2) / U [J/m]
+    cot: float  # (P1 + P2 + ...) / U [J/m]
 
     @property
     def total_power(self) -> float:
-        """P1 + P2 averaged over the cycle [W]."""
-        return self.mean_power[0] + self.mean_power[1]
+        """P1 + P2 + ... averaged over the cycle [W]."""
+        return float(sum(self.mean_power))
 
 
 def evaluate(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
-    """The servo function's outputs (Q_beta, tau, P, A, dA, P_water) at every state (n, 14), n rows each.
+    """The servo function's outputs (Q_beta, tau, P, A, dA, P_water) at every state (n, nx), n rows each.
 
     One C loop per chunk of states (the generated ``servo_map<n>``): nothing is
     evaluated in Python per sample.
@@ -85,7 +88,7 @@ def window_mean(t: np.ndarray, y: np.ndarray, t_a: float, t_b: float) -> float:
 def servo_measures(
     model: CompiledModel, states: np.ndarray, p: np.ndarray, t: np.ndarray, frequency: float
 ) -> ServoMeasures:
-    """Torques, powers and reel angles along ``states`` (n, 14) at times ``t``, and their steady-cycle measures.
+    """Torques, powers and servo angles along ``states`` (n, nx) at times ``t``, and their steady-cycle measures.
 
     ``frequency`` is the commanded swing frequency nu [Hz]; the cycle itself is the
     last whole CPG cycle of the states (see the module docstring), which it must be
@@ -106,9 +109,11 @@ def servo_measures(
         raise ValueError(f"the CPG cycle {t_b - t_a:.4g} s is far from 1/frequency = {1 / frequency:.4g} s")
     inside = (t >= t_a) & (t <= t_b)
     power, tau = values["P"], values["tau"]
-    mean = tuple(window_mean(t, power[:, i], t_a, t_b) for i in range(2))
-    ptp = tuple(float(power[inside, i].max() - power[inside, i].min()) for i in range(2))
-    mean_tau = tuple(window_mean(t, np.abs(tau[:, i]), t_a, t_b) for i in range(2))
+    power, tau = power.reshape(len(t), -1), tau.reshape(len(t), -1)  # one servo: still a column
+    servos = range(power.shape[1])
+    mean = tuple(window_mean(t, power[:, i], t_a, t_b) for i in servos)
+    ptp = tuple(float(power[inside, i].max() - power[inside, i].min()) for i in servos)
+    mean_tau = tuple(window_mean(t, np.abs(tau[:, i]), t_a, t_b) for i in servos)
     speed = window_mean(t[near], speed, t_a, t_b)
     return ServoMeasures(
         t=t,
@@ -121,5 +126,5 @@ def servo_measures(
         ptp_power=ptp,
         mean_abs_tau=mean_tau,
         U=speed,
-        cot=(mean[0] + mean[1]) / speed if speed > 0 else math.inf,
+        cot=sum(mean) / speed if speed > 0 else math.inf,
     )

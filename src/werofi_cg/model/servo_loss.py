@@ -40,24 +40,29 @@ TYPICAL = {"P0": 0.5, "c_cu": 2.0, "eta": 0.6, "regen": 0.0}
 
 @dataclass(frozen=True)
 class ServoLoss:
-    """The loss model's parameters, (servo 1, servo 2) each."""
+    """The loss model's parameters, one per servo each (servo 1, servo 2, ...: any fish's servos)."""
 
-    P0: tuple[float, float]  # noqa: N815 - the usual symbol
-    c_cu: tuple[float, float]
-    eta: tuple[float, float]
-    regen: tuple[float, float]
+    P0: tuple[float, ...]  # noqa: N815 - the usual symbol
+    c_cu: tuple[float, ...]
+    eta: tuple[float, ...]
+    regen: tuple[float, ...]
+
+    @classmethod
+    def same(cls, n: int, values: dict[str, float]) -> ServoLoss:
+        """``n`` servos with the same parameters ``values`` (P0, c_cu, eta, regen)."""
+        return cls(**{name: (float(values[name]),) * n for name in NAMES})
 
     def electrical(self, tau: np.ndarray, power: np.ndarray) -> np.ndarray:
-        """Electrical power (n, 2) [W] from reel torques and mechanical powers, each (n, 2)."""
+        """Electrical power (n, n_servos) [W] from servo torques and mechanical powers, each (n, n_servos)."""
         out = np.empty_like(np.asarray(power, dtype=float))
-        for i in range(2):
+        for i in range(len(self.P0)):
             coef = np.array([self.P0[i], self.c_cu[i], 1.0 / self.eta[i], self.regen[i]])
             out[:, i] = regressors(tau[:, i], power[:, i]) @ coef
         return out
 
     def as_dict(self) -> dict[str, float]:
         """``{"P0_1": ..., "P0_2": ..., "c_cu_1": ...}``."""
-        return {f"{n}_{i + 1}": float(getattr(self, n)[i]) for n in NAMES for i in range(2)}
+        return {f"{n}_{i + 1}": float(getattr(self, n)[i]) for n in NAMES for i in range(len(self.P0))}
 
 
 def regressors(tau: np.ndarray, power: np.ndarray) -> np.ndarray:

@@ -20,15 +20,15 @@ from werofi_cg.model import ranges, steps
 from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.fingerprint import dynamics_fingerprint
+from werofi_cg.model.layout import at_rest, fish_layout
 from werofi_cg.model.measures import SteadySpeed, steady_speed, turning_radius
 from werofi_cg.model.servo import ServoMeasures, evaluate, servo_measures
 
 #: Beyond these the state has blown up (a swimming fish stays far inside).
 BLOWUP = {"position": 1e3, "rate": 1e4}
-#: State groups by name (the manifest's state list), never by raw index.
+#: State groups by name (the manifest's state list), never by raw index; q and its rates are the
+#: fish's (model/layout.py: WE-Rofi's X, Y, Theta, Phi).
 POSITION = ("X", "Y")
-Q = ("X", "Y", "Theta", "Phi")
-Q_RATES = ("dX", "dY", "dTheta", "dPhi")
 
 
 def state_index(model: CompiledModel, *names: str) -> list[int]:
@@ -47,8 +47,8 @@ class Swim:
     x: np.ndarray
     y: np.ndarray
     speed: np.ndarray
-    q: np.ndarray  # (n, 4): X, Y, Theta, Phi
-    states: np.ndarray  # (n, 14) full state at the output times
+    q: np.ndarray  # (n, len(q)): the fish's coordinates (WE-Rofi's X, Y, Theta, Phi)
+    states: np.ndarray  # (n, nx) full state at the output times
     frequency: float
     steady: SteadySpeed
     swimming_number: float
@@ -123,16 +123,15 @@ def initial_state(
     marker: tuple[float, float] | None = None,
     cpg: tuple[float, float] = (0.0, 0.0),
 ) -> np.ndarray:
-    """At rest, CPG at (xi = cpg, chi = 0), Phi at its rest angle beta_2(0)/2.
+    """At rest, CPG at (xi = cpg, chi = 0), every passive joint at its rest angle (WE-Rofi's Phi: beta_2(0)/2).
 
     ``position`` places O_0; ``marker`` instead places the marker point there.
     """
-    i_x, i_y, i_theta, i_phi, i_xi1, i_xi2 = state_index(model, "X", "Y", "Theta", "Phi", "xi1", "xi2")
+    i_x, i_y, i_theta, i_xi1, i_xi2 = state_index(model, "X", "Y", "Theta", "xi1", "xi2")
     x0 = np.zeros(len(model.state_names))
     x0[i_theta] = heading
     x0[i_xi1], x0[i_xi2] = cpg
-    beta = over_states(model, "shape", x0, p)["beta"][0]
-    x0[i_phi] = beta[1] / 2
+    x0 = at_rest(model, x0, p)[0]  # every passive joint (WE-Rofi's Phi) at its rest angle
     if marker is not None:
         m = np.array([p[model.index("marker_x")], p[model.index("marker_y")]])
         c, s = math.cos(heading), math.sin(heading)
@@ -147,7 +146,7 @@ def integrate(model: CompiledModel, x0: np.ndarray, p: np.ndarray, step: float, 
     traj = states[1:]
     first = failed
     if not first:
-        pos, rates = state_index(model, *POSITION), state_index(model, *Q_RATES)
+        pos, rates = state_index(model, *POSITION), state_index(model, *fish_layout(model).rates)
         big_pos, big_rate = np.abs(traj[:, pos]), np.abs(traj[:, rates])
         # The common case costs two reductions; the first bad step is only looked for when there is one.
         if big_pos.max() > BLOWUP["position"] or big_rate.max() > BLOWUP["rate"]:
@@ -263,6 +262,7 @@ def simulate(
     position0: tuple[float, float] = (0.0, 0.0),
     gamma: tuple[float, float] | None = None,
     cpg0: tuple[float, float] = (0.0, 0.0),
+    model: CompiledModel | None = None,
     **params: float,
 ) -> Swim:
     """Simulate one swim from rest (MODEL.md Sec. 2) and measure it.
@@ -277,6 +277,7 @@ def simulate(
     heading0, position0 : initial Theta [rad] and position of O_0 [m].
     gamma : CPG amplitudes instead of ``amplitude``.
     cpg0 : initial CPG phases (xi_1, xi_2); (pi, pi) mirrors (0, 0).
+    model : the model that swims (a fish of werofi_cg.model.fishes); default the library fish.
     **params : any model parameter by name (generated/manifest.json), e.g. ``c_d0=2.0``.
 
     Returns
@@ -292,7 +293,7 @@ def simulate(
 
     Over 60 lines: most of it is this docstring and the checks of MODEL.md Sec. 9 before any work.
     """
-    model = compiled()
+    model = model if model is not None else compiled()
     duration = _check_positive("duration", duration)
     rate = _check_positive("rate", rate)
     if step is not None:
@@ -330,7 +331,7 @@ def simulate(
     steady = steady_speed(t_fine, speed_fine, freq)
     sw = steady.U / (freq * model.body_length)
     radius = turning_radius(model, p, t_fine, states, steady.U, freq)
-    q = out_states[:, state_index(model, *Q)]
+    q = out_states[:, state_index(model, *fish_layout(model).coordinates)]
     tail = max(len(t_fine) - int(math.ceil(2.2 / (freq * step))) - 2, 0)  # two beats and a margin: the CPG runs fast
     return Swim(
         t_out,

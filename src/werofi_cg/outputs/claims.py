@@ -35,6 +35,7 @@ OWNED: dict[str, tuple[str, ...]] = {
     "design": ("design.json", "design.png"),
     "demo": ("turn.png",),
     "synth": (DATASET_MANIFEST, "synth.json", "*.csv"),  # the one command that writes a data set folder
+    "compare": ("compare.csv", "compare.json", "verdicts.md", "servo_power.png", "speed_cot.png"),
 }
 # Moved in last: its presence means the rest of the run's files are complete.
 INDEX: dict[str, str] = {
@@ -42,6 +43,7 @@ INDEX: dict[str, str] = {
     "diagnose": "diagnosis.json",
     "design": "design.json",
     "synth": DATASET_MANIFEST,
+    "compare": "compare.json",
 }
 # Temporary folders of versions before this module; removed under the command's lock.
 LEGACY_STAGING: dict[str, str] = {"identify": ".fit-*", "diagnose": ".diagnose-*"}
