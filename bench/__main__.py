@@ -44,8 +44,8 @@ from bench import diagnose_bench, harness, identify_bench, sweep_bench, swim_ben
 from bench.baseline import lambdified_rhs
 from bench.table import BLANK, row, table, yes
 from bench.timing import fmt_ratio, fmt_time, from_seconds, measure
-from codegen.chain import WEROFI
 from codegen.derive import derive
+from codegen.fish import WEROFI
 from werofi_cg.model import build
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.simulation import experiment_params, initial_state

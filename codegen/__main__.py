@@ -46,9 +46,10 @@ from codegen.derive import Model, derive
 from codegen.effects import EffectError, library
 from codegen.emit import functions
 from codegen.fish import FishError, library_fish, load_fish
-from codegen.parameters import A_REF, GAMMA_REF, state_names
+from codegen.parameters import A_REF, GAMMA_REF
 from codegen.sensitivity import Sensitivity
 from codegen.sensitivity import generate as sensitivity_code
+from codegen.vectors import state_names
 
 #: The library fish's file stem and prefix (fishes/werofi.toml's symbol); another fish's come from its file.
 NAME = "werofi"
@@ -218,13 +219,7 @@ def manifest_of(
         "functions": function_rows(funcs, prefix),
         "loops": {k: f"{prefix}{k}" for k in ("simulate", "simulate_sens", "marker_sens")},
         "simulate": f"{prefix}simulate(x0, p, h, n_steps, traj) in {name}_sim.c",
-        "sensitivities": {
-            "simulate": f"{prefix}simulate_sens(x0, S0, p, P, h, n_steps, traj, straj) in {name}_sim.c",
-            "marker": f"{prefix}marker_sens(n, xs, Ss, p, P, pos, dpos, vel, dvel, speed, dspeed) in {name}_sim.c",
-            "directions": sens.lanes,
-            "states": state[: sens.n_mech],
-            "parameters": [model.params[i].name for i in sens.parameters],
-        },
+        "sensitivities": sensitivity_block(model, sens, state, name, prefix),
         "chain": {
             "body_length": model.chain.body_length,
             "rho": model.chain.rho,
@@ -245,6 +240,17 @@ def manifest_of(
         "amplitude": {"a_ref": A_REF, "gamma_ref": list(GAMMA_REF)},
         "operation_counts": counts,
         "fish": fish_block(model.chain),
+    }
+
+
+def sensitivity_block(model: Model, sens: Sensitivity, state: list[str], name: str, prefix: str) -> dict[str, object]:
+    """The manifest's record of the sensitivity loops: their calls, directions, states and parameters."""
+    return {
+        "simulate": f"{prefix}simulate_sens(x0, S0, p, P, h, n_steps, traj, straj) in {name}_sim.c",
+        "marker": f"{prefix}marker_sens(n, xs, Ss, p, P, pos, dpos, vel, dvel, speed, dspeed) in {name}_sim.c",
+        "directions": sens.lanes,
+        "states": state[: sens.n_mech],
+        "parameters": [model.params[i].name for i in sens.parameters],
     }
 
 

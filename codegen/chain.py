@@ -22,8 +22,8 @@ sum of their central angles is the wire gain k = R_D / r times the reel angle (E
 
 Geometry and masses are numbers baked into the generated code; everything a
 user identifies or sweeps is a parameter (``parameters.py``), declared with the fish.
-A fish is written as a description file (``fishes/*.toml``, read by ``fish.py``);
-``WEROFI`` is the library fish, ``fishes/werofi.toml``, read on first use.
+A fish is written as a description file (``fishes/*.toml``, read by ``fish.py``, whose
+``WEROFI`` is the library fish, ``fishes/werofi.toml``, read on first use).
 """
 
 from __future__ import annotations
@@ -194,12 +194,3 @@ class Chain:
     @property
     def body_length(self) -> float:
         return sum(link.length for link in self.links)
-
-
-def __getattr__(name: str) -> object:
-    # WEROFI is read from fishes/werofi.toml on first use (fish.py imports this module).
-    if name == "WEROFI":
-        from codegen.fish import library_fish
-
-        return library_fish()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

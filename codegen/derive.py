@@ -41,8 +41,9 @@ from codegen.effects.base import Effect, GeneralizedForce, LinkForce, LinkMoment
 from codegen.fish_tables import FishError
 from codegen.kinematics import ChainKinematics, chain_kinematics, perp, rot
 from codegen.loads import Gathered, gather
-from codegen.parameters import Param, state_names
+from codegen.parameters import Param
 from codegen.special import sinc0, sinc1, sinc2
+from codegen.vectors import state_names
 
 __all__ = ["SPEED_EPS", "Context", "Model", "derive"]
 

@@ -102,4 +102,11 @@ def library_fish() -> Chain:
     return load_fish(FISHES / LIBRARY_FISH)
 
 
-__all__ = ["FISHES", "FishError", "library_fish", "load_fish"]
+def __getattr__(name: str) -> object:
+    # WEROFI, the library fish, is read from its file on first use (importing this module reads nothing).
+    if name == "WEROFI":
+        return library_fish()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = ["FISHES", "FishError", "library_fish", "load_fish"]  # and WEROFI, read on first use

@@ -1,6 +1,6 @@
 """Every parameter of the generated model: name, unit, default, bounds (the one place).
 
-The parameter vector ``p`` of every generated function is ``layout()`` in order:
+The parameter vector ``p`` of every generated function is ``vectors.layout()`` in order:
 the fish's identified parameters (for WE-Rofi the paper's eight hydrodynamic ones,
 docs/model.md, Hydrodynamics), then the parameters of the library's first effects
 (``effects.FIRST``), then the CPG (Table I), the fish's drive gains (WE-Rofi's wire
@@ -22,10 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from codegen.chain import Chain
 
 INF = math.inf
 
@@ -135,51 +131,3 @@ GAMMA_REF = (0.66, 0.57)
 CPG_STATE = ("xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
 #: The clock of sine-driven servos (chain.SineDrive), last: present only in a fish that has one.
 SINE_STATE = ("xi0",)
-
-
-def layout(
-    effect_params: tuple[Param, ...],
-    appended_params: tuple[Param, ...] = (),
-    user_params: tuple[Param, ...] = (),
-    chain: Chain | None = None,
-) -> tuple[Param, ...]:
-    """The full parameter vector of ``chain`` (default: the library fish) in order.
-
-    The fish's identified parameters, ``effect_params`` (the library's first effects), the
-    CPG, the fish's drive gains and marker, its spine, ``appended_params`` (the library
-    effects added since) and ``user_params`` (a user's effects), last. The vector is an
-    ABI: nothing added later moves an index that existed before.
-    """
-    chain = chain if chain is not None else _library_fish()
-    params = chain.hydro + effect_params + CPG + chain.drive + chain.marker + chain.spine
-    params += appended_params + user_params
-    names = [p.name for p in params]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ValueError(f"parameter names defined twice: {', '.join(dup)}")
-    return params
-
-
-def state_names(chain: Chain) -> tuple[str, ...]:
-    """The state vector of ``chain``'s generated functions: q, dq (``d`` + each name), the CPG, the sine clock."""
-    q = chain.coordinates
-    return (*q, *(f"d{n}" for n in q), *CPG_STATE, *(SINE_STATE if chain.has_sine else ()))
-
-
-def _library_fish() -> Chain:
-    from codegen.fish import library_fish
-
-    return library_fish()
-
-
-#: The library fish's blocks (read from fishes/werofi.toml on first use): HYDRO, DRIVE, MARKER,
-#: SPINE and its state vector STATE.
-_LIBRARY = {"HYDRO": "hydro", "DRIVE": "drive", "MARKER": "marker", "SPINE": "spine"}
-
-
-def __getattr__(name: str) -> object:
-    if name in _LIBRARY:
-        return getattr(_library_fish(), _LIBRARY[name])
-    if name == "STATE":
-        return state_names(_library_fish())
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -50,10 +50,11 @@ def test_runtime_never_imports_sympy():
 
 def test_manifest_layout_is_the_codegen_layout():
     from codegen.effects import library, parameter_layout
-    from codegen.parameters import STATE
+    from codegen.fish import WEROFI
+    from codegen.vectors import state_names
 
     man = json.loads((ROOT / "generated" / "manifest.json").read_text())
-    assert man["state"] == list(STATE)
+    assert man["state"] == list(state_names(WEROFI))
     params = parameter_layout(library())
     assert [r["name"] for r in man["parameters"]] == [q.name for q in params]
     table3 = {

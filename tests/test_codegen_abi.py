@@ -14,11 +14,10 @@ from pathlib import Path
 import pytest
 
 import codegen.effects as effects_pkg
-from codegen.chain import WEROFI
 from codegen.derive import derive
 from codegen.effects import EffectError, in_layout_order, library, parameter_layout
 from codegen.effects.base import Effect, Terms, effect_param
-from codegen.parameters import MARKER, SPINE
+from codegen.fish import WEROFI
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "effects"
@@ -43,8 +42,9 @@ def test_user_effect_moves_no_library_parameter():
     assert with_user[: len(without)] == without  # every library index unchanged
     assert with_user[len(without) :] == USER_EXAMPLES
     # The library's block: ... the marker, the spine (appended after the marker), then servo_bandwidth.
-    assert without[-len(MARKER) - len(SPINE) - 1 : -len(SPINE) - 1] == [q.name for q in MARKER]
-    assert without[-len(SPINE) - 1 : -1] == [q.name for q in SPINE]
+    marker, spine = WEROFI.marker, WEROFI.spine
+    assert without[-len(marker) - len(spine) - 1 : -len(spine) - 1] == [q.name for q in marker]
+    assert without[-len(spine) - 1 : -1] == [q.name for q in spine]
 
 
 @dataclass(frozen=True)

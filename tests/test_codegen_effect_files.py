@@ -115,12 +115,12 @@ def test_a_good_user_effect_passes_the_checks(tmp_path):
     # The template with correct terms loads and gathers: what fails above is each case, not the template.
     import sympy as sp
 
-    from codegen.chain import WEROFI
     from codegen.context import build_context
     from codegen.effects import library, parameter_layout
+    from codegen.fish import WEROFI
     from codegen.kinematics import chain_kinematics
     from codegen.loads import gather
-    from codegen.parameters import STATE
+    from codegen.vectors import state_names
 
     folder = tmp_path / "fx"
     folder.mkdir()
@@ -128,7 +128,7 @@ def test_a_good_user_effect_passes_the_checks(tmp_path):
     effects = library([folder])
     p = {q.name: sp.Symbol(q.name) for q in parameter_layout(effects)}
     kin = chain_kinematics(WEROFI)
-    ctx = build_context(WEROFI, kin, p, {n: sp.Symbol(n) for n in STATE})
+    ctx = build_context(WEROFI, kin, p, {n: sp.Symbol(n) for n in state_names(WEROFI)})
     gathered = gather(effects, ctx, tuple(kin.coordinate_index))
     assert effects[-1].name == "good_for_test"
     assert gathered.loads[-1].force[0] == -p["c_bad"]

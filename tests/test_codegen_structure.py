@@ -88,7 +88,7 @@ def test_split_modules_have_short_documented_functions():
 
 
 def test_kinematics_give_the_velocity_relative_to_the_water():
-    from codegen.chain import WEROFI
+    from codegen.fish import WEROFI
     from codegen.kinematics import chain_kinematics
 
     kin = chain_kinematics(WEROFI)

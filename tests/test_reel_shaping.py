@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen.chain import WEROFI
 from codegen.context import build_context
 from codegen.cpg import cpg
 from codegen.effects import EffectError, library, parameter_layout
 from codegen.effects.base import Effect, Terms, effect_param
+from codegen.fish import WEROFI
 from codegen.kinematics import chain_kinematics
 from codegen.loads import gather
-from codegen.parameters import STATE
+from codegen.vectors import state_names
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "effects"
 CPG_STATE = ("xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
@@ -31,7 +31,7 @@ CPG_STATE = ("xi1", "xi2", "chi1", "chi2", "dchi1", "dchi2")
 def setting(effects):
     params = parameter_layout(effects)
     p = {q.name: sp.Symbol(q.name) for q in params}
-    xs = {n: sp.Symbol(n) for n in STATE}
+    xs = {n: sp.Symbol(n) for n in state_names(WEROFI)}
     kin = chain_kinematics(WEROFI)
     ctx = build_context(WEROFI, kin, p, xs)
     return p, xs, ctx, gather(effects, ctx, tuple(kin.coordinate_index))

@@ -32,13 +32,11 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
+from codegen.chain import Chain
 from codegen.effects.base import Effect
-from codegen.parameters import CPG, Param, layout, state_names
-
-if TYPE_CHECKING:
-    from codegen.chain import Chain
+from codegen.parameters import CPG, Param
+from codegen.vectors import layout, state_names
 
 #: Module-name prefix of effects loaded from user folders (not importable by name).
 USER_PREFIX = "werofi_user_effects"
@@ -171,12 +169,16 @@ def check(effects: Sequence[Effect], chain: Chain | None = None) -> None:
 def parameter_layout(effects: Sequence[Effect], chain: Chain | None = None) -> tuple[Param, ...]:
     """The parameter vector of ``chain`` (default the library fish) for ``effects``: the library's in their
     ABI places, a user's at the end."""
+    if chain is None:
+        from codegen.fish import library_fish
+
+        chain = library_fish()
     check(effects, chain)
     ordered = in_layout_order(effects)
     first = tuple(q for e in ordered if _is_first(e) for q in e.parameters)
     appended = tuple(q for e in ordered if is_library(e) and not _is_first(e) for q in e.parameters)
     user = tuple(q for e in ordered if not is_library(e) for q in e.parameters)
-    return layout(first, appended, user, chain)
+    return layout(first, appended, user, chain=chain)
 
 
 def in_layout_order(effects: Sequence[Effect]) -> tuple[Effect, ...]:
