@@ -115,14 +115,17 @@ def derive(chain: Chain, effects: Sequence[Effect] | None = None) -> Model:
 
 
 def _check_names(chain: Chain, defs: list[tuple[sp.Symbol, sp.Expr]], kin: ChainKinematics, names: set[str]) -> None:
-    """Refuse a fish whose parameter or state names are ones the derivation uses for its own symbols."""
-    inputs = set(chain.prescribed_inputs)
-    own = {s.name for s, _ in defs if s.name not in inputs} | {s.name for s in kin.unknowns}
-    own |= {s.name for s in kin.speeds[:2]} | {s.name for s in kin.water}
-    clash = sorted(own & names)
-    if clash:
+    """Refuse a fish whose names are ones the derivation uses for its own symbols (they would be one symbol).
+
+    Every intermediate symbol is defined once; a parameter or state is never defined.
+    """
+    defined = [s.name for s, _ in defs] + [s.name for s in kin.unknowns]
+    twice = {n for n in defined if defined.count(n) > 1} | (set(defined) & names)
+    own = set(chain.prescribed_inputs) | set(chain.coordinates) | {q.name for q in chain.parameters}
+    twice = sorted(twice & own) or sorted(twice)  # name the fish's own name, not one derived from it
+    if twice:
         raise FishError(
-            f"{chain.source or chain.name}: the name {clash[0]!r} is one the derivation uses for its own symbols; "
+            f"{chain.source or chain.name}: the name {twice[0]!r} is one the derivation uses for its own symbols; "
             "rename it"
         )
 

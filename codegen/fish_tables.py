@@ -7,6 +7,7 @@ the parsers turn a value into what it must be (units.py for quantities).
 
 from __future__ import annotations
 
+import difflib
 import re
 from collections.abc import Callable
 
@@ -39,7 +40,9 @@ class Table:
         self.seen.add(key)
         if key not in self.data:
             if default is ...:
-                self.fail(f"missing{' (' + required + ')' if required else ''}", key)
+                close = difflib.get_close_matches(key, [k for k in self.data if k not in self.seen], 1)
+                hint = f"; is {close[0]!r} it, misspelt?" if close else ""
+                self.fail(f"missing{' (' + required + ')' if required else ''}{hint}", key)
             return default
         try:
             return parse(self.data[key])
@@ -68,8 +71,9 @@ class Names:
         for n in (name, f"d{name}") if state else (name,):
             if n in self.owner:
                 table.fail(f"the name {n!r} is used twice (also {self.owner[n]})", key)
+        kind = table.where.split(" ")[0] or "top-level"
         for n in (name, f"d{name}") if state else (name,):
-            self.owner[n] = f"{table.where}, {key}" if n == name else f"the rate of {table.where}"
+            self.owner[n] = f"a {kind}'s {key}" if n == name else f"the rate of a {kind}'s {key}"
         return name
 
 

@@ -98,7 +98,9 @@ def cpg_rhs(z: np.ndarray, p: dict[str, float]) -> np.ndarray:
     a = p["alpha"]
     dxi1 = 2 * np.pi * p["nu1"] + c1 * p["delta12"] * np.sin(xi2 - xi1 - p["mu12"])
     dxi2 = 2 * np.pi * p["nu2"] + c2 * p["delta21"] * np.sin(xi1 - xi2 - p["mu21"])
-    return np.stack([dxi1, dxi2, dc1, dc2, a * (a / 4 * (p["gamma1"] - c1) - dc1), a * (a / 4 * (p["gamma2"] - c2) - dc2)], -1)
+    return np.stack(
+        [dxi1, dxi2, dc1, dc2, a * (a / 4 * (p["gamma1"] - c1) - dc1), a * (a / 4 * (p["gamma2"] - c2) - dc2)], -1
+    )
 
 
 def reels(z: np.ndarray, p: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:

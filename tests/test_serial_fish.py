@@ -200,7 +200,8 @@ from werofi_cg.model.fishes import load_fish
 out = {}
 for name in sys.argv[2].split(","):
     m = None if name == "werofi" else load_fish(name, quiet=True)
-    s = simulate(frequency=1.5, amplitude=0.085, duration=4.0, step=1 / 300, model=m, **({"k_servo": 0.31} if m else {}))
+    gain = {"k_servo": 0.31} if m else {}
+    s = simulate(frequency=1.5, amplitude=0.085, duration=4.0, step=1 / 300, model=m, **gain)
     key = name if name not in out else name + "_again"
     out[key] = np.concatenate([s.states.ravel(), s.servo.P.ravel(), s.servo.tau.ravel()])
 np.savez(sys.argv[1], **out)

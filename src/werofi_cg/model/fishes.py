@@ -23,6 +23,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -102,8 +103,7 @@ def _derive(path: Path, effects: Sequence[Path], final: Path, quiet: bool, repla
     if replace and final.exists() and any(final.iterdir()) and not (final / MARKER).is_file():
         raise UsageError(f"--out {final}: not empty and not a derived fish's folder; choose another")
     final.parent.mkdir(parents=True, exist_ok=True)
-    if not quiet:
-        sys.stderr.write(f"werofi_cg: deriving the fish of {path} (once; cached in {final}) ...\n")
+    started = time.perf_counter()
     tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}."))
     try:
         cmd = [sys.executable, "-m", "codegen", "--fish", str(path.resolve()), "--out", str(tmp)]
@@ -123,6 +123,9 @@ def _derive(path: Path, effects: Sequence[Path], final: Path, quiet: bool, repla
             lines = [ln for ln in done.stderr.strip().splitlines() if ln.strip()]
             reason = (lines[-1] if lines else f"exit code {done.returncode}").split("error: ", 1)[-1]
             raise UsageError(reason)
+        if not quiet:  # said after the fact, so that a refused file is one line on stderr
+            seconds = time.perf_counter() - started
+            sys.stderr.write(f"werofi_cg: derived the fish of {path} in {seconds:.1f} s (once; cached in {final})\n")
         if replace and final.exists():
             shutil.rmtree(final)
         try:
