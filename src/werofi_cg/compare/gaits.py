@@ -64,6 +64,7 @@ class GaitResult:
     el_ptp: tuple[float, ...]
     el_peak: tuple[float, ...]
     water: float  # mean power the water takes [W]
+    U_cycle: float  # noqa: N815 - the marker's mean speed over the servo measures' CPG cycle [m/s]
     exceeded: tuple[str, ...]  # the servo limits exceeded, one phrase each
     trace_t: tuple[float, ...] = ()  # the last TRACE_CYCLES cycles, from their start [s]
     trace_angle: tuple[tuple[float, ...], ...] = ()  # per servo [rad]
@@ -72,13 +73,13 @@ class GaitResult:
 
     @property
     def cot(self) -> float:
-        """Mechanical cost of transport, the servos' total mean power over U [J/m]."""
-        return sum(self.mean_power) / self.U if self.U > 0 else math.inf
+        """Mechanical cost of transport: the servos' total mean power over the mean speed, one CPG cycle [J/m]."""
+        return sum(self.mean_power) / self.U_cycle if self.U_cycle > 0 else math.inf
 
     @property
     def cot_el(self) -> float:
-        """Electrical cost of transport [J/m]."""
-        return sum(self.el_mean) / self.U if self.U > 0 else math.inf
+        """Electrical cost of transport, over the same cycle [J/m]."""
+        return sum(self.el_mean) / self.U_cycle if self.U_cycle > 0 else math.inf
 
 
 def _settle(model, p: np.ndarray, x0: np.ndarray, job: GaitJob, frequency: float):
@@ -144,6 +145,7 @@ def run_job(job: GaitJob) -> GaitResult:
         el_ptp=tuple(float(np.ptp(electrical[inside, i])) for i in range(n_servo)),
         el_peak=tuple(float(v) for v in peaks["el"]),
         water=window_mean(tw, out["P_water"], t_a, t_b),
+        U_cycle=float(m.U),
         exceeded=exceeded(layout, peaks),
         trace_t=tuple(float(v) for v in tw[cycles] - tw[cycles][0]),
         trace_angle=tuple(tuple(float(v) for v in angle[cycles, i]) for i in range(n_servo)),

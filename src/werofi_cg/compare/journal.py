@@ -20,7 +20,7 @@ from werofi_cg.compare.gaits import GaitJob, GaitResult
 from werofi_cg.model.build import cache_root, manifest
 from werofi_cg.outputs import write_atomic
 
-FORMAT = 1
+FORMAT = 2
 
 
 def job_key(job: GaitJob) -> str:

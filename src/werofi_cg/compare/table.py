@@ -6,8 +6,9 @@ settled; then per servo i (the fish's servos in chain order; a design with fewer
 leaves the cells empty) its mechanical mean and peak-to-peak power, mean |tau|, and the
 electrical mean and peak-to-peak power of the servo-loss model; the load balance (mean
 power of the first servo over the last, mechanical and electrical), COT (mechanical and
-electrical, the servos' total mean power over U), the power the water takes, and the servo
-limits exceeded. Floats are written with ``repr`` (they read back to the same bits).
+electrical, the servos' total mean power over the mean speed, both over the same steady CPG
+cycle), the power the water takes, and the servo limits exceeded (each servo's peak torque
+and peak electrical power against its fish file's limits, speed and angle where given). Floats are written with ``repr`` (they read back to the same bits).
 """
 
 from __future__ import annotations
