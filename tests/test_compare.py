@@ -161,28 +161,42 @@ def refused(done: subprocess.CompletedProcess, out: Path, message: str) -> None:
     assert not out.exists()
 
 
-def test_refusals_are_one_line_and_write_nothing(tmp_path):
-    bad = tmp_path / "bad.toml"
-    bad.write_text(SHARK.read_text().replace('mass = "0.150 kg"', 'mass = "-0.150 kg"', 1))
+def _variant(tmp_path: Path, old: str, new: str, count: int = -1) -> Path:
+    path = tmp_path / "variant.toml"
+    path.write_text(SHARK.read_text().replace(old, new, count))
+    return path
+
+
+def test_a_malformed_fish_is_refused_in_one_line_with_nothing_written(tmp_path):
+    bad = _variant(tmp_path, 'mass = "0.150 kg"', 'mass = "-0.150 kg"', 1)
+    out = tmp_path / "out"
+    refused(compare("--fish", "werofi", "--fish", str(bad), "--out", str(out)), out, f"{bad}: link 'L1': mass: must be")
+
+
+def test_an_amplitude_a_design_cannot_reach_is_refused_in_one_line(tmp_path):
+    stiff = _variant(tmp_path, 'angle_limit = "90 deg"', 'angle_limit = "10 deg"')
+    out = tmp_path / "out"
     refused(
-        compare("--fish", "werofi", "--fish", str(bad), "--out", str(tmp_path / "a")),
-        tmp_path / "a",
-        f"{bad}: link 'L1': mass: must be positive",
-    )
-    stiff = tmp_path / "stiff.toml"
-    stiff.write_text(SHARK.read_text().replace('angle_limit = "90 deg"', 'angle_limit = "10 deg"'))
-    refused(
-        compare("--fish", "werofi", "--fish", str(stiff), "--amplitude", "0.12", "--out", str(tmp_path / "b")),
-        tmp_path / "b",
+        compare("--fish", "werofi", "--fish", str(stiff), "--amplitude", "0.12", "--out", str(out)),
+        out,
         "reaches at most",
     )
-    refused(compare("--fish", "werofi", "--out", str(tmp_path / "c")), tmp_path / "c", "at least two designs")
-    refused(
-        compare("--fish", "nowhere.toml", "--fish", "werofi", "--out", str(tmp_path / "d")),
-        tmp_path / "d",
-        "no such fish description file",
-    )
-    refused(compare("--frequency", "4:1:4", "--out", str(tmp_path / "e")), tmp_path / "e", "reversed")
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--fish", "werofi"], "at least two designs"),
+        (["--fish", "nowhere.toml", "--fish", "werofi"], "no such fish description file"),
+        (["--frequency", "4:1:4"], "reversed"),
+        (["--amplitude", "0.5"], "outside the accepted range"),
+        (["--servo-loss", "eta=1.5"], "eta must be in (0, 1]"),
+    ],
+    ids=["one_design", "missing_file", "reversed_axis", "amplitude_range", "loss_parameter"],
+)
+def test_bad_options_are_refused_in_one_line(tmp_path, args, message):
+    out = tmp_path / "out"
+    refused(compare(*args, "--out", str(out)), out, message)
 
 
 def test_an_earlier_comparison_is_kept_without_force(default_run):

@@ -8,7 +8,8 @@ electrical mean and peak-to-peak power of the servo-loss model; the load balance
 power of the first servo over the last, mechanical and electrical), COT (mechanical and
 electrical, the servos' total mean power over the mean speed, both over the same steady CPG
 cycle), the power the water takes, and the servo limits exceeded (each servo's peak torque
-and peak electrical power against its fish file's limits, speed and angle where given). Floats are written with ``repr`` (they read back to the same bits).
+and peak electrical power against its fish file's limits, speed and angle where given).
+Floats are written with ``repr`` (they read back to the same bits).
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ def _balance(a: tuple[float, float], b: tuple[float, float], names: tuple[str, s
     return holds, f"first/last {ra:.3g} for {names[0]} against {rb:.3g} for {names[1]}"
 
 
-def claim_balance(designs: Sequence[Design], a: GaitResult, b: GaitResult) -> list[str]:
+def claim_balance(designs: Sequence[Design], a: GaitResult, b: GaitResult, explain: GaitResult | None) -> list[str]:
     """Claim 1 at one frequency: the first design balances its servos' loads, the other does not."""
     na, nb = designs[a.job.design].name, designs[b.job.design].name
     lines = [
@@ -70,6 +70,17 @@ def claim_balance(designs: Sequence[Design], a: GaitResult, b: GaitResult) -> li
         lines.append(
             f"- {what}: {_word(holds)} in the model. {na} {va[0]:.3g}/{va[-1]:.3g} {unit}, "
             f"{nb} {vb[0]:.3g}/{vb[-1]:.3g} {unit}: {why}."
+        )
+    if explain is not None:
+        e = explain
+        r0, r = e.mean_abs_tau[0] / e.mean_abs_tau[-1], a.mean_abs_tau[0] / a.mean_abs_tau[-1]
+        nearer = "nearer 1" if abs(math.log(r0)) < abs(math.log(r)) else "no nearer 1"
+        lines.append(
+            f"- why: {na}'s elastic spine (its stiffness an assumption, docs/model.md; the paper gives none) couples "
+            f"the servos: with the servo angles out of phase, one pushes power through it into the other. With the "
+            f"spine's stiffness at 0 the mechanical means are {e.mean_power[0]:.3g}/{e.mean_power[-1]:.3g} W and "
+            f"the mean |tau| {e.mean_abs_tau[0]:.3g}/{e.mean_abs_tau[-1]:.3g} N m, first/last {r0:.3g}: {nearer} "
+            f"than with it ({r:.3g})."
         )
     return lines
 
@@ -88,12 +99,13 @@ def claim_smoothness(designs: Sequence[Design], a: GaitResult, b: GaitResult, ex
             f"- {what}: {_word(holds)} in the model. {na} {va[0]:.3g}/{va[-1]:.3g} W, {nb} {vb[0]:.3g}/{vb[-1]:.3g} W."
         )
     if explain is not None:
+        e = explain
+        adds = e.ptp_power[0] < a.ptp_power[0] and e.ptp_power[-1] < a.ptp_power[-1]
+        effect = "adds to the oscillation of their power" if adds else "smooths their power"
         lines.append(
             f"- why: with {na}'s spine stiffness at 0 (every EI, docs/model.md: an assumption, the paper gives "
-            f"none) its mechanical PTP is {explain.ptp_power[0]:.3g}/{explain.ptp_power[-1]:.3g} W and its mean "
-            f"|tau| {explain.mean_abs_tau[0]:.3g}/{explain.mean_abs_tau[-1]:.3g} N m: the elastic spine's energy "
-            "goes back and forth through the servos every half cycle, which in the model adds to the "
-            "oscillation of their power rather than smoothing it."
+            f"none) its mechanical PTP is {e.ptp_power[0]:.3g}/{e.ptp_power[-1]:.3g} W: the elastic spine's energy "
+            f"goes back and forth through the servos every half cycle, which in the model {effect}."
         )
     return lines
 
@@ -176,7 +188,7 @@ def verdicts(
     for j in range(1, len(designs)):
         a, b = by[0], by[j]
         out += [f"## {first.name} against {designs[j].name}", ""]
-        out += claim_balance(designs, a[0], b[0]) + [""]
+        out += claim_balance(designs, a[0], b[0], explain.get(0)) + [""]
         out += claim_smoothness(designs, a[0], b[0], explain.get(0)) + [""]
         out += claim_frequency(designs, a, b) + [""]
     return "\n".join(out)
