@@ -101,8 +101,9 @@ def csv_text(designs: Sequence[Design], results: Sequence[GaitResult]) -> str:
 
 def text_table(designs: Sequence[Design], results: Sequence[GaitResult]) -> str:
     """The table for stdout: per design and f, speed, the first and last servo's power and torque, COT."""
+    w = max(16, *(len(d.name) for d in designs))
     head = (
-        f"{'design':<16} {'f':>4} {'U m/s':>7} {'BL/s':>5} {'Sw':>5}  "
+        f"{'design':<{w}} {'f':>4} {'U m/s':>7} {'BL/s':>5} {'Sw':>5}  "
         f"{'P1 mean/PTP W':>14} {'Plast mean/PTP W':>16} {'|tau| 1/last':>12}  "
         f"{'el P1 / Plast W':>15} {'el PTP 1/last W':>15}  {'COT mech/el J/m':>15}  limits"
     )
@@ -110,7 +111,7 @@ def text_table(designs: Sequence[Design], results: Sequence[GaitResult]) -> str:
     for r in sorted(results, key=lambda r: (r.job.design, r.job.frequency)):
         d = designs[r.job.design]
         lines.append(
-            f"{d.name:<16} {r.job.frequency:>4g} {r.U:>7.4f} {r.U / d.body_length:>5.3f} "
+            f"{d.name:<{w}} {r.job.frequency:>4g} {r.U:>7.4f} {r.U / d.body_length:>5.3f} "
             f"{r.U / (r.job.frequency * d.body_length):>5.3f}  "
             f"{r.mean_power[0]:>6.3f}/{r.ptp_power[0]:<7.3f} {r.mean_power[-1]:>7.3f}/{r.ptp_power[-1]:<8.3f} "
             f"{r.mean_abs_tau[0]:>5.3f}/{r.mean_abs_tau[-1]:<6.3f}  "

@@ -25,6 +25,7 @@ import numpy as np
 
 from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel
+from werofi_cg.model.layout import fish_layout
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,14 @@ def evaluate(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> dict[st
     return over_states(model, "servo", states, p)
 
 
+def _clock(model: CompiledModel) -> str:
+    """The phase a cycle is counted on: the CPG's xi_1, or the sine clock xi0 when no servo follows the CPG."""
+    servos = fish_layout(model).servos
+    if "xi0" in model.state_names and not any(s.drive == "cpg" for s in servos):
+        return "xi0"
+    return "xi1"
+
+
 def last_cycle(t: np.ndarray, xi1: np.ndarray) -> tuple[float, float]:
     """[t_a, t_b]: the last whole CPG cycle, where the phase xi_1 has advanced by exactly 2 pi.
 
@@ -101,7 +110,7 @@ def servo_measures(
     if states.shape[0] != t.shape[0] or states.shape[0] < 3:
         raise ValueError(f"need at least 3 states matching t; got {states.shape[0]} states and {t.shape[0]} times")
     values = evaluate(model, states, p)
-    t_a, t_b = last_cycle(t, states[:, model.state_index("xi1")])
+    t_a, t_b = last_cycle(t, states[:, model.state_index(_clock(model))])
     # The marker only over the cycle and the sample before it (that is all U needs).
     near = slice(max(int(np.searchsorted(t, t_a)) - 1, 0), len(t))
     speed = over_states(model, "marker", states[near], p)["speed"]
