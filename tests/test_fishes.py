@@ -176,3 +176,58 @@ def test_fish_load_refuses_in_process_too():
     with pytest.raises(FishError, match="no such fish description file"):
         load_fish(ROOT / "fishes" / "nowhere.toml")
     assert np.isfinite(load_fish(SHARK).links[0].yaw_inertia)
+
+
+LINK_MAIN = r"""
+#include <stdio.h>
+#include "werofi_api.h"
+#include "robotshark_api.h"
+int main(void) {
+    werofi_model *a = werofi_model_new();
+    robotshark_model *b = robotshark_model_new();
+    if (!a || !b || robotshark_set_gait(b, 1.5, 0.085, 0.0) != ROBOTSHARK_OK) return 1;
+    if (werofi_set_gait(a, 1.5, 0.085, 0.0) != WEROFI_OK) return 1;
+    for (int k = 0; k < 900; ++k) if (werofi_step(a, 1.0 / 300) || robotshark_step(b, 1.0 / 300)) return 1;
+    double pa[2], pb[2], tau[4], power[4];
+    werofi_marker(a, pa, NULL);
+    robotshark_marker(b, pb, NULL);
+    if (robotshark_servo(b, tau, power) != ROBOTSHARK_OK) return 1;
+    printf("%.17g %.17g %.17g %.17g %.17g %.17g\n", pa[0], pa[1], pb[0], pb[1], tau[0], power[1]);
+    werofi_free(a);
+    robotshark_free(b);
+    return 0;
+}
+"""
+
+
+def test_werofi_and_the_serial_fish_link_into_one_program_and_step_as_the_runtime(tmp_path):
+    from cbuild import HAVE_CC, STRICT, gcc, run
+
+    from werofi_cg.model.chunks import over_states
+    from werofi_cg.model.compiled import compiled
+    from werofi_cg.model.fishes import fish_model
+    from werofi_cg.model.simulation import experiment_params, initial_state, marker_track
+
+    if not HAVE_CC:
+        pytest.skip("needs gcc")
+    folders = {"werofi": ROOT / "generated", "robotshark": fish_model("robotshark", quiet=True)}
+    objects = []
+    for stem, folder in folders.items():
+        for src, flags in ((f"{stem}.c", ["-O1"]), (f"{stem}_api.c", STRICT)):
+            objects.append(tmp_path / f"{src}.o")
+            gcc(*flags, f"-I{folder}", "-c", folder / src, "-o", objects[-1])
+    (tmp_path / "main.c").write_text(LINK_MAIN)
+    exe = tmp_path / "both"
+    gcc(*STRICT, *(f"-I{f}" for f in folders.values()), tmp_path / "main.c", *objects, "-lm", "-o", exe)
+    values = [float(v) for v in run(exe).split()]
+    for k, (stem, folder) in enumerate(folders.items()):
+        model = compiled(folder)
+        p = experiment_params(model, 1.5, 0.085, 0.0)
+        traj, failed = model.simulate_steps(initial_state(model, p), p, 1 / 300, 900)
+        assert failed == 0
+        np.testing.assert_allclose(values[2 * k : 2 * k + 2], marker_track(model, traj[-1:], p)[0][0], atol=1e-12)
+        if stem == "robotshark":
+            servo = over_states(model, "servo", traj[-1:], p)
+            assert values[4] == pytest.approx(servo["tau"][0, 0], rel=1e-12)
+            assert values[5] == 0.0  # a held servo does no work
+    assert abs(values[0] - values[2]) > 1e-3  # two fish, two swims

@@ -16,9 +16,10 @@ _LAZY = {
     "Swim": "werofi_cg.model.simulation",
     "steady_speed": "werofi_cg.model.measures",
     "compiled": "werofi_cg.model.compiled",
+    "load_fish": "werofi_cg.model.fishes",
 }
 
-__all__ = ["SimulationError", "Swim", "UsageError", "compiled", "simulate", "steady_speed"]
+__all__ = ["SimulationError", "Swim", "UsageError", "compiled", "load_fish", "simulate", "steady_speed"]
 
 
 def __getattr__(name: str) -> object:

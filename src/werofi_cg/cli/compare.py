@@ -12,6 +12,7 @@ first gait runs.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 from pathlib import Path
@@ -100,11 +101,13 @@ def _settings(args: object) -> object:
     for option, value in (("--step", args.step), ("--max-duration", args.max_duration)):
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"{option} must be a positive number, got {value!r}")
-    if args.step > 1 / min(frequencies) / 20:
+    if args.step > 1 / max(frequencies) / 20:
         raise UsageError(
             f"--step {args.step:g}: at least 20 steps per tail beat are needed (<= {0.05 / max(frequencies):g} s)"
         )
     ranges.check_steps(args.max_duration, args.step, "--max-duration")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: expected at least 1")
     loss = _loss(args.servo_loss)
     settings = Settings(
         frequencies, args.amplitude, args.reference_frequency, tuple(loss.items()), args.step, args.max_duration
@@ -131,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     with claim(out, "compare", args.force, FILES) as claimed:
         executor = make_executor(args.scheduler, args.workers)
         try:
-            results = run.run(plan.jobs + plan.explain, executor, args.resume, None if not args.quiet else _Null())
+            results = run.run(plan.jobs + plan.explain, executor, args.resume, io.StringIO() if args.quiet else None)
         finally:
             executor.close()
         main_results = [results[j] for j in plan.jobs]
@@ -153,14 +156,6 @@ def main(argv: list[str] | None = None) -> int:
     print(verdict)
     print(f"wrote {out}/: {', '.join(FILES)}")
     return 0
-
-
-class _Null:
-    def write(self, text: str) -> None:
-        pass
-
-    def flush(self) -> None:
-        pass
 
 
 def _record(plan: object, settings: object, files: list[Path]) -> dict[str, object]:

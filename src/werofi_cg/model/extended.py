@@ -56,11 +56,17 @@ def _codegen_root() -> Path:
 
 
 def model_key(folders: Sequence[Path]) -> str:
-    """Hash of what the extended model is made from: the code generator and the effect files."""
+    """Hash of what the extended model is made from: the code generator (with the library fish's file) and the
+    effect files."""
     digest = hashlib.sha256()
     root = _codegen_root()
     for path in sorted(root.rglob("*.py")):
         digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    # The library fish's description is the generator's input too (a checkout's fishes/, a wheel's codegen/fishes/).
+    for fish in (root.parent / "fishes" / "werofi.toml", root / "fishes" / "werofi.toml"):
+        if fish.is_file():
+            digest.update(b"fish\0" + fish.read_bytes())
+            break
     for path in effect_files(folders):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:16]
