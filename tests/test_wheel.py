@@ -99,3 +99,12 @@ def test_installed_package_adds_an_effect_with_one_flag(venv):
     u_base = float(base.stdout.split("U = ")[1].split()[0])
     u_drag = float(done.stdout.split("U = ")[1].split()[0])
     assert u_drag < u_base  # the template's linear drag slows the fish
+
+
+def test_installed_package_compares_the_shipped_fishes(venv):
+    tmp, python, env = venv
+    out = tmp / "compare"
+    shutil.rmtree(out, ignore_errors=True)
+    done = _run([str(python), "-m", "werofi_cg.compare", "--frequency", "1,2", "--out", str(out)], tmp, env)
+    assert "derived the fish of" in done.stderr and "site-packages" in done.stderr  # the wheel's own fish file
+    assert "Claim 3" in done.stdout and (out / "compare.csv").read_text().count("RobotShark-like") == 2
