@@ -159,7 +159,7 @@ CASES = [
     case(DG, ["--out", "{set}"], "holds a data set"),
     case(DG, ["--top", "-1"], "--top must be >= 0"),
     case(DG, ["--out", "/sys/werofi-out"], "folder /sys is not writable"),
-    case(DG, ["--step", "nan"], "--step must be a positive number"),
+    case(DG, ["--step", "nan"], "argument --step: expected a finite number, got 'nan'"),
     case(
         DG,
         ["--out", "{w}/out"],
@@ -168,10 +168,10 @@ CASES = [
     ),
     # simulate: the track file
     case(SI, ["--out", ""], "--out '': empty path"),
-    case(SI, ["--out", "{set}/f2.00.csv"], "f2.00.csv exists; pass --force"),
+    case(SI, ["--out", "{set}/f2.00.csv"], "part of the data set"),
     case(SI, ["--out", "{set}/f2.00.csv", "--force"], "part of the data set"),
-    case(SI, ["--out", "{w}/mine.csv", "--force"], "mine.csv: not written by this command", _tracks),
-    case(SI, ["--out", "{w}/old.csv"], "old.csv exists; pass --force", _tracks),
+    case(SI, ["--out", "{w}/mine.csv", "--force"], "mine.csv exists and was not written by simulate", _tracks),
+    case(SI, ["--out", "{w}/old.csv"], "old.csv exists and was not written by simulate", _tracks),
     case(SI, ["--out", "{w}"], "is a folder; expected a file name"),
     case(SI, ["--out", "/proc/werofi.csv"], "folder /proc is not writable"),
     case(SI, ["--set", "c_d0=1", "--set", "c_d0=2"], "--set c_d0: given twice"),

@@ -1,7 +1,6 @@
 """werofi_cg.outputs: the atomic writer and the output-folder claim (ownership, force, lock, cleanup)."""
 
 import json
-import os
 import shutil
 import stat
 
@@ -10,9 +9,10 @@ import pytest
 from werofi_cg.outputs import (
     FolderBusyError,
     OutputError,
-    check_file,
     check_folder,
     claim,
+    claim_file,
+    publish_file,
     write_atomic,
 )
 
@@ -156,11 +156,13 @@ def test_a_dead_run_blocks_nothing_and_its_staging_is_removed(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / ".werofi-identify.lock").write_text("")
-    (out / ".werofi-identify.staging-dead").mkdir()
-    (out / ".werofi-identify.staging-dead" / "fit.json").write_text("half")
-    (out / ".fit-legacy").mkdir()  # what versions before outputs.py left
+    dead = out / ".werofi-identify.staging-dead"
+    dead.mkdir()
+    (dead / "fit.json").write_text("half")
+    (dead / ".werofi-staging").write_text(dead.name)  # the mark a run puts in its own staging folder
+    (out / ".fit-backup").mkdir()  # a user's folder, named like the staging of versions before outputs.py
     publish(out, "identify", {"fit.json": "1"})
-    assert listing(out) == [".werofi-identify.json", "fit.json"]
+    assert listing(out) == [".fit-backup", ".werofi-identify.json", "fit.json"]
 
 
 def test_a_foreign_manifest_is_refused(tmp_path):
@@ -173,22 +175,23 @@ def test_a_foreign_manifest_is_refused(tmp_path):
 
 def test_single_file_outputs(tmp_path):
     own = tmp_path / "track.csv"
-    own.write_text("t,x,y,speed,X,Y,Theta,Phi\n0,0,0,0,0,0,0,0\n")
-    header = "t,x,y,speed,X,Y,Theta,Phi"
+    publish_file(claim_file(own, "simulate"), "t,x,y\n0,0,0\n")
     with pytest.raises(OutputError, match="exists; pass --force"):
-        check_file(own, False, header=header)
-    assert check_file(own, True, header=header) == own
+        claim_file(own, "simulate", False)
+    publish_file(claim_file(own, "simulate", True), "t,x,y\n1,1,1\n")
+    assert own.read_text() == "t,x,y\n1,1,1\n"
     foreign = tmp_path / "other.csv"
     foreign.write_text("t,x,y\n0,0,0\n")
-    with pytest.raises(OutputError, match="not written by this command"):
-        check_file(foreign, True, header=header)
-    # A CSV listed by the data set beside it, even one in simulate's format.
+    with pytest.raises(OutputError, match="was not written by simulate"):
+        claim_file(foreign, "simulate", True)
+    # A CSV listed by the data set beside it, even one simulate wrote.
     (tmp_path / "dataset.toml").write_text('name = "s"\n[[experiment]]\nname = "a"\nfile = "track.csv"\n')
     with pytest.raises(OutputError, match="part of the data set"):
-        check_file(own, True, header=header)
+        claim_file(own, "simulate", True)
     with pytest.raises(OutputError, match="empty path"):
-        check_file("", True)
-    assert not os.path.exists(tmp_path / "new.csv") and check_file(tmp_path / "new.csv", False)
+        claim_file("", "simulate", True)
+    listed = [".werofi-simulate.json", "dataset.toml", "other.csv", "track.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == listed
 
 
 def _old_synth_set(folder, csvs=("a.csv",), listed=None, generator="werofi_cg.synth"):
@@ -204,16 +207,14 @@ def _old_synth_set(folder, csvs=("a.csv",), listed=None, generator="werofi_cg.sy
     return folder
 
 
-def test_synth_adopts_a_set_it_wrote_before_manifests(tmp_path):
+def test_synth_never_replaces_a_set_it_wrote_before_manifests(tmp_path):
+    # Without a record of the hashes, an edited set cannot be told from an untouched one.
     out = _old_synth_set(tmp_path / "set", csvs=("a.csv", "b.csv"))
-    (out / "notes.csv").write_text("mine")  # not listed by synth.json: never synth's
-    with pytest.raises(OutputError, match="dataset.toml exists; pass --force"):
-        claim(out, "synth", expected=["dataset.toml"]).__enter__()
-    with pytest.raises(OutputError, match="notes.csv exists and is not written by an earlier synth run"):
-        claim(out, "synth", True, expected=["notes.csv"]).__enter__()
-    publish(out, "synth", {"dataset.toml": "new", "synth.json": "{}", "a.csv": "1"}, force=True)
-    assert listing(out) == [".werofi-synth.json", "a.csv", "dataset.toml", "notes.csv", "synth.json"]
-    assert (out / "a.csv").read_text() == "1" and (out / "notes.csv").read_text() == "mine"  # b.csv was stale
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    for force in (False, True):
+        with pytest.raises(OutputError, match="synth wrote before it kept an ownership record"):
+            publish(out, "synth", {"dataset.toml": "new", "synth.json": "{}", "a.csv": "1"}, force=force)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
 @pytest.mark.parametrize(
@@ -227,7 +228,8 @@ def test_synth_adopts_a_set_it_wrote_before_manifests(tmp_path):
 def test_synth_never_adopts_a_set_it_did_not_write(tmp_path, kw):
     (tmp_path / "x").mkdir()
     out = _old_synth_set(tmp_path / "x" / "set", **kw)
-    with pytest.raises(OutputError, match="dataset.toml exists and is not written by an earlier synth run"):
+    refused = "dataset.toml exists and is not written by an earlier synth run|before it kept an ownership record"
+    with pytest.raises(OutputError, match=refused):
         publish(out, "synth", {"dataset.toml": "new"}, force=True, expected=["dataset.toml"])
     assert (out / "dataset.toml").read_text().startswith('name = "s"')
 
@@ -237,7 +239,7 @@ def test_the_bundled_demo_counts_as_synths_own(tmp_path):
 
     out = tmp_path / "demo"
     shutil.copytree(DEMO, out)
-    names = sorted(p.name for p in out.iterdir())
+    names = sorted(p.name for p in out.iterdir() if not p.name.startswith(".werofi-"))
     with claim(out, "synth", True, expected=names):  # every file of it may be regenerated
         pass
-    assert sorted(p.name for p in out.iterdir()) == names
+    assert sorted(p.name for p in out.iterdir()) == [".werofi-synth.json", *names]

@@ -172,7 +172,7 @@ def test_negative_power_is_data(plain_set):
         ("P0=0.5,loss=2", "unknown key 'loss'"),
         ("P0=0.5,P0=0.6", "given twice"),
         ("noise=-1", "noise must be >= 0"),
-        ("c_cu=inf", "c_cu must be finite"),
+        ("c_cu=inf", "c_cu must be a finite number"),
         ("P0", "expected key=value"),
     ],
 )

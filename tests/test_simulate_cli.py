@@ -51,7 +51,7 @@ def test_set_changes_the_model(tmp_path):
         (["--rate", "-5"], "rate must be a positive number"),
         (["--frequency", "0"], "frequency must be a positive number"),
         (["--step", "0.05", "--duration", "5"], "too coarse"),
-        (["--duration", "abc"], "invalid float value"),
+        (["--duration", "abc"], "argument --duration: expected a number"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, args, message):

@@ -147,7 +147,7 @@ def test_resume_recomputes_nothing_and_ends_identical(tmp_path):
     done, _ = read_rows(part / "rows.csv")
     assert sorted(done) == sorted(first.seen) and len(done) == 5
     again = Recording()
-    with hold_folder(part):
+    with hold_folder(part, resume=True):
         run_sweep(grid, SHORT, again, part, resume=True, task_seconds=1e-9, progress=None)
     assert sorted(again.seen) == sorted(set(range(len(grid))) - set(done))
     assert (part / "rows.csv").read_bytes() == (whole / "rows.csv").read_bytes()

@@ -236,18 +236,16 @@ def test_existing_set_needs_force(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["set"]
 
 
-def test_a_set_made_before_manifests_is_regenerated_with_force_only(tmp_path):
-    # What synth wrote before werofi_cg.outputs (the bundled demo too): no .werofi-synth.json.
+def test_a_set_made_before_manifests_is_never_replaced(tmp_path):
+    # What synth wrote before werofi_cg.outputs: no .werofi-synth.json, so no hash tells an edit.
     out = make(tmp_path / "set", seed=1, experiments=[*RUNS, Spec("c", 2.5)])
     (out / ".werofi-synth.json").unlink()
-    (out / "notes.txt").write_text("mine")
+    (out / "a.csv").write_text((out / "a.csv").read_text().replace("0.0", "0.1", 3))  # an edit by hand
     before = files(out)
-    with pytest.raises(UsageError, match="dataset.toml exists; pass --force"):
-        make(out, seed=2)
+    for force in (False, True):
+        with pytest.raises(UsageError, match="synth wrote before it kept an ownership record"):
+            make(out, seed=2, force=force)
     assert files(out) == before
-    make(out, seed=2, force=True)  # c.csv, listed by the old synth.json only, goes with it
-    assert sorted(files(out)) == [".werofi-synth.json", "a.csv", "b.csv", "dataset.toml", "notes.txt", "synth.json"]
-    assert files(out)["a.csv"] != before["a.csv"] and json.loads((out / "synth.json").read_text())["seed"] == 2
 
 
 @pytest.mark.parametrize(
@@ -268,7 +266,8 @@ def test_a_set_synth_did_not_write_is_never_replaced(tmp_path, measured):
     measured(out)
     before = files(out)
     for force in (False, True):
-        with pytest.raises(UsageError, match="dataset.toml exists and is not written by an earlier synth run"):
+        refused = "dataset.toml exists and is not written by an earlier synth run|before it kept an ownership record"
+        with pytest.raises(UsageError, match=refused):
             make(out, seed=2, force=force)
     assert files(out) == before
 

@@ -11,7 +11,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from werofi_cg.errors import SimulationError, UsageError
-from werofi_cg.outputs import published, write_atomic
+from werofi_cg.numbers import parse_number
+from werofi_cg.outputs import os_error_message, published, write_atomic
+from werofi_cg.strict_options import strict
 
 EXIT_USAGE = 2
 EXIT_SIGINT = 128 + signal.SIGINT  # 130, what a shell reports for Ctrl-C
@@ -24,6 +26,9 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # noqa: D102
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         sys.exit(EXIT_USAGE)
+
+    def add_argument(self, *args, **kwargs):  # noqa: D102 -- ASCII numbers, single options once
+        return super().add_argument(*args, **strict(args, kwargs))
 
 
 class Terminated(BaseException):  # noqa: N818 -- like KeyboardInterrupt, it is not an error
@@ -69,9 +74,9 @@ def run(main: Callable[[list[str] | None], int], argv: list[str] | None = None) 
         sys.stderr.write(_interrupted(prog, before))
         return EXIT_SIGTERM
     except Exception as exc:
-        if not _user_error(exc):
+        if (line := os_error_message(exc)) is None and not _user_error(exc):
             raise
-        sys.stderr.write(f"{prog}: error: {exc}\n")
+        sys.stderr.write(f"{prog}: error: {line or exc}\n")
         return EXIT_USAGE
     finally:
         if old is not None:
@@ -86,10 +91,7 @@ def parse_sets(items: list[str], option: str = "--set") -> dict[str, float]:
         name = name.strip()
         if not sep or not name:
             raise UsageError(f"{option} {item!r}: expected NAME=VALUE, e.g. {option} c_d0=2.0")
-        try:
-            number = float(value)
-        except ValueError:
-            raise UsageError(f"{option} {item!r}: VALUE must be a number") from None
+        number = parse_number(value, f"{option} {item!r}: VALUE")  # one line naming the option
         if name in out:
             raise UsageError(f"{option} {name}: given twice ({out[name]:g} and {number:g})")
         out[name] = number

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from werofi_cg.cli.common import Parser
 from werofi_cg.errors import UsageError
-from werofi_cg.outputs import write_atomic
+from werofi_cg.outputs import claim_file, publish_file
 
 NAME_RE = re.compile(r"[a-z][a-z0-9_]{0,40}")
 
@@ -87,9 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     if (out / "dataset.toml").exists():
         raise UsageError(f"--out {out}: holds a data set (dataset.toml); keep effect files in a folder of their own")
     path = out / f"{args.name}.py"
-    if path.exists() and not args.force:
-        raise UsageError(f"{path} exists; pass --force to overwrite it")
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(path, template(args.name, str(out)))
+    publish_file(claim_file(path, "effect", args.force), template(args.name, str(out)))
     print(f"wrote {path}: edit its docstring, parameters and terms(ctx), then use --effects {out}")
     return 0

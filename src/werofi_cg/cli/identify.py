@@ -17,6 +17,7 @@ import math
 import sys
 from typing import TYPE_CHECKING
 
+from werofi_cg import limits
 from werofi_cg.cli.common import (
     Parser,
     add_effects_option,
@@ -228,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
     if args.bootstrap != 0 and args.bootstrap < MIN_REPLICATES:
         raise UsageError(f"--bootstrap {args.bootstrap}: expected 0 (none) or at least {MIN_REPLICATES} refits")
+    limits.check_repeats(args.multistart, args.bootstrap)  # bounded before any work (werofi_cg.limits)
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: expected at least 1")
     for option, value in (("--workers", args.workers), ("--scheduler", args.scheduler)):

@@ -24,7 +24,7 @@ from werofi_cg.cli.common import (
     select_model,
 )
 from werofi_cg.errors import UsageError
-from werofi_cg.outputs import check_file, note_published, write_atomic
+from werofi_cg.outputs import claim_file, publish_file, publishing
 
 if TYPE_CHECKING:
     from werofi_cg.model.simulation import Swim
@@ -112,9 +112,9 @@ def main(argv: list[str] | None = None) -> int:
         if name in sets:
             raise UsageError(f"--set {name}: use --{name}")
     if args.out is not None:  # "" too: it must be refused, not mean "no output"
-        check_file(args.out, args.force, "--out", header=HEADER)
+        claim_file(args.out, "simulate", args.force, "--out")  # held until published: one run per file
     if args.servo_figure is not None:
-        check_file(args.servo_figure, args.force, "--servo-figure")
+        claim_file(args.servo_figure, "simulate", args.force, "--servo-figure")
     select_model(args.effects)  # derives and compiles a model with --effects on first use
     from werofi_cg.model.simulation import simulate  # loads the compiled model: after the cheap checks
 
@@ -130,12 +130,11 @@ def main(argv: list[str] | None = None) -> int:
         **sets,
     )
     if args.out is not None:
-        write_atomic(args.out, swim_csv(swim))
-        note_published(args.out)
+        publish_file(args.out, swim_csv(swim))
     if args.servo_figure is not None:
         from werofi_cg.report.servo_figure import servo_figure
 
-        servo_figure(swim.servo, args.servo_figure, f"{args.frequency:g} Hz, {100 * args.amplitude:g} cm")
-        note_published(args.servo_figure)
+        with publishing(args.servo_figure) as tmp:
+            servo_figure(swim.servo, tmp, f"{args.frequency:g} Hz, {100 * args.amplitude:g} cm")
     print(summary(swim))
     return 0

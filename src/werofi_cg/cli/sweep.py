@@ -15,9 +15,9 @@ from pathlib import Path
 from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
 from werofi_cg.errors import UsageError
 from werofi_cg.model import ranges
-from werofi_cg.outputs import check_file, check_folder, note_published
+from werofi_cg.outputs import note_published, write_atomic
 from werofi_cg.sweep import grid as grid_mod
-from werofi_cg.sweep.rows import HEADER, ROWS_FILE
+from werofi_cg.sweep.rows import ROWS_FILE
 
 FIGURES = ("speed_map.png", "swimming_number.png", "table.md")
 
@@ -83,17 +83,9 @@ def _check_times(args: object) -> None:
 
 
 def _check_out(args: object) -> Path:
-    out = check_folder(args.out)
-    rows = out / ROWS_FILE
-    if rows.exists() and not (args.resume or args.force):
-        raise UsageError(f"--out {out}: holds an earlier sweep ({rows}); pass --resume to continue it or --force")
-    if rows.exists():
-        check_file(rows, True, "--out", header=HEADER)  # ours, or never replaced
-    if not args.resume:
-        for name in FIGURES:
-            if (out / name).exists():
-                check_file(out / name, args.force, "--out")
-    return out
+    from werofi_cg.sweep.run import check_folder_for  # ownership and format of an earlier sweep's files
+
+    return check_folder_for(args.out, args.resume, args.force)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,7 +126,7 @@ def _execute(args: object, grid: object, settings: object, out: Path, measured: 
 
     executor = make_executor(args.scheduler, args.workers)  # connects: an unreachable scheduler fails here
     try:
-        with hold_folder(out):
+        with hold_folder(out, args.resume, args.force):
             sys.stderr.write(f"sweep: {len(grid)} gaits on {executor.name} ({executor.workers} workers)\n")
             note_published(out / ROWS_FILE)  # rows arrive from the first task on: an interrupt names the file
             rows = run_sweep(grid, settings, executor, out, args.resume, args.task_seconds)
@@ -142,7 +134,7 @@ def _execute(args: object, grid: object, settings: object, out: Path, measured: 
             written = [out / ROWS_FILE, out / "sweep.json"]
             written.append(speed_map(ordered, measured, out / FIGURES[0]))
             written.append(swimming_number(ordered, measured, out / FIGURES[1]))
-            (out / FIGURES[2]).write_text(markdown_table(ordered), encoding="utf-8")
+            write_atomic(out / FIGURES[2], markdown_table(ordered))
             written.append(out / FIGURES[2])
     finally:
         executor.close()

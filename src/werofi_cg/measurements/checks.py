@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -44,11 +45,35 @@ def check_settings(merged: dict[str, Any], where: dict[str, str], manifest: str)
     for key in CPG_KEYS:
         if key in merged:
             note(key, ranges.check_cpg(key, merged[key], key, fail(key)))
+    if "heading0_rad" in merged:
+        note("heading0_rad", ranges.check("heading", merged["heading0_rad"], "heading0_rad", fail("heading0_rad")))
+    found += _overridden(merged, where, manifest)
     if "t0_s" in merged and abs(merged["t0_s"]) > MAX_TIME_S:
         raise fail("t0_s")(
             f"{merged['t0_s']:g} s; expected the CPG start in the track's clock, |t0_s| <= {MAX_TIME_S:g} s"
         )
     return [w for w in found if w is not None]
+
+
+def _overridden(merged: dict[str, Any], where: dict[str, str], manifest: str) -> list[str]:
+    """Warnings where a Table I parameter contradicts the key that would have set it (frequency_hz, bias_rad).
+
+    The parameter wins (DATA.md: any CPG parameter by name overrides), but a run whose
+    frequency_hz says 2 Hz while nu1 = nu2 = 4 swims at 4 Hz: one of them is a slip.
+    """
+    said = []
+    for keys, key, value, unit in (
+        (("nu1", "nu2"), "frequency_hz", merged["frequency_hz"], "Hz"),
+        (("b1", "b2"), "bias_rad", merged.get("bias_rad", 0.0), "rad"),
+    ):
+        other = [k for k in keys if k in merged and not math.isclose(merged[k], value, rel_tol=1e-9, abs_tol=1e-12)]
+        if other:
+            given = " and ".join(f"{k} = {merged[k]:g}" for k in other)
+            said.append(
+                f"{manifest} {where[other[0]]} key {other[0]!r}: {given} {unit} override {key} = {value:g} {unit}; "
+                f"the run is simulated with {given}: is one of them a slip?"
+            )
+    return said
 
 
 def check_times(t: np.ndarray, t0: float, shown: str, span: str, manifest: str, where: dict[str, str]) -> list[str]:
@@ -70,6 +95,11 @@ def check_times(t: np.ndarray, t0: float, shown: str, span: str, manifest: str, 
         "duration", float(t[-1] - t0), f"the simulated time from t0_s = {t0:g} s to the last sample", track_fail
     )
     offset = float(t[0] - t0)
+    if offset < 0 and abs(offset) <= MAX_START_OFFSET_S and "t0_s" not in where:
+        warnings.append(
+            f"{shown}: column 't' starts at {t[0]:g} s, before the CPG starts (t = 0: times are seconds since the "
+            "CPG started; no t0_s says otherwise); the model holds the fish at rest until then"
+        )
     if abs(offset) > MAX_START_OFFSET_S:
         side = "after" if offset > 0 else "before"
         warnings.append(
@@ -91,6 +121,12 @@ def shared_file_warnings(experiments: Sequence[Any], manifest: str) -> list[str]
             names = ", ".join(f"{e.name} ({e.frequency_hz:g} Hz)" for e in group)
             warnings.append(
                 f"{manifest}: experiments {names} read the same file {group[0].file.name}; a copy-paste slip?"
+            )
+        elif len(group) > 1:
+            names = ", ".join(e.name for e in group)
+            warnings.append(
+                f"{manifest}: experiments {names} read the same file {group[0].file.name} at the same frequency: "
+                "one swim counted twice (it weighs double in the fit); a copy-paste slip?"
             )
     return warnings
 

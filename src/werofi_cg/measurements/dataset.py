@@ -11,6 +11,7 @@ the accepted range refused, outside the operating range kept with a warning
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -265,7 +266,7 @@ def _build_experiment(
     warnings = check_settings(merged, where, manifest)
 
     csv_path = root / merged["file"]
-    if not csv_path.is_file():
+    if not os.path.lexists(csv_path):  # anything else there is read_csv's to name (a folder, a FIFO)
         raise DataError(
             manifest,
             f"{label} key 'file'",

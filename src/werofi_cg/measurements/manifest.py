@@ -8,14 +8,18 @@ the experiment's keys are merged with ``[defaults]`` (``dataset.py``).
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from werofi_cg import limits
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.model.ranges import RANGES
+from werofi_cg.outputs.files import kind
 
 MANIFEST = "dataset.toml"
 ROLES = ("identify", "validate")
@@ -53,19 +57,37 @@ DEFAULT_KEYS = tuple(k for k in EXPERIMENT_KEYS if k not in ("name", "file"))
 MAX_AMPLITUDE_M = RANGES["amplitude"].accepted[1]
 #: Experiment names become output file names (experiment_<name>.png): one path component.
 MAX_NAME_LENGTH = 100
+#: ... and at most this many bytes in UTF-8 (100 emoji are 400): experiment_<name>.png must fit in 255.
+MAX_NAME_BYTES = 200
+#: A path of the manifest's ``file`` key: each part at most 255 bytes, the whole well inside PATH_MAX.
+MAX_PATH_BYTES = 3000
+MAX_MANIFEST_BYTES = 16 * 2**20
 _UNSAFE_NAME = re.compile(r"[/\\:\x00-\x1f\x7f]")
 
 Fail = Callable[[str], DataError]
 
 
 def describe(value: Any) -> str:
-    return f"{type(value).__name__} {value!r}"
+    text = repr(value)
+    if len(text) > 60:  # a 400-digit integer or a long string: its start is enough to recognise it
+        text = (
+            f"{text[:40]}... ({len(text)} characters)"
+            if not isinstance(value, int)
+            else f"an integer of {_digits(value)} digits"
+        )
+    return f"{type(value).__name__} {text}"
+
+
+def _digits(value: int) -> int:
+    return int(abs(value).bit_length() * math.log10(2)) + 1  # str() of a huge int may itself be refused
 
 
 def _number(value: Any, fail: Fail, what: str = "a number") -> float:
     # TOML booleans are Python ints; true as a frequency is a typo, not 1 Hz.
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise fail(f"expected {what}, got {describe(value)}")
+    if isinstance(value, int) and abs(value) > 2**1000:  # float() would overflow
+        raise fail(f"expected {what}, got an integer of {_digits(value)} digits, beyond a float's range")
     if not math.isfinite(value):
         raise fail(f"expected {what} (finite), got {value!r}")
     return float(value)
@@ -90,7 +112,9 @@ def _pair(value: Any, fail: Fail, positive: bool = False) -> tuple[float, float]
     what = "a list of two numbers > 0" if positive else "a list of two numbers"
 
     def ok(v: Any) -> bool:
-        is_number = isinstance(v, int | float) and not isinstance(v, bool)
+        is_number = (
+            isinstance(v, int | float) and not isinstance(v, bool) and not (isinstance(v, int) and abs(v) > 2**1000)
+        )
         return is_number and math.isfinite(v) and (v > 0 or not positive)
 
     if not (isinstance(value, list) and len(value) == 2 and all(map(ok, value))):
@@ -112,9 +136,26 @@ def _experiment_name(value: Any, fail: Fail) -> str:
     )
     if len(name) > MAX_NAME_LENGTH:
         raise fail(f"{len(name)} characters; {expected}")
+    if len(name.encode("utf-8", "surrogatepass")) > MAX_NAME_BYTES:
+        raise fail(
+            f"{len(name.encode('utf-8', 'surrogatepass'))} bytes in UTF-8 (a file name holds at most 255); {expected}"
+        )
     if _UNSAFE_NAME.search(name) or ".." in name or name.strip() != name or name in (".",):
         raise fail(f"{name!r} is not safe as a file name; {expected}")
     return name
+
+
+def _file(value: Any, fail: Fail) -> str:
+    path = _string(value, fail)
+    expected = "expected a CSV file's path relative to the manifest folder"
+    if "\0" in path:
+        raise fail(f"holds a NUL character; {expected}")
+    if Path(path).is_absolute():
+        raise fail(f"an absolute path; {expected}")
+    parts = path.encode("utf-8", "surrogatepass").split(b"/")
+    if len(parts[0]) + sum(len(p) + 1 for p in parts[1:]) > MAX_PATH_BYTES or max(map(len, parts)) > 255:
+        raise fail(f"a path too long for the file system (at most 255 bytes per name); {expected}")
+    return path
 
 
 def _role(value: Any, fail: Fail) -> str:
@@ -125,7 +166,7 @@ def _role(value: Any, fail: Fail) -> str:
 
 PARSERS: dict[str, Callable[[Any, Fail], Any]] = {
     "name": _string,
-    "file": _string,
+    "file": _file,
     "role": _role,
     "frequency_hz": _positive,
     "amplitude_m": _amplitude,
@@ -165,21 +206,45 @@ def parse_table(
 
 def read_manifest(manifest: Path, shown: str) -> dict[str, Any]:
     """The TOML document of ``manifest`` (``shown`` names it in messages)."""
-    if not manifest.is_file():
+    try:
+        mode = os.stat(manifest).st_mode
+    except OSError:
+        mode = None
+    if mode is None or stat.S_ISDIR(mode):
         raise DataError(
             shown,
             "",
             f"manifest not found; expected a folder holding {MANIFEST} or the path of a {MANIFEST} file",
         )
+    if not stat.S_ISREG(mode):
+        raise DataError(shown, "", f"is {kind(mode)}, not a file; expected a {MANIFEST} file")
     try:
-        with manifest.open("rb") as fh:
-            return tomllib.load(fh)
+        fd = os.open(manifest, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+        with os.fdopen(fd, "rb") as fh:
+            data = fh.read(MAX_MANIFEST_BYTES + 1)
+    except OSError as exc:
+        raise DataError(shown, "", f"cannot be read ({exc.strerror})") from None
+    if len(data) > MAX_MANIFEST_BYTES:
+        raise DataError(shown, "", f"over {MAX_MANIFEST_BYTES // 2**20} MiB; expected a manifest of a data set")
+    try:
+        # A BOM, as editors on Windows write one, is no part of the document (TOML itself has no rule for it).
+        doc = tomllib.loads(data.decode("utf-8").removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         # Python 3.11's TOMLDecodeError has no lineno; the position is in its text.
         found = re.search(r"line (\d+)", str(exc))
         raise DataError(shown, f"line {found[1]}" if found else "", f"expected valid TOML ({exc})") from None
     except UnicodeDecodeError:
         raise DataError(shown, "", "expected a UTF-8 text file") from None
+    except RecursionError:
+        raise DataError(shown, "", "nested too deeply; expected a manifest of a data set") from None
+    if isinstance(doc.get("experiment"), list):
+        limits.EXPERIMENTS.check(
+            len(doc["experiment"]),
+            f"{shown} key 'experiment'",
+            "(each one read and simulated)",
+            lambda m: DataError(shown, "", m),
+        )
+    return doc
 
 
 def experiment_label(number: int, table: dict[str, Any]) -> str:

@@ -10,6 +10,7 @@ from werofi_cg.errors import UsageError
 from werofi_cg.keyvalues import key_values
 from werofi_cg.measurements.dataset import ROLES
 from werofi_cg.model import ranges
+from werofi_cg.numbers import parse_number
 
 #: Safe as a file name on every OS, and readable in a manifest.
 NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
@@ -91,6 +92,7 @@ class Spec:
         object.__setattr__(self, "b", finite(f"{label}: b", self.b))
         ranges.check("bias", self.b, f"{label}: b")
         object.__setattr__(self, "heading", finite(f"{label}: heading", self.heading))
+        ranges.check("heading", self.heading, f"{label}: heading")
         if self.role not in ROLES:
             raise UsageError(f"{label}: role must be 'identify' or 'validate', got {self.role!r}")
         if self.duration is not None:
@@ -127,10 +129,7 @@ def parse_spec(text: str) -> Spec:
         if key in ("name", "role"):
             kw[key] = value
             continue
-        try:
-            kw[key] = float(value)
-        except ValueError:
-            raise UsageError(f"{where}: {key} must be a number, got {value!r}") from None
+        kw[key] = parse_number(value, f"{where}: {key}")
     kw.setdefault("name", f"f{positive(f'{where}: f', kw['f']):.2f}")
     return Spec(**kw)  # type: ignore[arg-type]
 

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from werofi_cg import limits
 from werofi_cg.errors import SimulationError, UsageError
 from werofi_cg.measurements.dataset import (
     CPG_KEYS,
@@ -116,6 +117,7 @@ def _check_experiments(experiments: list[Spec], duration: float, rate: float) ->
             raise UsageError(f"duplicate experiment name {spec.name!r} (also {seen[key]!r})")
         seen[key] = spec.name
         d = spec.duration if spec.duration is not None else duration
+        limits.check_rows(d * rate + 1, f"experiment {spec.name} ({d:g} s at {rate:g} Hz)")  # before any array
         n = _samples(d, rate)
         span = (n - 1) / rate
         if span * spec.f < MIN_TAIL_BEATS or n < 5:
@@ -284,8 +286,8 @@ def make_dataset(
     duration = positive("duration", duration)
     step = positive("step", step)
     name = (out.resolve().name or "synthetic") if name is None else name
-    if not isinstance(name, str) or not name.strip():
-        raise UsageError(f"data set name must be a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not name.strip() or not name.isprintable():
+        raise UsageError(f"data set name must be a non-empty string of printable characters, got {name!r}")
     runs = _check_experiments(paper_preset() if experiments is None else list(experiments), duration, rate)
     for s in runs:
         if step > s.duration:

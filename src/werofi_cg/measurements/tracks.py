@@ -8,13 +8,20 @@ returns warnings for tracks that are legal but suspicious.
 from __future__ import annotations
 
 import math
+import os
+import re
+import stat
 from pathlib import Path
 
 import numpy as np
 
+from werofi_cg import limits
+from werofi_cg.errors import UsageError
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.model import ranges
 from werofi_cg.model.ranges import RANGES
+from werofi_cg.numbers import is_number, parse_number
+from werofi_cg.outputs.files import kind
 
 REQUIRED_COLUMNS = ("t", "x", "y")
 OPTIONAL_COLUMNS = ("speed", "A1", "A2", "P1", "P2")
@@ -32,24 +39,28 @@ MAX_TIME_S = RANGES["duration"].accepted[1]
 #: A whole track inside 1 cm never swam: the slowest operating swim (1 Hz, ~0.076 m/s)
 #: covers 1 cm in 0.13 s and the shortest accepted run (2 tail beats) about 15 cm.
 MIN_MOVE_M = 0.01
+#: A step of the marker longer than this and faster than GLITCH_SPEED is no swim: the
+#: fastest operating swim is ~0.5 m/s, the head's yaw adds little, and 1 mm camera noise
+#: stays far below 10 cm per sample at any frame rate.
+GLITCH_JUMP_M = 0.1
+GLITCH_SPEED = 5.0
+#: A reel angle beyond this many rad (16 turns) is no servo's: counts or another unit.
+MAX_REEL_RAD = 100.0
 
 
-def _is_float(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
+#: Characters of a data row whose every cell is plain notation: then ``float`` reads exactly
+#: numbers.NUMBER's language (no ``_``, no other digits, no nan/inf) and the fast path is safe.
+_PLAIN_BYTES = re.compile(rb"[0-9eE+\-., \t\r\n]*")
+#: An unknown column's name is quoted only when it looks like one (a file that is no track,
+#: say /etc/passwd behind a symbolic link, is never echoed).
+_NAME_LIKE = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,23}")
 
 
 def _field(s: str, column: str, shown: str, where: str) -> float:
     try:
-        value = float(s)
-    except ValueError:
-        raise DataError(shown, where, f"column {column!r} must be a number, got {s!r}") from None
-    if not math.isfinite(value):
-        raise DataError(shown, where, f"column {column!r} must be a finite number, got {s!r}")
-    return value
+        return parse_number(s, f"column {column!r}")
+    except UsageError as exc:
+        raise DataError(shown, where, str(exc)) from None
 
 
 def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
@@ -57,15 +68,22 @@ def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
     head_line, head = lines[0]
     names = [c.strip().strip('"') for c in head.split(",")]
     where = f"line {head_line}"
-    if all(_is_float(c) for c in names):
+    if all(is_number(c) for c in names):
         raise DataError(
             shown,
             where,
             f"no header; expected a first line naming the columns (required {','.join(REQUIRED_COLUMNS)}), got numbers",
         )
-    for name in names:
+    if not any(name in allowed for name in names):
+        raise DataError(
+            shown,
+            where,
+            f"not the header of a track (it names none of the columns {','.join(allowed)}); is this the right file?",
+        )
+    for k, name in enumerate(names, start=1):
         if name not in allowed:
-            raise DataError(shown, where, f"unknown column {name!r}; allowed columns: {','.join(allowed)}")
+            said = repr(name) if _NAME_LIKE.fullmatch(name) else f"#{k} (not shown: it does not look like a name)"
+            raise DataError(shown, where, f"unknown column {said}; allowed columns: {','.join(allowed)}")
         if names.count(name) > 1:
             raise DataError(shown, where, f"column {name!r} appears twice")
     for name in REQUIRED_COLUMNS:
@@ -74,7 +92,7 @@ def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
     return names
 
 
-def _rows(lines: list[tuple[int, str]], names: list[str], shown: str) -> list[list[float]]:
+def _rows(lines: list[tuple[int, str]], names: list[str], shown: str, plain: bool) -> list[list[float]]:
     rows: list[list[float]] = []
     it = names.index("t")
     prev_t = ""
@@ -87,7 +105,12 @@ def _rows(lines: list[tuple[int, str]], names: list[str], shown: str) -> list[li
                 where,
                 f"expected {len(names)} comma-separated fields ({','.join(names)}), got {len(fields)}",
             )
-        values = [_field(s, col, shown, where) for s, col in zip(fields, names, strict=True)]
+        try:
+            values = [float(f) for f in fields] if plain else None
+        except ValueError:
+            values = None
+        if values is None or not all(map(math.isfinite, values)):
+            values = [_field(f, col, shown, where) for f, col in zip(fields, names, strict=True)]
         if rows and values[it] <= rows[-1][it]:
             found = f"duplicate time {prev_t}" if values[it] == rows[-1][it] else f"{fields[it]} after {prev_t}"
             raise DataError(shown, where, f"column 't' must be strictly increasing ({found})")
@@ -102,21 +125,51 @@ def _rows(lines: list[tuple[int, str]], names: list[str], shown: str) -> list[li
     return rows
 
 
+def _read_bytes(path: Path, shown: str) -> bytes:
+    """The bytes of a track file: a regular file (a FIFO would hang, a device never end), bounded in size and rows."""
+    try:
+        found = os.stat(path)  # a symbolic link into the data set is followed: it is the user's
+    except FileNotFoundError:
+        raise DataError(shown, "", "not found; expected a CSV file relative to the manifest folder") from None
+    except OSError as exc:
+        raise DataError(shown, "", f"cannot be read ({exc.strerror})") from None
+    if not stat.S_ISREG(found.st_mode):
+        raise DataError(shown, "", f"is {kind(found.st_mode)}, not a file; expected a CSV file")
+    limits.FILE_BYTES.check(
+        found.st_size, shown, f"to read whole (about {limits.size(found.st_size)})", lambda m: DataError(shown, "", m)
+    )
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # replaced since the stat
+                raise DataError(shown, "", "is not a regular file; expected a CSV file")
+            data = fh.read(found.st_size + 1)
+    except OSError as exc:
+        raise DataError(shown, "", f"cannot be read ({exc.strerror})") from None
+    lines = max(data.count(b"\n"), data.count(b"\r"))  # CRLF, LF or a lone CR per line
+    limits.check_rows(lines, f"{shown}: about", lambda m: DataError(shown, "", m.split(": ", 1)[1]))
+    return data
+
+
 def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
     """One experiment's columns by name, and the ``lines a-b`` span that messages cite.
 
-    ``shown`` is the file's name in messages. Refuses malformed files and fewer
-    than MIN_SAMPLES rows; the plausibility of the track is ``check_track``'s job.
+    ``shown`` is the file's name in messages. Refuses what is not a regular file, a file
+    over the size and row bounds of werofi_cg.limits (before reading it), malformed files,
+    numbers in any but plain ASCII notation (numbers.py) and fewer than MIN_SAMPLES rows;
+    the plausibility of the track is ``check_track``'s job.
     """
+    data = _read_bytes(path, shown)
     try:
-        text = path.read_text(encoding="utf-8-sig")  # -sig: spreadsheets write a BOM
+        text = data.decode("utf-8-sig")  # -sig: spreadsheets write a BOM
     except UnicodeDecodeError:
         raise DataError(shown, "", "expected a UTF-8 text file") from None
     lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip()]
     if not lines:
         raise DataError(shown, "line 1", "empty file; expected a header line t,x,y,...")
     names = _header(lines, shown)
-    rows = _rows(lines[1:], names, shown)
+    body = data[data.find(b"\n") + 1 :] if b"\n" in data else b""
+    rows = _rows(lines[1:], names, shown, plain=_PLAIN_BYTES.fullmatch(body) is not None)
     span = f"lines {lines[1][0]}-{lines[-1][0]}" if len(rows) > 1 else f"line {lines[0][0]}"
     if len(rows) < 2:
         raise DataError(shown, span, f"expected at least 2 data rows, got {len(rows)}")
@@ -214,10 +267,46 @@ def check_track(c: dict[str, np.ndarray], shown: str, span: str, frequency_hz: f
                 span,
                 f"column 'speed' has median {median:g}, which looks like millimetres per second; expected m/s",
             )
+    if "speed" in c and not np.any(c["speed"]):
+        raise DataError(
+            shown,
+            span,
+            "column 'speed' is 0 in every row: nothing to compare with (the error is relative to the mean speed); "
+            "drop the column to have the speed estimated from x, y",
+        )
     moved = math.hypot(float(np.ptp(x)), float(np.ptp(y)))
+    if moved == 0.0:
+        raise DataError(shown, span, "x and y are the same in every row: the marker never moved; nothing to fit")
+    for name in ("A1", "A2"):
+        if name in c and (peak := float(np.max(np.abs(c[name])))) > MAX_REEL_RAD:
+            raise DataError(
+                shown,
+                span,
+                f"column {name!r} reaches {peak:g} rad, {peak / (2 * math.pi):.3g} turns of the reel; "
+                f"expected a reel angle in rad (|A| <= {MAX_REEL_RAD:g})",
+            )
+    warnings = _glitches(c, shown)
+    for name in ("A1", "A2"):
+        if name in c and (peak := float(np.max(np.abs(c[name])))) > 2 * math.pi:
+            warnings.append(f"{shown}: column {name!r} reaches {peak:g} rad, more than a whole turn: degrees?")
     if moved < MIN_MOVE_M:
-        return [
+        return warnings + [
             f"{shown}: the track never moves (x, y within {1000 * moved:.3g} mm, below {100 * MIN_MOVE_M:g} cm): "
             "a lost tracker or a tethered fish? The model swims freely"
         ]
-    return []
+    return warnings
+
+
+def _glitches(c: dict[str, np.ndarray], shown: str) -> list[str]:
+    """A warning for marker jumps no fish makes (a tracker that latched onto something else for a frame)."""
+    t, x, y = c["t"], c["x"], c["y"]
+    jump = np.hypot(np.diff(x), np.diff(y))
+    bad = np.flatnonzero((jump > GLITCH_JUMP_M) & (jump / np.diff(t) > GLITCH_SPEED))
+    if bad.size == 0:
+        return []
+    k = int(bad[0])
+    return [
+        f"{shown}: the marker jumps {jump[k]:.3g} m in {t[k + 1] - t[k]:.3g} s at t = {t[k + 1]:g} s "
+        f"({jump[k] / (t[k + 1] - t[k]):.3g} m/s; {bad.size} such jump(s)): a tracking glitch? Those samples "
+        "are fitted as measured"
+    ]

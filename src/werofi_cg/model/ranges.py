@@ -48,6 +48,10 @@ RANGES: dict[str, Range] = {
     # Distance of the marker from the head CM; the operating check is the head's rectangle.
     "marker_offset": Range("m", (0.0, 0.5), None, "within the head"),
     "duration": Range("s", (0.0, 3600.0), (10.0, 60.0), "the paper's runs"),
+    # Not in MODEL.md: an initial heading is any angle, but beyond one turn either way it is
+    # likely degrees, and beyond 1000 rad (159 turns) no tracker's angle: refused before
+    # sin/cos lose their meaning (at 1e300 rad not one digit of them is left).
+    "heading": Range("rad", (-1000.0, 1000.0), (-2 * math.pi, 2 * math.pi), "one turn either way; degrees?"),
     # Not in MODEL.md (see the module docstring).
     "alpha": Range("1/s", (1e-3, 1e3), None, ""),
     "coupling": Range("-", (-10.0, 10.0), None, ""),
@@ -195,6 +199,22 @@ def check_steps(duration: float, step: float, name: str, fail: Fail = UsageError
             f"at most {MAX_STEPS:.0e} are accepted (use a larger step or a shorter run)"
         )
     return n_steps
+
+
+def check_rate(rate: float, duration: float, frequency: float, name: str, fail: Fail = UsageError) -> str | None:
+    """An output rate over ``duration``: refused below 2 samples, warned below 2 per tail beat (it aliases)."""
+    samples = math.floor(duration * rate) + 1 if math.isfinite(duration * rate) else math.inf
+    if samples < 2:
+        raise fail(
+            f"{name} = {rate:g} Hz over {duration:g} s gives {samples} sample; a track needs at least 2 "
+            "(raise the rate or the duration)"
+        )
+    if rate < 2 * frequency:
+        return (
+            f"{name} = {rate:g} Hz samples the {frequency:g} Hz tail beat fewer than twice a cycle: "
+            "the track aliases it (the steady speed is measured on the RK4 grid, not at this rate)"
+        )
+    return None
 
 
 def check_memory(n_steps: int, n_samples: int, name: str, fail: Fail = UsageError) -> None:

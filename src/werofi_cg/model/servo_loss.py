@@ -22,13 +22,13 @@ back-driven through the spine for much of a cycle) and need not be the same mode
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from werofi_cg.errors import UsageError
 from werofi_cg.keyvalues import key_values
+from werofi_cg.numbers import parse_number
 
 #: The parameters per servo, in the order of the regression's coefficients.
 NAMES = ("P0", "c_cu", "eta", "regen")
@@ -67,13 +67,7 @@ def regressors(tau: np.ndarray, power: np.ndarray) -> np.ndarray:
 
 
 def _value(where: str, key: str, text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise UsageError(f"{where}: {key} must be a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise UsageError(f"{where}: {key} must be finite, got {text!r}")
-    return v
+    return parse_number(text, f"{where}: {key}")
 
 
 def _known_key(key: str) -> bool:

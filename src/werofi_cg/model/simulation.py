@@ -303,6 +303,11 @@ def simulate(
     warnings = _check_ranges(model, frequency, amplitude, bias, gamma, params)
     # Refused before a tolerance is measured, and again once the step (the grid's size) is known.
     said = [w for w in [ranges.check("duration", duration, "duration")] if w]
+    said += [
+        w
+        for w in (ranges.check("heading", heading0, "heading0"), ranges.check_rate(rate, duration, frequency, "rate"))
+        if w
+    ]
     n_out = int(min(math.floor(duration * rate) + 1, 2**62))
     ranges.check_memory(1, n_out, "duration x rate")
     x0 = initial_state(model, p, heading0, position0, cpg=cpg0)

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from werofi_cg.errors import UsageError
+from werofi_cg.json_input import read_json
 from werofi_cg.report.comparison import KINDS, Compared, Comparison, comparison_plots, comparison_sentences
 from werofi_cg.report.fit_report import read_fit
 
@@ -52,7 +53,7 @@ def _read(path: Path) -> tuple[dict[str, dict[str, float]], dict[str, Any]]:
         tables = read_fit(path)
     except UsageError as exc:  # read_fit speaks of --fit
         raise UsageError(str(exc).replace("--fit ", "--compare ", 1)) from None
-    return tables, json.loads(path.read_text(encoding="utf-8"))
+    return tables, read_json(path, "--compare")
 
 
 def _recorded_runs(path: Path, data: dict[str, Any]) -> dict[str, dict[str, Any]]:

@@ -14,6 +14,7 @@ from typing import Any
 
 from werofi_cg.diagnose.floor import above_floor
 from werofi_cg.errors import UsageError
+from werofi_cg.json_input import read_json
 from werofi_cg.outputs import claim
 
 FIT_FILES = ("fit.json", "correlation.csv", "errors.png")
@@ -231,20 +232,7 @@ def read_fit(path: Path) -> dict[str, dict[str, float]]:
     a value that is not a finite number) is a UsageError naming the file and key.
     """
     path = Path(path)
-    if not path.exists():
-        raise UsageError(f"--fit {path}: no such file")
-    if not path.is_file():
-        raise UsageError(f"--fit {path}: not a file (expected a fit.json)")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise UsageError(f"--fit {path}: not a text file (expected a fit.json)") from None
-    except OSError as exc:
-        raise UsageError(f"--fit {path}: cannot be read ({exc.strerror})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise UsageError(f"--fit {path} line {exc.lineno}: not valid JSON ({exc.msg})") from None
+    data = read_json(path, "--fit")  # one line for what is no JSON file, too deep or with huge integers
     if not isinstance(data, dict):
         raise UsageError(f"--fit {path}: expected a JSON object with 'parameters', got a {type(data).__name__}")
     if not isinstance(data.get("parameters"), dict) or not data["parameters"]:

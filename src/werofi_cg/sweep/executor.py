@@ -10,23 +10,37 @@ alone. Every executor yields the rows of each task as it completes, in any order
 Local processes are forked from this one (the compiled model is already loaded; the
 process is single-threaded here) and ignore SIGINT: Ctrl-C reaches the sweep, which
 stops handing out tasks, lets the running ones end and keeps every row received.
+
+Workers die with their parent. A worker asks the kernel for SIGKILL when its parent dies
+(``prctl(PR_SET_PDEATHSIG)``, Linux, through ctypes), runs a watchdog thread that polls
+its parent's pid (everywhere; a LocalCluster's workers, started from the nannies' threads,
+only that) and closes the lock descriptors it inherited (outputs.close_inherited): a
+``kill -9`` of a sweep, bootstrap or coverage study then leaves no process computing on
+and no output folder "in use".
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import logging
 import math
 import multiprocessing
 import os
 import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from werofi_cg import limits
 from werofi_cg.errors import SimulationError, UsageError
 from werofi_cg.model.compiled import compiled
+from werofi_cg.outputs import close_inherited
 from werofi_cg.sweep.gait import CHUNK_S, GaitSettings, Row, check_model, run_gait
 from werofi_cg.sweep.grid import Gait
 
@@ -104,9 +118,47 @@ class SerialExecutor:
         pass
 
 
-def _worker_init() -> None:
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def die_with_parent(parent: int, signal_too: bool = True) -> None:
+    """Make this process die when ``parent`` (its parent's pid) does; exit at once if it already has.
+
+    Two guards: on Linux, PR_SET_PDEATHSIG (SIGKILL) when ``signal_too`` (the kernel sends it
+    when the *thread* that started us ends, so only where that is the parent's lasting
+    thread); and everywhere a daemon thread that checks every second whether the parent
+    changed (it has when the parent died: the orphan is adopted by another process).
+    """
+    if signal_too and sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the watchdog below still holds
+    if os.getppid() != parent:  # the parent died before the guards were armed
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="werofi-parent-watchdog", daemon=True).start()
+
+
+def _worker_init(parent: int) -> None:
+    # The pool starts its workers from the thread that submits (the main one) or from its
+    # manager thread, both alive as long as the pool: the parent-death signal is safe here.
+    die_with_parent(parent)
+    close_inherited()  # the parent's output locks: its death must free them
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the CLI's handler, inherited by fork
+
+
+def _dask_worker_dies_with_parent() -> None:
+    # A LocalCluster's worker processes are started by nannies in this process, from
+    # threads of their own: the watchdog alone (the parent-death signal could fire early).
+    die_with_parent(os.getppid(), signal_too=False)
 
 
 class ProcessExecutor:
@@ -118,7 +170,7 @@ class ProcessExecutor:
         # identify's jobs need "spawn": a fit leaves the compiled loops' threads, which a fork would deadlock on.
         self.workers = workers
         context = multiprocessing.get_context(start_method)
-        self._pool = ProcessPoolExecutor(workers, context, initializer=_worker_init)
+        self._pool = ProcessPoolExecutor(workers, context, initializer=_worker_init, initargs=(os.getpid(),))
 
     def run(self, tasks: Sequence[Task], settings: GaitSettings) -> Iterator[list[Row]]:
         pending = {self._pool.submit(run_task, task, settings) for task in tasks}
@@ -157,6 +209,7 @@ class DaskExecutor:
                 silence_logs=logging.ERROR,
             )
             self.client = Client(self.cluster)
+            self.client.run(_dask_worker_dies_with_parent)
         else:
             self.client = _connect(Client, scheduler)
         self.workers = max(1, len(self.client.scheduler_info()["workers"]))
@@ -184,8 +237,9 @@ class DaskExecutor:
 
 def _local_workers(scheduler: str) -> int:
     text = scheduler.partition(":")[2]
-    if not text.isdigit() or int(text) < 1:
+    if not (text.isascii() and text.isdigit() and len(text) <= 9) or int(text) < 1:
         raise UsageError(f"--scheduler {scheduler!r}: expected local:N with N >= 1 workers, e.g. local:2")
+    limits.check_workers(int(text), "--scheduler local:N, N =")
     return int(text)
 
 
@@ -213,7 +267,17 @@ def make_executor(
     n = workers if workers is not None else len(os.sched_getaffinity(0))
     if n < 1:
         raise UsageError(f"--workers {n}: expected at least 1")
+    limits.check_workers(n, "--workers")
     return SerialExecutor() if n == 1 else ProcessExecutor(n, start_method)
 
 
-__all__ = ["DaskExecutor", "ProcessExecutor", "SerialExecutor", "Task", "make_executor", "plan_tasks", "run_task"]
+__all__ = [
+    "DaskExecutor",
+    "ProcessExecutor",
+    "SerialExecutor",
+    "Task",
+    "die_with_parent",
+    "make_executor",
+    "plan_tasks",
+]
+__all__ += ["run_task"]

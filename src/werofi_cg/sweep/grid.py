@@ -9,14 +9,15 @@ index ``i``, which is what a resumed sweep and the rows file are keyed on.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from itertools import product
 
 import numpy as np
 
+from werofi_cg import limits
 from werofi_cg.errors import UsageError
 from werofi_cg.model import ranges
+from werofi_cg.numbers import parse_integer, parse_number
 
 #: MODEL.md Sec. 9's operating range: 1-5 Hz in 0.5 Hz steps, the paper's Amp-1..5, straight.
 DEFAULT_FREQUENCY = "1:5:9"
@@ -27,8 +28,8 @@ AXES = {"frequency": "frequency", "amplitude": "amplitude", "bias": "bias"}
 #: Parameters a gait sets itself; --set or a fit naming them would silently lose to the grid.
 GAIT_PARAMETERS = {"nu1": "frequency", "nu2": "frequency", "gamma1": "amplitude", "gamma2": "amplitude"}
 GAIT_PARAMETERS |= {"b1": "bias", "b2": "bias"}
-#: More gaits than this is a typo (1e6 gaits of 300 s is days of work).
-MAX_GAITS = 100_000
+#: More gaits than this is a typo (1e6 gaits of 300 s is days of work); WEROFI_MAX_GAITS raises it.
+MAX_GAITS = limits.GAITS.default
 
 
 @dataclass(frozen=True)
@@ -42,22 +43,15 @@ class Gait:
 
 
 def _number(text: str, option: str, spec: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise UsageError(f"{option} {spec!r}: {text.strip()!r} is not a number") from None
-    if not math.isfinite(value):
-        raise UsageError(f"{option} {spec!r}: {text.strip()!r} is not a finite number")
-    return value
+    return parse_number(text, f"{option} {spec!r}: each value")
 
 
 def _count(text: str, option: str, spec: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise UsageError(f"{option} {spec!r}: the count n of start:stop:n must be an integer, got {text!r}") from None
+    n = parse_integer(text, f"{option} {spec!r}: the count n of start:stop:n")
     if n < 1:
         raise UsageError(f"{option} {spec!r}: empty range (n = {n}); expected n >= 1")
+    # Before any array of n values: 1:5:99999999999999 would ask for 728 TiB.
+    limits.GAITS.check(n, f"{option} {spec!r}", "on one axis alone")
     return n
 
 
@@ -79,6 +73,7 @@ def parse_axis(spec: str, option: str) -> tuple[float, ...]:
         values = tuple(float(v) for v in np.linspace(start, stop, n))
     else:
         items = text.split(",")
+        limits.GAITS.check(len(items), f"{option}", "listed on one axis alone")
         if any(not item.strip() for item in items):
             raise UsageError(f"{option} {spec!r}: an empty item in the list")
         values = tuple(_number(item, option, spec) for item in items)
@@ -118,9 +113,14 @@ def make_grid(frequency: str, amplitude: str, bias: str) -> tuple[Grid, list[str
     axes = {name: parse_axis(spec, f"--{name}") for name, spec in specs.items()}
     warnings = [w for name, values in axes.items() for w in check_axis(name, values, f"--{name}")]
     grid = Grid(**axes)
-    if len(grid) > MAX_GAITS:
-        raise UsageError(f"the grid has {len(grid)} gaits; at most {MAX_GAITS} are accepted")
+    limits.GAITS.check(len(grid), "--frequency x --amplitude x --bias", _cost(grid))
     return grid, warnings
+
+
+def _cost(grid: Grid) -> str:
+    """What a grid's gaits take: up to 60 tail beats each at the default RK4 step (sweep/executor.py's estimate)."""
+    seconds = sum(min(300.0, 60.0 / f + 4.0) for f in grid.frequency) * len(grid.amplitude) * len(grid.bias)
+    return f"(about {limits.hours(seconds * 300 * 2e-6)} of compiled work to settle them all)"
 
 
 __all__ = ["DEFAULT_AMPLITUDE", "DEFAULT_BIAS", "DEFAULT_FREQUENCY", "Gait", "Grid", "make_grid", "parse_axis"]

@@ -11,12 +11,14 @@ in whatever order the rows arrived.
 from __future__ import annotations
 
 import dataclasses
+import errno
 import math
 import os
 from collections.abc import Iterable
 from pathlib import Path
 
 from werofi_cg.errors import UsageError
+from werofi_cg.numbers import parse_integer, parse_number
 from werofi_cg.outputs import write_atomic
 from werofi_cg.sweep.gait import Row
 from werofi_cg.sweep.grid import Gait
@@ -49,23 +51,38 @@ def parse_row(line: str, where: str) -> Row:
     try:
         for name, cell in zip(COLUMNS, cells):
             if name == "i":
-                values[name] = int(cell)
+                values[name] = parse_integer(cell, where)
             elif name == "settled":
                 if cell not in ("true", "false"):
                     raise ValueError(cell)
                 values[name] = cell == "true"
             else:
-                values[name] = float(cell)
+                values[name] = float(cell) if cell in ("nan", "inf", "-inf") else parse_number(cell, where)
     except ValueError:
         raise UsageError(f"{where}: not a row of this format ({line.strip()[:60]!r})") from None
     return Row(**values)
 
 
+#: What a line cut short by an interrupt can hold: the start of a row of this format.
+_ROW_CHARS = frozenset(b"0123456789+-.,eEnaitrufls")
+
+
 def read_rows(path: Path) -> tuple[dict[int, Row], int]:
-    """Whole rows of ``path`` by gait index, and the byte length of the whole lines (a partial last one dropped)."""
-    data = path.read_bytes()
+    """Whole rows of ``path`` by gait index, and the byte length of the whole lines (a partial last one dropped).
+
+    A partial last line is what an interrupt leaves: the start of a row. Anything else there
+    (binary junk, text appended by hand) makes the file not a rows file, refused in one line.
+    """
+    with open(path, "rb") as fh:
+        data = fh.read()
     end = data.rfind(b"\n") + 1
-    lines = data[:end].decode("utf-8").splitlines()
+    if not set(data[end:]) <= _ROW_CHARS:
+        raise UsageError(f"{path}: its last line is not (the start of) a row of this format; not a sweep's rows file")
+    try:
+        lines = data[:end].decode("utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise UsageError(f"{path} line {line}: not UTF-8 text; not a sweep's rows file") from None
     if not lines or lines[0] != HEADER:
         raise UsageError(f"{path}: not a rows file of this sweep version (first line is not {HEADER!r})")
     rows: dict[int, Row] = {}
@@ -103,11 +120,24 @@ class RowWriter:
         self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CLOEXEC)
 
     def append(self, rows: Iterable[Row]) -> None:
-        """Write ``rows`` now (one write per row, so a crash leaves whole rows)."""
+        """Write ``rows`` now (one write per row, so a crash leaves whole rows).
+
+        A write that fails part-way (a full disk, ``ulimit -f``) is cut back to the last whole
+        row (truncating needs no space) before the error goes on: the file never holds half a row.
+        """
         for row in rows:
             if row.i in self.rows:
                 continue
-            os.write(self._fd, format_row(row).encode("utf-8"))
+            line = format_row(row).encode("utf-8")
+            size = os.lseek(self._fd, 0, os.SEEK_END)
+            try:
+                if os.write(self._fd, line) != len(line):
+                    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
+            except OSError as exc:
+                os.ftruncate(self._fd, size)
+                if exc.filename is None:
+                    exc.filename = str(self.path)
+                raise
             self.rows[row.i] = row
 
     def finish(self) -> Path:

@@ -1,19 +1,18 @@
 """A sweep from start (or resume) to the sorted rows file, with progress on stderr.
 
-The output folder is held with ``flock`` on ``.werofi-sweep.lock`` for the whole run
-(the kernel drops it when the process dies, so a killed sweep never leaves the folder
-"in use"). ``sweep.json`` records the settings a sweep started with, before the first
-gait: a resumed sweep must have the same grid, parameters and model, or its rows
-would mix two fish. Rows are appended as tasks complete (rows.py); at the end the rows
-file is rewritten sorted and ``sweep.json`` marked complete.
+The output folder is held for the whole run (outputs.LiveClaim: the flock on
+``.werofi-sweep.lock``, which the kernel drops when the process dies, so a killed sweep
+never leaves the folder "in use"; the ownership record of its files). ``sweep.json``
+records the settings a sweep started with, before the first gait: a resumed sweep must
+have the same grid, parameters and model, or its rows would mix two fish. Rows are
+appended as tasks complete (rows.py); at the end the rows file is rewritten sorted and
+``sweep.json`` marked complete.
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
-import os
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -22,32 +21,65 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from werofi_cg.errors import UsageError
-from werofi_cg.outputs import FolderBusyError, write_atomic
+from werofi_cg.outputs import LiveClaim, write_atomic
 from werofi_cg.sweep.executor import plan_tasks
 from werofi_cg.sweep.gait import GaitSettings, Row
 from werofi_cg.sweep.grid import Grid
-from werofi_cg.sweep.rows import RowWriter, check_against
+from werofi_cg.sweep.rows import ROWS_FILE, RowWriter, check_against, read_rows
 
 SETTINGS_FILE = "sweep.json"
-LOCK_FILE = ".werofi-sweep.lock"
 FORMAT = 1
 
 
-@contextlib.contextmanager
-def hold_folder(folder: Path) -> Iterator[Path]:
-    """Create ``folder`` if needed and hold its sweep lock; FolderBusyError when another sweep holds it."""
-    folder.mkdir(exist_ok=True)
-    fd = os.open(folder / LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+#: Every file a sweep writes into its folder, those written as it goes first (outputs.LiveClaim).
+FILES = (ROWS_FILE, SETTINGS_FILE, "speed_map.png", "swimming_number.png", "table.md")
+
+
+def _valid(path: Path) -> None:
+    """Refuse (one line) a rows or settings file that is not of this format: it is not a sweep's."""
+    if path.name == ROWS_FILE:
+        read_rows(path)
+    else:
+        read_settings(path)
+
+
+def _has_rows(folder: Path) -> bool:
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise FolderBusyError(
-                f"--out {folder}: in use by another sweep; wait for it or choose another folder"
-            ) from None
+        with open(folder / ROWS_FILE, "rb") as fh:
+            return fh.read(1 << 16).count(b"\n") > 1  # the header and at least one whole row
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def hold_folder(folder: Path, resume: bool = False, force: bool = False) -> Iterator[Path]:
+    """Create ``folder`` if needed and hold it for one sweep (outputs.LiveClaim); FolderBusyError when held.
+
+    The earlier sweep's files are checked as the outputs discipline says (ownership, format);
+    a sweep that fails before its first row removes what it created, a later one leaves whole
+    rows to ``--resume``.
+    """
+    claim = LiveClaim(folder, "sweep", FILES, FILES[:2], _valid, resume, force)
+    claim.worth_keeping = _has_rows
+    with claim:
         yield folder
-    finally:
-        os.close(fd)
+
+
+def check_folder_for(folder: str, resume: bool, force: bool) -> Path:
+    """The checks of :func:`hold_folder` before any work (nothing touched); the folder as a Path."""
+    if resume and force:
+        raise UsageError("--resume and --force exclude each other: continue the sweep, or start over")
+    return LiveClaim(folder, "sweep", FILES, FILES[:2], _valid, resume, force).check()
+
+
+def read_settings(path: Path) -> dict[str, Any]:
+    """The settings record of ``path`` (sweep.json); a one-line UsageError when it is not one."""
+    try:
+        with open(path, "rb") as fh:
+            old = json.loads(fh.read(2**22).decode("utf-8"))
+        return {k: old[k] for k in ("format", "axes", "settings")}
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        raise UsageError(f"{path} is not a settings record of a sweep; start over with --force") from None
 
 
 def settings_record(grid: Grid, settings: GaitSettings) -> dict[str, Any]:
@@ -68,11 +100,7 @@ def check_resumable(folder: Path, record: dict[str, Any]) -> None:
     path = folder / SETTINGS_FILE
     if not path.exists():
         raise UsageError(f"--resume: {path} is missing, so the rows' settings are unknown; start over with --force")
-    try:
-        old = json.loads(path.read_text(encoding="utf-8"))
-        old = {k: old[k] for k in ("format", "axes", "settings")}
-    except (OSError, ValueError, KeyError, TypeError):
-        raise UsageError(f"--resume: {path} is not a settings record of a sweep; start over with --force") from None
+    old = read_settings(path)
     new = json.loads(_normal(record))
     for key, was, now in _differences(old, new):
         raise UsageError(
@@ -159,4 +187,4 @@ def run_sweep(
     return writer.rows
 
 
-__all__ = ["Progress", "hold_folder", "run_sweep", "settings_record"]
+__all__ = ["FILES", "Progress", "check_folder_for", "hold_folder", "read_settings", "run_sweep", "settings_record"]
