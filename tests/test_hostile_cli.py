@@ -131,7 +131,7 @@ CASES = [
     case(ID, ["--start", "c_m=abc"], "--start 'c_m=abc': VALUE must be a number"),
     case(ID, ["--fix", "c_m=0.1", "--fix", "c_m=0.2"], "--fix c_m: given twice"),
     case(ID, ["--bounds", "c_d0=-1:5"], "--bounds c_d0=-1:5: the lower bound must be a number >= 0"),
-    case(ID, ["--bounds", "c_d0=nan:5"], "--bounds c_d0=nan:5"),
+    case(ID, ["--bounds", "c_d0=nan:5"], "--bounds 'c_d0=nan:5'"),
     case(ID, ["--bounds", "c_d0=0.1:inf", "--multistart", "2"], "--multistart: c_d0 has an infinite bound"),
     case(ID, ["--seed", "-1"], "--seed must be >= 0"),
     case(ID, ["--free", "nope"], "--free nope: unknown parameter"),

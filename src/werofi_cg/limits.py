@@ -45,8 +45,9 @@ class Limit:
         """Refuse ``n`` above the bound with ``fail(message)``; ``what`` names the option or file, ``cost`` the work."""
         bound = self.value()
         if not n <= bound:  # NaN too
+            head = f"{what}: " if what else ""
             raise fail(
-                f"{what}: {n:.4g} {self.unit} {cost}; at most {bound:.4g} are accepted "
+                f"{head}{n:.4g} {self.unit} {cost}; at most {bound:.4g} are accepted "
                 f"(set {self.variable}={_example(n)} to allow more)"
             )
 
@@ -70,7 +71,7 @@ WORKERS_PER_CORE = Limit("WORKERS_PER_CORE", 4, "workers per core")
 #: Bytes of one input file read whole (a track CSV, a manifest, a fit.json).
 FILE_BYTES = Limit("FILE_BYTES", 512 * 2**20, "bytes")
 #: Seconds the derivation of a model with --effects may take (SymPy in a child process).
-DERIVE_SECONDS = Limit("DERIVE_SECONDS", 600.0, "s")
+DERIVE_SECONDS = Limit("DERIVE_SECONDS", 300.0, "s")
 
 #: Measured on the 2-core bench machine (python -m bench; tracks.read_csv of a 1e6-row t,x,y CSV):
 #: reading takes about this long and this much memory per data row.

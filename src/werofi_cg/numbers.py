@@ -47,7 +47,7 @@ def _refusal(what: str, expected: str, got: str) -> UsageError:
 PLAIN = "a number (plain decimal or scientific notation, e.g. 0.5 or 1e-3)"
 
 
-def parse_number(text: str, what: str) -> float:
+def parse_number(text: str, what: str, infinite: bool = False) -> float:
     """``text`` as a finite float; UsageError naming ``what`` (an option, a file and line) otherwise.
 
     Parameters
@@ -57,6 +57,8 @@ def parse_number(text: str, what: str) -> float:
     what : str
         How the message names the value, e.g. ``"--rate"`` or ``"f1.00.csv line 7: column 'x'"``;
         empty for argparse, which names the option itself.
+    infinite : bool
+        Also accept ``inf``, ``-inf`` (a bound that is none).
 
     Raises
     ------
@@ -68,7 +70,10 @@ def parse_number(text: str, what: str) -> float:
     if not isinstance(text, str):
         raise _refusal(what, PLAIN, type(text).__name__)
     stripped = text.strip()
-    if stripped.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+    word = stripped.lower().lstrip("+-")
+    if infinite and word in ("inf", "infinity"):
+        return float(stripped)  # a bound: "no bound" is a value here
+    if word in ("nan", "inf", "infinity"):
         raise _refusal(what, "a finite number", shown(stripped))
     if not is_number(stripped):
         raise _refusal(what, PLAIN, shown(text))

@@ -40,7 +40,7 @@ def _terminate(signum: int, frame: object) -> None:
 
 
 def _user_error(exc: BaseException) -> bool:
-    from werofi_cg.measurements.dataset import DataError
+    from werofi_cg.measurements.errors import DataError  # not dataset: a refusal need not import SciPy
 
     return isinstance(exc, UsageError | DataError | SimulationError)
 

@@ -4,7 +4,8 @@ An effect is one small file: a frozen dataclass with the physics in its docstrin
 its parameters (unit, bounds, a typical value, off at 0), what data would reveal it
 and one method ``terms(ctx)`` returning the loads it adds. Load the folder with
 ``--effects DIR`` on simulate, synth, identify and diagnose; the extended model is
-derived and compiled on first use and cached.
+derived and compiled on first use and cached. An effect file is Python code that runs
+with your rights, like any plugin: load only effect files you trust.
 """
 
 from __future__ import annotations
@@ -19,7 +20,11 @@ from werofi_cg.outputs import claim_file, publish_file
 
 NAME_RE = re.compile(r"[a-z][a-z0-9_]{0,40}")
 
-TEMPLATE = '''"""{title}: an effect the paper's model leaves out (load it with --effects {folder})."""
+TEMPLATE = '''"""{title}: an effect the paper's model leaves out (load it with --effects {folder}).
+
+An effect file is Python code that runs with your rights, like any plugin: --effects
+imports it, so keep in it only the effect's definition.
+"""
 
 from dataclasses import dataclass
 

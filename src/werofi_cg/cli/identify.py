@@ -28,6 +28,7 @@ from werofi_cg.cli.common import (
 )
 from werofi_cg.errors import UsageError
 from werofi_cg.identify.options import OBJECTIVES, SOLVERS
+from werofi_cg.numbers import parse_number
 from werofi_cg.outputs import check_folder, claim
 
 MIN_REPLICATES = 20  # identify.bootstrap.MIN_REPLICATES (not imported here: the CLI checks before the heavy imports)
@@ -57,7 +58,7 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
         try:
             if not (sep and sep2 and name):
                 raise ValueError
-            pair = (float(lo), float(hi))
+            pair = (parse_number(lo, "--bounds", True), parse_number(hi, "--bounds", True))  # ASCII numbers or inf
         except ValueError:
             raise UsageError(f"--bounds {item!r}: expected NAME=LOWER:UPPER, e.g. --bounds c_d0=0.1:5") from None
         if name.strip() in out:

@@ -237,10 +237,15 @@ def read_manifest(manifest: Path, shown: str) -> dict[str, Any]:
         raise DataError(shown, "", "expected a UTF-8 text file") from None
     except RecursionError:
         raise DataError(shown, "", "nested too deeply; expected a manifest of a data set") from None
+    except ValueError:  # Python refuses to read an integer of over 4300 digits
+        text = data.decode("utf-8", "replace")
+        found = re.search(r"\d{4300,}", text)
+        line = f"line {text[: found.start()].count(chr(10)) + 1}" if found else ""
+        raise DataError(shown, line, "an integer of thousands of digits; expected a number") from None
     if isinstance(doc.get("experiment"), list):
         limits.EXPERIMENTS.check(
             len(doc["experiment"]),
-            f"{shown} key 'experiment'",
+            "key 'experiment'",
             "(each one read and simulated)",
             lambda m: DataError(shown, "", m),
         )

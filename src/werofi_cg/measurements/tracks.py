@@ -125,6 +125,10 @@ def _rows(lines: list[tuple[int, str]], names: list[str], shown: str, plain: boo
     return rows
 
 
+def _fail(shown: str):
+    return lambda message: DataError(shown, "", message)
+
+
 def _read_bytes(path: Path, shown: str) -> bytes:
     """The bytes of a track file: a regular file (a FIFO would hang, a device never end), bounded in size and rows."""
     try:
@@ -135,9 +139,7 @@ def _read_bytes(path: Path, shown: str) -> bytes:
         raise DataError(shown, "", f"cannot be read ({exc.strerror})") from None
     if not stat.S_ISREG(found.st_mode):
         raise DataError(shown, "", f"is {kind(found.st_mode)}, not a file; expected a CSV file")
-    limits.FILE_BYTES.check(
-        found.st_size, shown, f"to read whole (about {limits.size(found.st_size)})", lambda m: DataError(shown, "", m)
-    )
+    limits.FILE_BYTES.check(found.st_size, "", f"to read whole ({limits.size(found.st_size)})", _fail(shown))
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
         with os.fdopen(fd, "rb") as fh:
@@ -147,7 +149,7 @@ def _read_bytes(path: Path, shown: str) -> bytes:
     except OSError as exc:
         raise DataError(shown, "", f"cannot be read ({exc.strerror})") from None
     lines = max(data.count(b"\n"), data.count(b"\r"))  # CRLF, LF or a lone CR per line
-    limits.check_rows(lines, f"{shown}: about", lambda m: DataError(shown, "", m.split(": ", 1)[1]))
+    limits.check_rows(lines, "", _fail(shown))
     return data
 
 

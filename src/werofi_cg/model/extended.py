@@ -13,7 +13,7 @@ file. A later run with the same files finds it at once; an edited effect file or
 generator gives a new key, never a stale model.
 
 The child is bounded: it dies with this process (PR_SET_PDEATHSIG), and it is killed
-after ``limits.DERIVE_SECONDS`` (600 s by default; WEROFI_MAX_DERIVE_SECONDS raises it).
+after ``limits.DERIVE_SECONDS`` (300 s by default; WEROFI_MAX_DERIVE_SECONDS raises it).
 The runner marks on stderr when it begins and ends importing each effect file, so that an
 effect file that ends the process at import (``sys.exit``, ``os._exit``), raises there
 something codegen does not catch, or never returns (``while True: pass``) is named in

@@ -24,6 +24,7 @@ import time
 
 from werofi_cg.outputs.files import OutputError
 
+NOT_REGULAR = "not a regular file where this tool keeps its lock file; remove it"
 _held: set[int] = set()  # descriptors of the locks this process holds
 
 
@@ -51,6 +52,10 @@ class Lock:
         try:
             fd = os.open(self.name, flags, 0o644, dir_fd=self.dir_fd)
         except OSError as exc:
+            if exc.errno == errno.EISDIR:
+                raise OutputError(
+                    f"{self.shown}: not a regular file where this tool keeps its lock file; remove it"
+                ) from None
             if exc.errno == errno.ELOOP:  # O_NOFOLLOW met a link
                 raise OutputError(
                     f"{self.shown}: a symbolic link where this tool keeps its lock file; it is never "
@@ -59,7 +64,7 @@ class Lock:
             raise OutputError(f"{self.shown}: the lock file cannot be created ({exc.strerror})") from None
         if not stat.S_ISREG(os.fstat(fd).st_mode):
             os.close(fd)
-            raise OutputError(f"{self.shown}: not a regular file where this tool keeps its lock file; remove it")
+            raise OutputError(f"{self.shown}: {NOT_REGULAR}")
         return fd
 
     def acquire(self, busy: str, wait_s: float = 0.0) -> None:

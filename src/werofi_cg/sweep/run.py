@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from werofi_cg.errors import UsageError
-from werofi_cg.outputs import LiveClaim, write_atomic
+from werofi_cg.outputs import LiveClaim, os_error_message, write_atomic
 from werofi_cg.sweep.executor import plan_tasks
 from werofi_cg.sweep.gait import GaitSettings, Row
 from werofi_cg.sweep.grid import Grid
@@ -62,7 +62,13 @@ def hold_folder(folder: Path, resume: bool = False, force: bool = False) -> Iter
     claim = LiveClaim(folder, "sweep", FILES, FILES[:2], _valid, resume, force)
     claim.worth_keeping = _has_rows
     with claim:
-        yield folder
+        try:
+            yield folder
+        except OSError as exc:  # a full disk, ulimit -f: one line, and what is left to resume from
+            if (line := os_error_message(exc)) is None:
+                raise
+            kept = f"; the whole rows so far stay in {folder / ROWS_FILE}: --resume once that is fixed"
+            raise UsageError(line + (kept if _has_rows(folder) else "")) from None
 
 
 def check_folder_for(folder: str, resume: bool, force: bool) -> Path:
