@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from werofi_cg.errors import UsageError
 from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel
 
@@ -67,8 +68,11 @@ def last_cycle(t: np.ndarray, xi1: np.ndarray) -> tuple[float, float]:
     t_b is the last sample; t_a where xi_1 was 2 pi lower (linear interpolation of the
     monotonic phase between samples). Raises ValueError when the states span less.
     """
-    if xi1[-1] - xi1[0] < 2 * math.pi:
-        raise ValueError("the states span less than one whole CPG cycle")
+    if xi1[-1] - xi1[0] < 2 * math.pi:  # a UsageError (a ValueError): a run too short is the user's to lengthen
+        raise UsageError(
+            f"the run spans {(xi1[-1] - xi1[0]) / (2 * math.pi):.3g} CPG cycles, less than one whole CPG cycle, "
+            "which the servo measures need: raise the duration"
+        )
     if np.any(np.diff(xi1) <= 0):
         raise ValueError("the CPG phase xi_1 does not advance monotonically")
     return float(np.interp(xi1[-1] - 2 * math.pi, xi1, t)), float(t[-1])

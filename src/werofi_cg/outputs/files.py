@@ -219,9 +219,22 @@ def check_folder(folder: str | os.PathLike[str], option: str = "--out", allow_da
         raise OutputError(f"{option} {out}: folder {parent} does not exist")
     if out.is_dir() and not allow_dataset and (manifest := dataset_manifest_in(out)):
         raise OutputError(f"{option} {out}: holds a data set ({manifest}); write the outputs into another folder")
-    if why := probe(parent):
+    if why := (probe(out) if out.is_dir() else _probe_folder(out)):
         raise OutputError(f"{option} {out}: folder {parent} is not writable ({why})")
     return out
+
+
+def _probe_folder(out: Path) -> str | None:
+    """Why ``out`` (missing) cannot be created, or None: it is made and removed again, nothing beside it."""
+    try:
+        os.mkdir(out, 0o700)
+    except FileExistsError:
+        return None  # another run made it meanwhile: the claim will tell
+    except OSError as exc:
+        return USER_ERRNOS.get(exc.errno, exc.strerror or str(exc))
+    with contextlib.suppress(OSError):
+        os.rmdir(out)  # only while empty: a run that entered it meanwhile keeps it
+    return None
 
 
 def dataset_files(folder: Path) -> tuple[Path, set[Path] | None] | None:
