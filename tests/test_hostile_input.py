@@ -512,7 +512,7 @@ def test_warnings_reach_the_user_in_one_line_each(work, dataset, tmp_path):
 NONSENSE = [
     ("simulate", ["--heading0", "1e300"], "heading0 = 1e+300 rad is outside the accepted range"),
     ("simulate", ["--rate", "0.1", "--duration", "5"], "rate = 0.1 Hz over 5 s gives 1 sample"),
-    ("simulate", ["--duration", "0.2"], "less than one whole CPG cycle"),  # was a traceback
+    ("simulate", ["--duration", "0.2"], "duration = 0.2 s is 0.4 tail beats at 2 Hz"),  # was a traceback
     ("synth", ["--experiment", "f=2,heading=1e300"], "experiment f2.00: heading = 1e+300 rad"),
     ("synth", ["--experiment", "f=2,duration=3", "--name", "two\nlines"], "printable characters"),
 ]

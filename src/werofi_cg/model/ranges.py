@@ -201,6 +201,20 @@ def check_steps(duration: float, step: float, name: str, fail: Fail = UsageError
     return n_steps
 
 
+#: A run's measures (steady speed, servo power over the last whole cycle) need one whole CPG
+#: cycle; the phase runs a little behind nu t while the CPG starts, hence the margin.
+MIN_CYCLES = 1.1
+
+
+def check_cycles(duration: float, frequency: float, name: str, fail: Fail = UsageError) -> None:
+    """Refuse a run shorter than MIN_CYCLES tail beats: nothing of it can be measured."""
+    if duration * frequency < MIN_CYCLES:
+        raise fail(
+            f"{name} = {duration:g} s is {duration * frequency:.3g} tail beats at {frequency:g} Hz; the steady "
+            f"speed and the servo measures need a whole one: at least {MIN_CYCLES / frequency:.3g} s"
+        )
+
+
 def check_rate(rate: float, duration: float, frequency: float, name: str, fail: Fail = UsageError) -> str | None:
     """An output rate over ``duration``: refused below 2 samples, warned below 2 per tail beat (it aliases)."""
     samples = math.floor(duration * rate) + 1 if math.isfinite(duration * rate) else math.inf

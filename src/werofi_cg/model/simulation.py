@@ -288,7 +288,8 @@ def simulate(
     ------
     UsageError
         A value outside the accepted range of MODEL.md Sec. 9, more than 1e8 RK4 steps, or
-        state arrays (fine grid plus output samples, 14 x 8 bytes each) above 1 GiB.
+        state arrays (fine grid plus output samples, 14 x 8 bytes each) above 1 GiB; a run
+        shorter than 1.1 tail beats or of fewer than 2 output samples; a heading over 1000 rad.
 
     Over 60 lines: most of it is this docstring and the checks of MODEL.md Sec. 9 before any work.
     """
@@ -308,6 +309,7 @@ def simulate(
         for w in (ranges.check("heading", heading0, "heading0"), ranges.check_rate(rate, duration, frequency, "rate"))
         if w
     ]
+    ranges.check_cycles(duration, float(p[model.index("nu1")]), "duration")
     n_out = int(min(math.floor(duration * rate) + 1, 2**62))
     ranges.check_memory(1, n_out, "duration x rate")
     x0 = initial_state(model, p, heading0, position0, cpg=cpg0)
