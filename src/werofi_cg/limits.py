@@ -73,10 +73,10 @@ FILE_BYTES = Limit("FILE_BYTES", 512 * 2**20, "bytes")
 #: Seconds the derivation of a model with --effects may take (SymPy in a child process).
 DERIVE_SECONDS = Limit("DERIVE_SECONDS", 300.0, "s")
 
-#: Measured on the 2-core bench machine (python -m bench; tracks.read_csv of a 1e6-row t,x,y CSV):
-#: reading takes about this long and this much memory per data row.
-ROW_READ_S = 1.5e-6
-ROW_BYTES = 200
+#: Reading a track costs about this long and this much memory per data row: measured with
+#: ``python -m bench.read_bench`` (1e6 rows of t,x,y, 2-core machine under load: 4.4 us, 483 bytes).
+ROW_READ_S = 4.5e-6
+ROW_BYTES = 500
 
 
 def hours(seconds: float) -> str:
