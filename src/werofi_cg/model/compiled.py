@@ -102,21 +102,31 @@ class CompiledModel:
         return self.sens_directions > 0
 
     def simulate_sens(
-        self, x0: np.ndarray, p: np.ndarray, dp: np.ndarray, step: float, n_steps: int, with_start: bool = False
+        self,
+        x0: np.ndarray,
+        p: np.ndarray,
+        dp: np.ndarray,
+        step: float,
+        n_steps: int,
+        with_start: bool = False,
+        s0: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, int]:
         """States and sensitivities after steps 1..n_steps, from one C call (GIL released).
 
         ``dp`` (len(sens_parameters), K): d p[sens_parameters] / d theta for K directions
-        theta (the state starts with zero sensitivity). Returns the states (n_steps, nx),
+        theta. The state starts with sensitivity ``s0`` (sens_states, K), d x0 / d theta
+        (``start_sensitivity``), or 0 when None. Returns the states (n_steps, nx),
         S = d x[:sens_states] / d theta (n_steps, sens_states, K) and 0 or the 1-based
         index of the first step that was not finite. The states equal ``simulate_steps``'s
-        to the last bit. ``with_start``: steps 0..n_steps (x0 and S = 0 first), no copy.
+        to the last bit. ``with_start``: steps 0..n_steps (x0 and S0 first), no copy.
         """
         k, ns = self.sens_directions, self.sens_states
         x0 = np.ascontiguousarray(x0, dtype=float)
         traj = np.zeros((n_steps + 1, len(self.state_names)))
         traj[0] = x0
         straj = np.zeros((n_steps + 1, ns, k))
+        if s0 is not None:
+            straj[0] = s0
         p, dp = np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(dp, dtype=float)
         failed = self._simulate_sens(x0, straj[0].ravel(), p, dp, float(step), int(n_steps), traj[1:], straj[1:])
         if with_start:

@@ -1,41 +1,34 @@
 """One gait of a sweep: swim from rest until the steady speed settles, and measure it.
 
-The swim is integrated in chunks, each continuing from the last state of the one
-before (one C call per chunk, never a re-simulation from 0), so a fast gait stops
-after a few seconds while a slow one goes on, up to ``max_duration``. The RK4 loop is
-deterministic per step, so the states, and hence every number of the row, are the same
-bits as one long ``simulate`` of that length and whatever process runs the gait.
-
-Settling (MODEL.md Sec. 5: consecutive cycle means differ by < 0.1%). That rule on the
-last two cycles alone is met while the speed is still drifting: measured on the Table III
-model, at 1 Hz and 8.5 cm it first holds at 28 s with U 0.34% below its value at 600 s,
-and at 5 Hz and 9 cm at 4.4 s, 0.9% above it, at the crest of an overshoot. So a gait
-counts as settled at the first cycle k (k >= MIN_CYCLES) for which the rule holds for
-every pair of consecutive cycles in the second half of the swim so far, cycles
-ceil(k/2)..k; U is the mean of cycle k. The stopping cycle depends on the gait only,
-never on the chunk length. A gait that never settles keeps its last whole cycle's mean,
-marked ``settled = False``.
+The settle rule (which cycle's mean is the steady speed U) and the chunked integration
+are ``werofi_cg.model.settle``'s, shared with the settled speed a fit compares with
+steady-gait tables (``werofi_cg.model.settled``). A gait that never settles keeps its last
+whole cycle's mean, marked ``settled = False``.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from werofi_cg.model import ranges, servo
+from werofi_cg.model import servo
 from werofi_cg.model.compiled import CompiledModel, compiled
-from werofi_cg.model.measures import SETTLE_TOL, cycle_means, radius_over_cycle
-from werofi_cg.model.simulation import experiment_params, initial_state, integrate
+from werofi_cg.model.measures import cycle_means, radius_over_cycle
+from werofi_cg.model.settle import (
+    CHUNK_S,
+    DEFAULT_MAX_DURATION,
+    DEFAULT_STEP,
+    MIN_CYCLES,
+    holds_at,
+    integrate_until_settled,
+    settled_cycle,
+)
+from werofi_cg.model.simulation import experiment_params, initial_state
 from werofi_cg.sweep.grid import Gait
 
-#: Simulated seconds per C call. Only the cost of overshooting the settling cycle depends on it.
-CHUNK_S = 5.0
-#: At least this many whole cycles before a gait may count as settled (the start-up transient).
-MIN_CYCLES = 4
 #: The servo columns (werofi_cg.model.servo): mean power and peak-to-peak power per servo, and COT.
 SERVO_COLUMNS = ("P1", "P2", "PTP1", "PTP2", "COT")
 
@@ -45,8 +38,8 @@ class GaitSettings:
     """Everything besides the gait that determines a row; picklable, sent to every worker."""
 
     params: tuple[tuple[str, float], ...] = ()  # overrides by name: the fit's, then --set
-    step: float = 1 / 300
-    max_duration: float = 300.0
+    step: float = DEFAULT_STEP
+    max_duration: float = DEFAULT_MAX_DURATION
     duration: float | None = None  # a fixed duration instead of settling (benchmarks)
     model_hash: str | None = None  # the C the rows were computed with (generated/manifest.json)
     generated: str | None = None  # the model's generated folder when not the library's (--effects)
@@ -81,36 +74,6 @@ def check_model(settings: GaitSettings, model: CompiledModel) -> None:
         raise RuntimeError(f"this worker's model (c_sha256 {have}) is not the sweep's ({settings.model_hash})")
 
 
-@functools.lru_cache(maxsize=16)
-def _speed_map(model: CompiledModel, n: int) -> Any:
-    # One CasADi map per chunk length, reused across the chunks and gaits of a process.
-    return model.function("marker").map(n)
-
-
-def _speeds(model: CompiledModel, states: np.ndarray, p: np.ndarray) -> np.ndarray:
-    return np.asarray(_speed_map(model, states.shape[0])(states.T, p)[2]).ravel()
-
-
-def settled_cycle(means: np.ndarray) -> int | None:
-    """The first cycle k >= MIN_CYCLES whose consecutive-mean changes stay < 0.1% over cycles ceil(k/2)..k."""
-    if len(means) <= MIN_CYCLES:
-        return None
-    change = np.abs(np.diff(means)) / np.maximum(np.abs(means[1:]), 1e-300)
-    index = np.arange(len(means))
-    bad = np.concatenate([[True], ~(change < SETTLE_TOL)])  # cycle 0 has no predecessor
-    last_bad = np.maximum.accumulate(np.where(bad, index, 0))
-    ok = (index >= MIN_CYCLES) & (last_bad < (index + 1) // 2)
-    return int(np.argmax(ok)) if ok.any() else None
-
-
-def holds_at(means: np.ndarray, k: int) -> bool:
-    """Whether the settling rule holds at cycle k (for a fixed-duration swim: at its last cycle)."""
-    if k < MIN_CYCLES:
-        return False
-    j = np.arange((k + 1) // 2, k + 1)
-    return bool(np.all(np.abs(means[j] - means[j - 1]) / np.abs(means[j]) < SETTLE_TOL))
-
-
 def servo_columns(model: CompiledModel, states: np.ndarray, p: np.ndarray, t: np.ndarray, frequency: float) -> dict:
     """Per-servo mean power, peak-to-peak power [W] and COT [J/m] over the steady cycles ``states`` (at ``t``).
 
@@ -127,37 +90,13 @@ def servo_columns(model: CompiledModel, states: np.ndarray, p: np.ndarray, t: np
     return dict(zip(SERVO_COLUMNS, (float(v) for v in values)))
 
 
-def _integrate_until_settled(
-    model: CompiledModel, p: np.ndarray, x0: np.ndarray, settings: GaitSettings, frequency: float
-) -> tuple[np.ndarray, np.ndarray, int | None]:
-    """States and marker speeds on the step grid from t = 0, and the settled cycle (None: not settled)."""
-    step = settings.step
-    total = settings.duration if settings.duration is not None else settings.max_duration
-    n_max = ranges.check_steps(total, step, "--max-duration")
-    chunk = max(1, round(CHUNK_S / step))
-    chunks, speeds = [x0[None, :]], [_speeds(model, x0[None, :], p)]
-    done, k = 0, None
-    while done < n_max:
-        n = min(chunk, n_max - done)
-        traj = integrate(model, chunks[-1][-1], p, step, n)[1:]
-        chunks.append(traj)
-        speeds.append(_speeds(model, traj, p))
-        done += n
-        if settings.duration is None:
-            v = np.concatenate(speeds)
-            k = settled_cycle(cycle_means(step * np.arange(done + 1), v, frequency))
-            if k is not None:
-                break
-    return np.vstack(chunks), np.concatenate(speeds), k
-
-
 def run_gait(gait: Gait, settings: GaitSettings, model: CompiledModel | None = None) -> Row:
     """Swim ``gait`` from rest (MODEL.md Sec. 2) until it settles or the time is up; its row."""
     model = model or compiled()
     p = experiment_params(model, gait.frequency, gait.amplitude, gait.bias, **dict(settings.params))
     x0 = initial_state(model, p)
     f = float(p[model.index("nu1")])
-    states, v, k = _integrate_until_settled(model, p, x0, settings, f)
+    states, v, k = integrate_until_settled(model, p, x0, settings.step, settings.max_duration, settings.duration)
     t = settings.step * np.arange(len(v))
     means = cycle_means(t, v, f)
     if len(means) == 0:
@@ -188,4 +127,5 @@ def run_gait(gait: Gait, settings: GaitSettings, model: CompiledModel | None = N
     )
 
 
-__all__ = ["GaitSettings", "Row", "run_gait", "settled_cycle"]
+# CHUNK_S, MIN_CYCLES, holds_at and settled_cycle are settle.py's, named here for the sweep's callers.
+__all__ = ["CHUNK_S", "MIN_CYCLES", "GaitSettings", "Row", "holds_at", "run_gait", "settled_cycle"]
