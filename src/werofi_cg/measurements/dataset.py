@@ -1,6 +1,8 @@
 """Read measured swims: a ``dataset.toml`` manifest plus one CSV per experiment.
 
-The format is the contract in ``DATA.md``. Anything that does not fit it is refused
+The format is the contract in ``DATA.md``. A data set holds tracks (``[[experiment]]``),
+steady-gait tables (``[[steady]]``, read by ``steady.py``) or both, and may hold parameters
+(``[fixed]``, ``fixed.py``). Anything that does not fit it is refused
 with a :class:`DataError` naming the file, the line (CSV) or key (TOML) and what was
 expected, so that a user can fix the data without reading this code. Values are
 checked against the ranges of MODEL.md Sec. 9 (``werofi_cg.model.ranges``): outside
@@ -20,6 +22,7 @@ import numpy as np
 from werofi_cg.measurements.checks import check_power, check_settings, check_times, shared_file_warnings
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.measurements.estimator import estimate_speed, find_gaps
+from werofi_cg.measurements.fixed import Fixed, parse_fixed
 from werofi_cg.measurements.manifest import (
     CPG_KEYS,
     DEFAULT_KEYS,
@@ -28,12 +31,14 @@ from werofi_cg.measurements.manifest import (
     MANIFEST,
     MAX_AMPLITUDE_M,
     ROLES,
+    TABLE_KEYS,
     TOP_KEYS,
     describe,
     experiment_label,
     parse_table,
     read_manifest,
 )
+from werofi_cg.measurements.steady import SteadyRow, SteadyTable, load_steady
 from werofi_cg.measurements.tracks import (
     MAX_MEDIAN_SPEED,
     MAX_SPREAD_M,
@@ -146,15 +151,26 @@ class Dataset:
     root : Path
         The folder holding the manifest.
     experiments : tuple of Experiment
-        In manifest order.
+        In manifest order; empty for a set of steady tables only.
     warnings : tuple of str
-        Every experiment's warnings, then those about the set as a whole.
+        Every experiment's warnings, the steady tables', then those about the set as a whole.
+    steady : tuple of SteadyTable
+        The ``[[steady]]`` tables in manifest order (steady.py); empty without any.
+    fixed : Fixed
+        The parameters the set holds, and why (``[fixed]``, ``fixed_reason``; fixed.py).
     """
 
     name: str
     root: Path
     experiments: tuple[Experiment, ...]
     warnings: tuple[str, ...] = ()
+    steady: tuple[SteadyTable, ...] = ()
+    fixed: Fixed = Fixed()
+
+    @property
+    def steady_rows(self) -> tuple[SteadyRow, ...]:
+        """Every steady table's rows, tables in manifest order."""
+        return tuple(r for t in self.steady for r in t.rows)
 
     @property
     def identify(self) -> tuple[Experiment, ...]:
@@ -167,7 +183,9 @@ class Dataset:
         return tuple(e for e in self.experiments if e.role == "validate")
 
 
-def load_dataset(path: str | Path, require_identify: bool = True) -> Dataset:
+def load_dataset(
+    path: str | Path, require_identify: bool = True, parameters: dict[str, tuple[str, float]] | None = None
+) -> Dataset:
     """Read and check a data set.
 
     Parameters
@@ -175,8 +193,12 @@ def load_dataset(path: str | Path, require_identify: bool = True) -> Dataset:
     path : str or Path
         The data set folder, or its ``dataset.toml`` file.
     require_identify : bool
-        Refuse a set without any ``role = "identify"`` experiment. Pass False to read
+        Refuse a set without any ``role = "identify"`` experiment (a track: steady rows
+        do not count, since the fit does not read them yet). Pass False to read
         validate-only sets (e.g. to simulate or compare them).
+    parameters : dict, optional
+        Name -> (group, minimum) of the model's parameters, which ``[fixed]`` may name;
+        default the library model's (``fixed.library_parameters``).
 
     Returns
     -------
@@ -211,20 +233,32 @@ def load_dataset(path: str | Path, require_identify: bool = True) -> Dataset:
         seen[experiment.name] = number
         experiments.append(experiment)
 
-    warnings = [w for e in experiments for w in e.warnings] + shared_file_warnings(experiments, manifest)
-    dataset = Dataset(name=top["name"], root=root, experiments=tuple(experiments), warnings=tuple(warnings))
+    marker = defaults.get("marker", DEFAULT_MARKER)
+    steady, steady_warnings = load_steady(doc.get("steady"), root, manifest, defaults, marker)
+    fixed = parse_fixed(doc, manifest, parameters)
+    warnings = [w for e in experiments for w in e.warnings] + steady_warnings
+    warnings += shared_file_warnings(experiments, manifest)
+    dataset = Dataset(
+        name=top["name"],
+        root=root,
+        experiments=tuple(experiments),
+        warnings=tuple(warnings),
+        steady=steady,
+        fixed=fixed,
+    )
     if require_identify and not dataset.identify:
+        only = " (its [[steady]] tables are not read by this command)" if steady and not experiments else ""
         raise DataError(
             manifest,
             "key 'role'",
-            'no experiment has role = "identify"; expected at least one to identify the parameters from',
+            f'no experiment has role = "identify"{only}; expected at least one to identify the parameters from',
         )
     return dataset
 
 
 def _top_level(doc: dict[str, Any], manifest: str) -> tuple[dict[str, Any], dict[str, Any], list[dict]]:
     """The top-level keys, the parsed ``[defaults]`` and the raw ``[[experiment]]`` tables."""
-    top = parse_table({k: v for k, v in doc.items() if k not in ("defaults", "experiment")}, TOP_KEYS, manifest, "")
+    top = parse_table({k: v for k, v in doc.items() if k not in TABLE_KEYS}, TOP_KEYS, manifest, "")
     if "name" not in top:
         raise DataError(manifest, "key 'name'", "missing; expected the data set's name")
     raw_defaults = doc.get("defaults", {})
@@ -232,9 +266,13 @@ def _top_level(doc: dict[str, Any], manifest: str) -> tuple[dict[str, Any], dict
         raise DataError(manifest, "key 'defaults'", f"expected a [defaults] table, got {describe(raw_defaults)}")
     defaults = parse_table(raw_defaults, DEFAULT_KEYS, manifest, "[defaults]")
     tables = doc.get("experiment")
+    if tables is None and "steady" in doc:
+        return top, defaults, []  # steady tables only (steady.py checks them)
     if not isinstance(tables, list) or not tables or not all(isinstance(e, dict) for e in tables):
         found = "none" if tables is None else describe(tables)
-        raise DataError(manifest, "key 'experiment'", f"expected one or more [[experiment]] tables, got {found}")
+        raise DataError(
+            manifest, "key 'experiment'", f"expected one or more [[experiment]] or [[steady]] tables, got {found}"
+        )
     return top, defaults, tables
 
 
@@ -323,6 +361,9 @@ __all__ = [
     "DataError",
     "Dataset",
     "Experiment",
+    "Fixed",
+    "SteadyRow",
+    "SteadyTable",
     "estimate_speed",
     "load_dataset",
 ]

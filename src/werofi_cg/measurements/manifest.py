@@ -32,7 +32,9 @@ CPG_KEYS = (
     "b1",
     "b2",
 )
-TOP_KEYS = ("name", "defaults", "experiment")
+TOP_KEYS = ("name", "defaults", "experiment", "steady", "fixed", "fixed_reason")
+#: Top-level keys that are tables of their own, each read by its module (dataset, steady, fixed).
+TABLE_KEYS = ("defaults", "experiment", "steady", "fixed", "fixed_reason")
 EXPERIMENT_KEYS = (
     "name",
     "file",
