@@ -33,15 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from werofi_cg.errors import SimulationError
+from werofi_cg.model.chunks import over_states
 from werofi_cg.model.compiled import CompiledModel
 from werofi_cg.model.measures import cycle_means
-from werofi_cg.model.settle import (
-    DEFAULT_MAX_DURATION,
-    DEFAULT_STEP,
-    holds_at,
-    integrate_until_settled,
-    marker_speeds,
-)
+from werofi_cg.model.settle import DEFAULT_MAX_DURATION, DEFAULT_STEP, holds_at, integrate_until_settled
 from werofi_cg.model.simulation import initial_state, integrate
 from werofi_cg.model.start_sensitivity import start_sensitivity
 
@@ -245,7 +240,7 @@ def settled_speed(
         states, d_u = _sensitivity_passes(model, x0, p, direction_matrix(model, directions), window, j0, w)
     else:
         states, d_u = integrate(model, x0, p, window.step, window.n_steps), np.zeros(0)
-    v = marker_speeds(model, states, p)
+    v = over_states(model, "marker", states, p)["speed"]
     u = float(w @ v[j0 : j0 + len(w)])
     means = cycle_means(window.step * np.arange(len(v)), v, window.frequency)
     last = window.first_cycle + window.cycles - 1
