@@ -60,6 +60,7 @@ from werofi_cg.measurements.specs import (
     positive,
 )
 from werofi_cg.model.compiled import CompiledModel, compiled
+from werofi_cg.model.fingerprint import dynamics_fingerprint
 from werofi_cg.model.servo_loss import ServoLoss
 from werofi_cg.model.simulation import Swim, simulate
 from werofi_cg.outputs import claim
@@ -334,6 +335,7 @@ def make_dataset(
             "generator": "werofi_cg.synth",
             "command": command,
             "model_c_sha256": model.manifest.get("c_sha256"),
+            "model_dynamics": dynamics_fingerprint(model),  # what the tracks depend on (model/fingerprint.py)
             "name": name,
             "noise_m": noise,
             "seed": int(seed),
