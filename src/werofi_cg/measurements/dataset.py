@@ -217,6 +217,25 @@ def load_dataset(
     doc = read_manifest(manifest_path, manifest)
     top, defaults, tables = _top_level(doc, manifest)
 
+    experiments = _experiments(tables, defaults, root, manifest)
+    marker = defaults.get("marker", DEFAULT_MARKER)
+    steady, steady_warnings = load_steady(doc.get("steady"), root, manifest, defaults, marker)
+    fixed = parse_fixed(doc, manifest, parameters)
+    warnings = [w for e in experiments for w in e.warnings] + steady_warnings
+    warnings += shared_file_warnings(experiments, manifest)
+    dataset = Dataset(top["name"], root, tuple(experiments), tuple(warnings), steady, fixed)
+    if require_identify and not dataset.identify:
+        only = " (its [[steady]] tables are not read by this command)" if steady and not experiments else ""
+        raise DataError(
+            manifest,
+            "key 'role'",
+            f'no experiment has role = "identify"{only}; expected at least one to identify the parameters from',
+        )
+    return dataset
+
+
+def _experiments(tables: list[dict], defaults: dict[str, Any], root: Path, manifest: str) -> list[Experiment]:
+    """The ``[[experiment]]`` tables as experiments, in manifest order; names must be unique."""
     experiments: list[Experiment] = []
     seen: dict[str, int] = {}
     for number, table in enumerate(tables, start=1):
@@ -232,28 +251,7 @@ def load_dataset(
             )
         seen[experiment.name] = number
         experiments.append(experiment)
-
-    marker = defaults.get("marker", DEFAULT_MARKER)
-    steady, steady_warnings = load_steady(doc.get("steady"), root, manifest, defaults, marker)
-    fixed = parse_fixed(doc, manifest, parameters)
-    warnings = [w for e in experiments for w in e.warnings] + steady_warnings
-    warnings += shared_file_warnings(experiments, manifest)
-    dataset = Dataset(
-        name=top["name"],
-        root=root,
-        experiments=tuple(experiments),
-        warnings=tuple(warnings),
-        steady=steady,
-        fixed=fixed,
-    )
-    if require_identify and not dataset.identify:
-        only = " (its [[steady]] tables are not read by this command)" if steady and not experiments else ""
-        raise DataError(
-            manifest,
-            "key 'role'",
-            f'no experiment has role = "identify"{only}; expected at least one to identify the parameters from',
-        )
-    return dataset
+    return experiments
 
 
 def _top_level(doc: dict[str, Any], manifest: str) -> tuple[dict[str, Any], dict[str, Any], list[dict]]:
