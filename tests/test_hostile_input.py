@@ -373,7 +373,7 @@ def test_a_fit_file_that_is_no_file(work, dataset, make):
 # --------------------------------------------------------------------------- numbers: plain ASCII only
 
 CELLS = {
-    "0_1": (line_edit(5, cell(1, "0_1")), "line 5: column 'x' must be a number (plain decimal"),
+    "0_1": (line_edit(5, cell(1, "0_1")), "line 5: column 'x' must be a number (a plain number"),
     "Arabic-Indic digits": (line_edit(6, cell(2, "\u0661\u0662")), "line 6: column 'y' must be a number"),
     "full-width digits": (line_edit(7, cell(0, "\uff11")), "line 7: column 't' must be a number"),
     "1e999": (line_edit(8, cell(1, "1e999")), "line 8: column 'x' must be a finite number"),
@@ -391,7 +391,7 @@ def test_csv_cells_are_plain_ascii_numbers(work, dataset, case):
 
 
 OPTIONS = [
-    ("simulate", ["--frequency", "\u0662"], "argument --frequency: expected a number (plain decimal"),
+    ("simulate", ["--frequency", "\u0662"], "argument --frequency: expected a number (a plain number"),
     ("simulate", ["--duration", "1_0"], "argument --duration: expected a number"),
     ("simulate", ["--duration", "inf"], "argument --duration: expected a finite number"),
     ("simulate", ["--heading0", "nan"], "argument --heading0: expected a finite number, got 'nan'"),

@@ -44,7 +44,8 @@ def _refusal(what: str, expected: str, got: str) -> UsageError:
     return UsageError(f"{head}, got {got}")
 
 
-PLAIN = "a number (plain decimal or scientific notation, e.g. 0.5 or 1e-3)"
+PLAIN = "a number (a plain number: decimal or scientific notation, e.g. 0.5 or 1e-3)"
+FINITE = "a finite number (a plain number, not nan or inf)"
 
 
 def parse_number(text: str, what: str, infinite: bool = False) -> float:
@@ -63,9 +64,9 @@ def parse_number(text: str, what: str, infinite: bool = False) -> float:
     Raises
     ------
     UsageError
-        One line: ``<what> must be a number (plain decimal or scientific notation, e.g. 0.5
-        or 1e-3), got '...'``, or ``must be a finite number`` for nan, inf and numbers beyond
-        a float's range.
+        One line: ``<what> must be a number (a plain number: decimal or scientific notation,
+        e.g. 0.5 or 1e-3), got '...'``, or ``must be a finite number`` for nan, inf and
+        numbers beyond a float's range.
     """
     if not isinstance(text, str):
         raise _refusal(what, PLAIN, type(text).__name__)
@@ -74,12 +75,12 @@ def parse_number(text: str, what: str, infinite: bool = False) -> float:
     if infinite and word in ("inf", "infinity"):
         return float(stripped)  # a bound: "no bound" is a value here
     if word in ("nan", "inf", "infinity"):
-        raise _refusal(what, "a finite number", shown(stripped))
+        raise _refusal(what, FINITE, shown(stripped))
     if not is_number(stripped):
         raise _refusal(what, PLAIN, shown(text))
     value = float(stripped)
     if not math.isfinite(value):
-        raise _refusal(what, "a finite number", f"{shown(stripped)}, beyond a float's range (about 1.8e308)")
+        raise _refusal(what, FINITE, f"{shown(stripped)}, beyond a float's range (about 1.8e308)")
     return value
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from werofi_cg.cli.common import Parser, add_effects_option, select_model
 from werofi_cg.errors import UsageError
-from werofi_cg.outputs import OutputError, check_file, note_published
+from werofi_cg.outputs import OutputError, claim_file, publishing
 
 KIND_CHOICES = {"me": ("me",), "cs": ("cs",), "both": ("me", "cs")}
 
@@ -36,14 +36,9 @@ def parser() -> Parser:
 
 
 def _check_out(out: str, force: bool) -> Path:
-    from werofi_cg.fmu.package import is_our_fmu
-
-    path = check_file(out, force, "--out")
-    if path.suffix != ".fmu":
+    if not out.endswith(".fmu"):
         raise OutputError(f"--out {out}: expected a file name ending in .fmu")
-    if path.exists() and not is_our_fmu(path):
-        raise OutputError(f"--out {out}: not an FMU written by this command; it is not replaced, not even with --force")
-    return path
+    return claim_file(out, "fmu", force, "--out")  # ownership, one run per file (werofi_cg.outputs)
 
 
 def fit_values(path: str, model: object) -> dict[str, float]:
@@ -88,11 +83,11 @@ def main(argv: list[str] | None = None) -> int:
     platform_folder()
     model = _model(args)
     values = fit_values(args.fit, model) if args.fit is not None else {}
-    built = build_fmu(model, out, KIND_CHOICES[args.kind], values)
-    note_published(built.path)
+    with publishing(out) as tmp:
+        built = build_fmu(model, tmp, KIND_CHOICES[args.kind], values)
     kinds = " and ".join({"me": "model exchange", "cs": "co-simulation"}[k] for k in built.kinds)
     print(
-        f"wrote {built.path}: FMI 2.0, {kinds}, GUID {built.guid}; co-simulation step_s starts at "
+        f"wrote {out}: FMI 2.0, {kinds}, GUID {built.guid}; co-simulation step_s starts at "
         f"{built.step:.4g} s (1/{1 / built.step:.0f} s, {built.step_source})"
     )
     return 0

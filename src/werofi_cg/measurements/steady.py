@@ -23,14 +23,17 @@ from __future__ import annotations
 import csv
 import functools
 import math
-import re
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from werofi_cg.errors import UsageError
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.measurements.manifest import ROLES, describe
+from werofi_cg.measurements.tracks import read_text
 from werofi_cg.model import build, ranges
+from werofi_cg.numbers import parse_number
 
 REQUIRED = ("frequency_hz", "amplitude_m", "bias_rad", "speed_mps", "speed_sd_mps")
 OPTIONAL_NUMBERS = ("swimming_number", "radius_m", "P1_mean_w", "P2_mean_w", "P1_ptp_w", "P2_ptp_w")
@@ -46,7 +49,6 @@ MAX_SPEED_MPS = 10.0  # ~20x the fastest swim the paper reports: above it, mm/s
 MAX_POWER_W = 1000.0  # a hobby servo draws tens of watts: above it, mW
 MAX_SOURCE_LENGTH = 1000
 #: Plain decimal or scientific notation, ASCII only; ``float`` would also read 0_1, nan, inf, Unicode digits.
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 _PAIRS = (("P1_mean_w", "P2_mean_w"), ("P1_ptp_w", "P2_ptp_w"))
 
 
@@ -103,16 +105,12 @@ def body_length() -> float:
 
 
 def _cell(text: str, column: str, shown: str, where: str) -> float | None:
-    text = text.strip()
-    if not text:
+    if not text.strip():
         return None
-    if len(text) > 64 or _NUMBER.fullmatch(text) is None:
-        quoted = repr(text if len(text) <= 24 else text[:21] + "...")
-        raise DataError(shown, where, f"column {column!r} must be a plain number (e.g. 0.085 or 5e-3), got {quoted}")
-    value = float(text)
-    if not math.isfinite(value):
-        raise DataError(shown, where, f"column {column!r} must be a finite number, got {text!r}")
-    return value
+    try:
+        return parse_number(text, f"column {column!r}")  # plain ASCII notation, finite (werofi_cg.numbers)
+    except UsageError as exc:
+        raise DataError(shown, where, str(exc)) from None
 
 
 def _header(names: list[str], shown: str, where: str) -> list[str]:
@@ -202,10 +200,7 @@ def read_steady(path: Path, shown: str, role: str | None) -> tuple[tuple[SteadyR
     DataError
         One line naming the file, the line and the column.
     """
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # -sig: spreadsheets write a BOM
-    except UnicodeDecodeError:
-        raise DataError(shown, "", "expected a UTF-8 text file") from None
+    text = read_text(path, shown)  # a regular file, bounded, UTF-8 (tracks.py)
     lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip()]
     if not lines:
         raise DataError(shown, "line 1", f"empty file; expected a header line {','.join(REQUIRED)},...")
@@ -304,7 +299,7 @@ def load_steady(
                 manifest, f"{label} key 'role'", f'expected "identify" or "validate", got {describe(entry["role"])}'
             )
         path = root / name
-        if not path.is_file():
+        if not os.path.lexists(path):  # a folder or FIFO there is read_text's to name
             raise DataError(
                 manifest,
                 f"{label} key 'file'",

@@ -153,6 +153,14 @@ def _read_bytes(path: Path, shown: str) -> bytes:
     return data
 
 
+def read_text(path: Path, shown: str) -> str:
+    """The text of a data set's CSV: a regular file within werofi_cg.limits' bounds, UTF-8 (a BOM dropped)."""
+    try:
+        return _read_bytes(path, shown).decode("utf-8-sig")  # -sig: spreadsheets write a BOM
+    except UnicodeDecodeError:
+        raise DataError(shown, "", "expected a UTF-8 text file") from None
+
+
 def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
     """One experiment's columns by name, and the ``lines a-b`` span that messages cite.
 

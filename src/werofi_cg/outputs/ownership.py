@@ -33,6 +33,7 @@ OWNED: dict[str, tuple[str, ...]] = {
     # Commands that write single files the user names, into any folder (outputs/single.py).
     "simulate": ("*",),
     "effect": ("*.py",),
+    "fmu": ("*.fmu",),
 }
 FORMAT = 1
 MAX_MANIFEST_BYTES = 2**20

@@ -136,7 +136,8 @@ class FileClaim:
         if self._dir is not None:
             os.close(self._dir)
             self._dir = None
-        _claims.pop(str(self.path), None)
+        if _claims.get(_key(self.path)) is self:
+            del _claims[_key(self.path)]
 
 
 def claim_file(
@@ -154,6 +155,8 @@ def claim_file(
     path = as_path(path, option)
     if command not in ownership.OWNED:
         raise ValueError(f"unknown command {command!r}")
+    if (earlier := _claims.get(_key(path))) is not None:
+        earlier.release()  # a run before in this process (a test, the demo) that ended without publishing
     held = FileClaim(path, command, force, option)
     held.check(warn)
     try:
@@ -161,12 +164,16 @@ def claim_file(
     except BaseException:
         held.release()
         raise
-    _claims[str(path)] = held
+    _claims[_key(path)] = held
     return path
 
 
+def _key(path: str | os.PathLike[str]) -> str:
+    return os.path.abspath(path)
+
+
 def _claimed(path: str | os.PathLike[str]) -> FileClaim:
-    held = _claims.get(str(Path(path)))
+    held = _claims.get(_key(path))
     if held is None:
         raise RuntimeError(f"{path} was not claimed (claim_file) before the work")
     return held
