@@ -159,7 +159,7 @@ CASES = [
     case(DG, ["--out", "{set}"], "holds a data set"),
     case(DG, ["--top", "-1"], "--top must be >= 0"),
     case(DG, ["--out", "/sys/werofi-out"], "folder /sys is not writable"),
-    case(DG, ["--step", "nan"], "argument --step: expected a finite number, got 'nan'"),
+    case(DG, ["--step", "nan"], "argument --step: expected a finite number (a plain number, not nan"),
     case(
         DG,
         ["--out", "{w}/out"],

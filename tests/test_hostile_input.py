@@ -394,7 +394,7 @@ OPTIONS = [
     ("simulate", ["--frequency", "\u0662"], "argument --frequency: expected a number (a plain number"),
     ("simulate", ["--duration", "1_0"], "argument --duration: expected a number"),
     ("simulate", ["--duration", "inf"], "argument --duration: expected a finite number"),
-    ("simulate", ["--heading0", "nan"], "argument --heading0: expected a finite number, got 'nan'"),
+    ("simulate", ["--heading0", "nan"], "argument --heading0: expected a finite number (a plain number, not nan"),
     ("simulate", ["--set", "c_d0=0_1"], "--set 'c_d0=0_1': VALUE must be a number"),
     ("simulate", ["--frequency", "2", "--frequency", "3"], "--frequency given twice (2, then 3); give it once"),
     ("simulate", ["--out", "a.csv", "--out", "b.csv"], "--out given twice"),
