@@ -60,6 +60,7 @@ def argv(command: str, w: Path, dataset: Path, fit: Path) -> list[str]:
         "sweep": ["--frequency", "3", "--amplitude", "0.07", "--max-duration", "10", "--workers", "1", "--out", out],
         "simulate": ["--duration", "2", "--out", str(w / "out" / "s.csv"), "--force"],
         "effect": ["new", "tether_drag", "--out", out, "--force"],
+        "fmu": ["--out", str(w / "out" / "m.fmu"), "--force"],
     }[command]
 
 
@@ -173,8 +174,8 @@ def _plot_links_out(w):
 def _lock(command, kind):
     def prepare(w):
         name = f".werofi-{command}.lock"
-        if command in ("simulate", "effect"):  # a single file's lock: named by the hash of its name
-            target = "s.csv" if command == "simulate" else "tether_drag.py"
+        if command in ("simulate", "effect", "fmu"):  # a single file's lock: named by the hash of its name
+            target = {"simulate": "s.csv", "effect": "tether_drag.py", "fmu": "m.fmu"}[command]
             name = f".werofi-{command}.{hashlib.sha256(target.encode()).hexdigest()[:16]}.lock"
         path = w / "out" / name
         if kind == "link":
@@ -215,6 +216,7 @@ LINKS = [
     ("sweep", _table_links_out, "table.md is a symbolic link; it is never replaced"),
     ("simulate", _lock("simulate", "link"), "a symbolic link where this tool keeps its lock file"),
     ("effect", _lock("effect", "link"), "a symbolic link where this tool keeps its lock file"),
+    ("fmu", _lock("fmu", "link"), "a symbolic link where this tool keeps its lock file"),
     ("simulate", _sim_link, "is a symbolic link; an output is never written over one"),
     ("simulate", _sim_dangling, "is a symbolic link; an output is never written over one"),
     ("simulate", _sim_fifo, "is a FIFO (named pipe); an output is never written over one"),
@@ -326,10 +328,15 @@ def _users_effect_file(w):
     (w / "out" / "tether_drag.py").write_text("# mine\n")
 
 
+def _users_fmu(w):
+    (w / "out" / "m.fmu").write_bytes(b"PK\x03\x04 someone else's FMU")
+
+
 EDITED = [
     ("simulate", _simulated_then_edited, "s.csv was changed since simulate wrote it"),
     ("effect", _template_then_edited, "tether_drag.py was changed since effect wrote it"),
     ("effect", _users_effect_file, "tether_drag.py exists and was not written by effect"),
+    ("fmu", _users_fmu, "m.fmu exists and was not written by fmu"),
 ]
 
 
