@@ -1,6 +1,6 @@
 """One gait of one design: swim from rest until settled, then its servos' loads, power and limits.
 
-The swim runs in chunks until the steady speed settles (the sweep's rule, sweep/gait.py:
+The swim runs in chunks until the steady speed settles (model/settle.py, the sweep's rule:
 every consecutive pair of cycle means in the second half of the swim within 0.1%); the
 servo measures are taken over the last whole CPG cycle (model/servo.py) on the RK4 grid,
 mechanical (the inverse dynamics) and electrical (model/servo_loss.py at the loss
@@ -16,17 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from werofi_cg.model import ranges
 from werofi_cg.model.compiled import compiled
 from werofi_cg.model.layout import fish_layout
 from werofi_cg.model.measures import cycle_means
 from werofi_cg.model.servo import evaluate, servo_measures, window_mean
 from werofi_cg.model.servo_loss import ServoLoss
-from werofi_cg.model.simulation import experiment_params, initial_state, integrate, marker_track
-from werofi_cg.sweep.gait import settled_cycle
+from werofi_cg.model.settle import integrate_until_settled
+from werofi_cg.model.simulation import experiment_params, initial_state
 
-#: Simulated seconds per C call while waiting for the speed to settle.
-CHUNK_S = 5.0
 #: Cycles of servo traces kept for the Fig. 10 figure.
 TRACE_CYCLES = 2
 
@@ -82,29 +79,13 @@ class GaitResult:
         return sum(self.el_mean) / self.U_cycle if self.U_cycle > 0 else math.inf
 
 
-def _settle(model, p: np.ndarray, x0: np.ndarray, job: GaitJob, frequency: float):
-    """States and marker speeds on the step grid from t = 0, and the settled cycle (None: not settled)."""
-    n_max = ranges.check_steps(job.max_duration, job.step, "--max-duration")
-    chunk = max(1, round(CHUNK_S / job.step))
-    parts, speeds = [x0[None, :]], [marker_track(model, x0[None, :], p)[1]]
-    done, k = 0, None
-    while done < n_max and k is None:
-        n = min(chunk, n_max - done)
-        traj = integrate(model, parts[-1][-1], p, job.step, n)[1:]
-        parts.append(traj)
-        speeds.append(marker_track(model, traj, p)[1])
-        done += n
-        k = settled_cycle(cycle_means(job.step * np.arange(done + 1), np.concatenate(speeds), frequency))
-    return np.vstack(parts), np.concatenate(speeds), k
-
-
 def run_job(job: GaitJob) -> GaitResult:
     """Swim ``job``'s design at its gait from rest until it settles; its measures (module docstring)."""
     model = compiled(Path(job.generated))
     layout = fish_layout(model)
     p = experiment_params(model, job.frequency, job.command, 0.0, **dict(job.params))
     f = float(p[model.index("nu1")])
-    states, speeds, k = _settle(model, p, initial_state(model, p), job, f)
+    states, speeds, k = integrate_until_settled(model, p, initial_state(model, p), job.step, job.max_duration)
     t = job.step * np.arange(len(states))
     means = cycle_means(t, speeds, f)
     settled = k is not None

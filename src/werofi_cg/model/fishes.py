@@ -2,9 +2,9 @@
 
 ``load_fish(FILE)`` is the compiled model of the fish ``FILE`` describes. WE-Rofi's own
 file (``fishes/werofi.toml``, byte for byte, with no effect files) is the library model of
-generated/. Any other fish is derived the way effect files are (model/extended.py): the
-runtime never imports SymPy, so ``python -m codegen --fish FILE --out ...`` runs in a child
-process, into a private folder renamed into ``cache_root()/fishes/<key>/`` when complete,
+generated/. Any other fish is derived the way effect files are, in model/extended.py's
+bounded child process (the runtime never imports SymPy: ``python -m codegen --fish FILE
+--out ...``), into a private folder renamed into ``cache_root()/fishes/<key>/`` when complete,
 where the key hashes the code generator's sources, the effect files and the bytes of the
 description. An edited file or generator gives a new key, never a stale model; a
 malformed file is refused by the child with one line naming the file and the key, which
@@ -20,9 +20,7 @@ import hashlib
 import importlib.util
 import os
 import shutil
-import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -30,7 +28,7 @@ from pathlib import Path
 from werofi_cg.errors import UsageError
 from werofi_cg.model.build import ROOT, build, cache_root, generated_dir
 from werofi_cg.model.compiled import CompiledModel, compiled
-from werofi_cg.model.extended import model_key
+from werofi_cg.model.extended import derive_fish, model_key
 
 #: The shipped fishes by name: the library fish and the paper's comparison fish.
 BUNDLED = {"werofi": "werofi.toml", "robotshark": "robotshark.toml"}
@@ -100,41 +98,20 @@ def load_fish(path: str | os.PathLike[str], effects: Sequence[Path] = (), quiet:
 
 
 def _derive(path: Path, effects: Sequence[Path], final: Path, quiet: bool, replace: bool) -> None:
+    """Derive into ``final`` (model/extended.py's bounded child), replacing an earlier derivation when ``replace``."""
     if replace and final.exists() and any(final.iterdir()) and not (final / MARKER).is_file():
         raise UsageError(f"--out {final}: not empty and not a derived fish's folder; choose another")
-    final.parent.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}."))
-    try:
-        cmd = [sys.executable, "-m", "codegen", "--fish", str(path.resolve()), "--out", str(tmp)]
-        for folder in effects:
-            cmd += ["--effects", str(Path(folder).resolve())]
-        env = dict(os.environ)
-        spec = importlib.util.find_spec("codegen")
-        if spec is None or spec.origin is None:
-            raise UsageError(
-                "--fish needs the derivation (SymPy, the codegen package): pip install 'werofi_cg[codegen]'"
-            )
-        root = Path(spec.origin).parent.parent
-        env["PYTHONPATH"] = os.pathsep.join([str(root), *filter(None, [env.get("PYTHONPATH")])])
-        env.pop("WEROFI_EXTRA_EFFECTS", None)  # the folders given are the whole story
-        done = subprocess.run(cmd, capture_output=True, text=True, env=env)
-        if done.returncode != 0:
-            lines = [ln for ln in done.stderr.strip().splitlines() if ln.strip()]
-            reason = (lines[-1] if lines else f"exit code {done.returncode}").split("error: ", 1)[-1]
-            raise UsageError(reason)
-        if not quiet:  # said after the fact, so that a refused file is one line on stderr
-            seconds = time.perf_counter() - started
-            sys.stderr.write(f"werofi_cg: derived the fish of {path} in {seconds:.1f} s (once; cached in {final})\n")
-        if replace and final.exists():
-            shutil.rmtree(final)
-        try:
-            os.rename(tmp, final)
-        except OSError:
-            if not (final / MARKER).is_file():  # not a lost race: a real failure
-                raise
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    target = final.with_name(f".{final.name}.new") if replace else final
+    if replace:
+        shutil.rmtree(target, ignore_errors=True)
+    derive_fish(path, effects, target, quiet)
+    if replace:
+        shutil.rmtree(final, ignore_errors=True)
+        os.rename(target, final)
+    if not quiet:  # said after the fact, so that a refused file is one line on stderr
+        seconds = time.perf_counter() - started
+        sys.stderr.write(f"werofi_cg: derived the fish of {path} in {seconds:.1f} s (once; cached in {final})\n")
 
 
 __all__ = ["BUNDLED", "fish_dir", "fish_file", "fish_key", "fish_model", "load_fish"]
