@@ -128,7 +128,7 @@ def test_package_docstring_example_runs():
 
 
 @pytest.mark.parametrize(
-    "command", ["simulate", "synth", "identify", "diagnose", "demo", "build", "effect", "sweep", "fmu"]
+    "command", ["simulate", "synth", "identify", "diagnose", "demo", "build", "effect", "sweep", "fmu", "compare"]
 )
 def test_every_command_answers_help(command):
     done = subprocess.run(
