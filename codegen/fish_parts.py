@@ -82,7 +82,7 @@ def servos(path: str, doc: dict, names: Names, gains: set[str]) -> tuple[Servo, 
         name = names.add(t, "name", t.take("name", ident))
         kind = t.take("drive", one_of(DRIVES, "servo drive"))
         if kind == "cpg":
-            oscillator = t.take("oscillator", lambda v: v if v in (1, 2) and not isinstance(v, bool) else _no(v))
+            oscillator = t.take("oscillator", _oscillator)
             drive = CpgDrive(oscillator, t.take("gain", known(gains, "[[drive]] gain"), None))
         elif kind == "sine":
             angle = lambda v: quantity(v, "angle")  # noqa: E731
@@ -102,8 +102,10 @@ def servos(path: str, doc: dict, names: Names, gains: set[str]) -> tuple[Servo, 
     return tuple(out)
 
 
-def _no(v: object) -> None:
-    raise ValueError(f"expected 1 or 2 (the CPG's oscillators), got {v!r}")
+def _oscillator(v: object) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v not in (1, 2):
+        raise ValueError(f"expected 1 or 2 (the CPG's oscillators), got {v!r}")
+    return v
 
 
 def links(

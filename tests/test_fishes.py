@@ -115,6 +115,8 @@ CORPUS = {
     "a_generators_own_name": (_mutate(WE_TEXT, 'input = "beta2"', 'input = "l1"'), "'l1' is one the derivation uses"),
     "wrong_format": (_mutate(SHARK_TEXT, "format = 1", "format = 2"), "format: this reader knows format 1"),
     "empty": ("", "format: missing"),
+    "oscillator_not_an_integer": (_mutate(SHARK_TEXT, "oscillator = 1", "oscillator = 1.0"), "expected 1 or 2"),
+    "unknown_drive": (_mutate(SHARK_TEXT, 'drive = "hold"', 'drive = "brake"'), "'brake' is not a servo drive"),
 }
 
 
@@ -200,6 +202,7 @@ int main(void) {
 """
 
 
+@pytest.mark.slow  # two CasADi C files compiled: over 20 s
 def test_werofi_and_the_serial_fish_link_into_one_program_and_step_as_the_runtime(tmp_path):
     from cbuild import HAVE_CC, STRICT, gcc, run
 
