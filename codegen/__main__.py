@@ -40,6 +40,7 @@ from codegen.csim import sources
 from codegen.derive import Model, derive
 from codegen.effects import EffectError, library
 from codegen.emit import functions
+from codegen.frames import frame_block, frames_sources
 from codegen.parameters import A_REF, GAMMA_REF, STATE
 from codegen.sensitivity import Sensitivity
 from codegen.sensitivity import generate as sensitivity_code
@@ -91,8 +92,10 @@ def generate(
     c_code, h_code = layout + c_code, layout + h_code
     by_name = {f.name().removeprefix(prefix + CASADI): f for f in funcs}
     sens = sensitivity_code(by_name["ode"], by_name["marker"], [q.group for q in model.params])
-    sim_h, sim_c = sources(by_name["rk4"], sens, layout, [q.name for q in model.params], name, prefix)
+    frames = frames_sources(by_name["frames"], sens.parameters, sens.lanes, sens.n_mech, prefix)
+    sim_h, sim_c = sources(by_name["rk4"], sens, layout, [q.name for q in model.params], name, prefix, frames)
     manifest = manifest_of(model, funcs, counts, sens, name, prefix)
+    manifest["frames"] = frame_block(model.chain, prefix)
     manifest["dependencies"] = dependencies(by_name)
     api_h, api_c = capi.sources(manifest, by_name, name)
     api_h, api_c = layout + api_h, layout + api_c
@@ -199,7 +202,7 @@ def manifest_of(
             for e in model.effects
         ],
         "functions": function_rows(funcs, prefix),
-        "loops": {k: f"{prefix}{k}" for k in ("simulate", "simulate_sens", "marker_sens")},
+        "loops": {k: f"{prefix}{k}" for k in ("simulate", "simulate_sens", "marker_sens", "frames_sens")},
         "simulate": f"{prefix}simulate(x0, p, h, n_steps, traj) in {name}_sim.c",
         "sensitivities": {
             "simulate": f"{prefix}simulate_sens(x0, S0, p, P, h, n_steps, traj, straj) in {name}_sim.c",

@@ -64,7 +64,7 @@ int {P}simulate_sens(const double *x0, const double *S0, const double *p, const 
  * pos, vel (n x 2), speed (n), dpos, dvel (n x 2 x {U}SENS_K), dspeed (n x {U}SENS_K). */
 void {P}marker_sens(long n, const double *xs, const double *Ss, const double *p, const double *P, double *pos,
                         double *dpos, double *vel, double *dvel, double *speed, double *dspeed);
-
+{extra}
 #ifdef __cplusplus
 }}
 #endif
@@ -188,9 +188,17 @@ void {P}marker_sens(long n, const double *xs, const double *Ss, const double *p,
 
 
 def sources(
-    rk4: ca.Function, sens: Sensitivity, layout_comment: str, names: list[str], name: str, prefix: str
+    rk4: ca.Function,
+    sens: Sensitivity,
+    layout_comment: str,
+    names: list[str],
+    name: str,
+    prefix: str,
+    extra: tuple[str, str] = ("", ""),
 ) -> tuple[str, str]:
     """(<name>_sim.h, <name>_sim.c) for the generated ``rk4`` and the sensitivity code ``sens``.
+
+    ``extra``: (declarations, definitions) of more loops over states, after the marker's (frames.py).
 
     ``names`` are the parameter names in the order of p (for the header's comment); ``name``
     is the file stem of the CasADi C (``<name>.h``) and ``prefix`` that of every symbol.
@@ -213,13 +221,14 @@ def sources(
         n_sens=len(idx),
         sens_idx=f"{idx[0]} .. {idx[-1]}" if idx == tuple(range(idx[0], idx[-1] + 1)) else ", ".join(map(str, idx)),
         sens_names=", ".join(names[i] for i in idx),
+        extra=extra[0],
     )
     loops = {
         v: sens.stage_c[v] + "\n" + LOOP.format(**ids, variant=v, attribute=_attribute(sens.stage_c[v]))
         for v in ("base", "avx2", "avx512")
     }
     sim = SOURCE.format(**ids, **sizes) + "\n" + DISPATCH.format(**ids, **loops, marker=sens.marker_c)
-    return header, layout_comment + sim
+    return header, layout_comment + sim + extra[1]
 
 
 def _attribute(stage_c: str) -> str:

@@ -23,6 +23,7 @@ models link into one program; the names below are without the prefix.
     fwd1_, fwd8_, adj1_ + rk4, marker        their forward (1 and 8 directions) and adjoint derivatives
     fwd1_ode, fwd1_servo                     forward derivatives of ode and servo (directional
                                               derivatives of an FMU: exact, one call per seed)
+    frames(x, p) -> origin, axis              every link's start joint and axis in the world (frames.py)
 
 CasADi names a derivative ``fwd1_<function>``; here it is ``<prefix>fwd1_<name>``, so that
 it too starts with the prefix. The manifest records CasADi's own name beside it
@@ -43,6 +44,7 @@ import casadi as ca
 import sympy as sp
 
 from codegen.derive import Model
+from codegen.frames import frames_function
 from codegen.servo import servo_terms
 from codegen.to_casadi import Translator, translate_cse
 
@@ -187,4 +189,5 @@ def functions(model: Model, prefix: str = "") -> tuple[list[ca.Function], dict[s
     derivs += [g for f, n in ((ode, "ode"), (servo, "servo")) for g in derivatives(f, n, prefix, ("fwd1",))]
     # The marker over a chunk of states in one C loop: a swim's track costs no call per sample.
     marker_map = marker.map(f"{prefix}marker_map{SERVO_CHUNK}", "serial", SERVO_CHUNK, [1], [])
-    return [ode, eom, marker, energy, momentum, shape, servo, servo_map, marker_map, rk4, *derivs], counts
+    frames = frames_function(model, tr, x, p, f"{prefix}frames")  # every link's world frame (frames.py)
+    return [ode, eom, marker, energy, momentum, shape, servo, servo_map, marker_map, rk4, *derivs, frames], counts

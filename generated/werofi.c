@@ -51,6 +51,7 @@ extern "C" {
 #define casadi_f20 CASADI_PREFIX(f20)
 #define casadi_f21 CASADI_PREFIX(f21)
 #define casadi_f22 CASADI_PREFIX(f22)
+#define casadi_f23 CASADI_PREFIX(f23)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
@@ -67,6 +68,7 @@ extern "C" {
 #define casadi_s13 CASADI_PREFIX(s13)
 #define casadi_s14 CASADI_PREFIX(s14)
 #define casadi_s15 CASADI_PREFIX(s15)
+#define casadi_s16 CASADI_PREFIX(s16)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -150,6 +152,7 @@ static const casadi_int casadi_s12[3] = {1, 8, 1};
 static const casadi_int casadi_s13[4] = {2, 1, 0, 0};
 static const casadi_int casadi_s14[4] = {1, 1, 0, 0};
 static const casadi_int casadi_s15[3] = {2, 8, 1};
+static const casadi_int casadi_s16[3] = {8, 1, 1};
 
 static const casadi_real casadi_zeros[3584] = 
   {0.};
@@ -36331,6 +36334,296 @@ CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_work(casadi_int *sz_arg, casad
 CASADI_SYMBOL_EXPORT int werofi_casadi_fwd1_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 10*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 6*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* werofi_casadi_frames:(x[14],p[33])->(origin[8],axis[8]) */
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29;
+  a00=arg[0]? arg[0][0] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=2.6300000000000001e-01;
+  a03=arg[0]? arg[0][2] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a05=(a00+a05);
+  if (res[0]!=0) res[0][2]=a05;
+  a03=sin(a03);
+  a05=(a02*a03);
+  a05=(a01+a05);
+  if (res[0]!=0) res[0][3]=a05;
+  a05=5.0000000000000000e-01;
+  a06=arg[1]? arg[1][26] : 0;
+  a07=arg[1]? arg[1][24] : 0;
+  a08=arg[0]? arg[0][10] : 0;
+  a09=1.;
+  a10=3.9478417604357432e+01;
+  a11=arg[1]? arg[1][15] : 0;
+  a12=casadi_sq(a11);
+  a12=(a10*a12);
+  a13=arg[1]? arg[1][32] : 0;
+  a14=casadi_sq(a13);
+  a12=(a12*a14);
+  a12=(a09+a12);
+  a15=(a08/a12);
+  a16=6.2831853071795862e+00;
+  a17=arg[1]? arg[1][12] : 0;
+  a18=(a16*a17);
+  a18=(a18*a11);
+  a19=arg[0]? arg[0][8] : 0;
+  a18=(a18-a19);
+  a19=cos(a18);
+  a15=(a15*a19);
+  a07=(a07+a15);
+  a15=-6.2831853071795862e+00;
+  a12=(a15/a12);
+  a12=(a12*a11);
+  a12=(a12*a13);
+  a12=(a12*a08);
+  a18=sin(a18);
+  a12=(a12*a18);
+  a07=(a07+a12);
+  a12=(a06*a07);
+  a12=(a05*a12);
+  a18=cos(a12);
+  a08=8.0000000000000002e-02;
+  a11=casadi_fabs(a12);
+  a19=5.0000000000000003e-02;
+  a11=(a11<a19);
+  a20=-2.5052108385441720e-08;
+  a21=casadi_sq(a12);
+  a22=(a20*a21);
+  a23=2.7557319223985893e-06;
+  a22=(a22+a23);
+  a22=(a22*a21);
+  a24=-1.9841269841269841e-04;
+  a22=(a22+a24);
+  a22=(a22*a21);
+  a25=8.3333333333333332e-03;
+  a22=(a22+a25);
+  a22=(a22*a21);
+  a26=-1.6666666666666666e-01;
+  a22=(a22+a26);
+  a22=(a22*a21);
+  a22=(a22+a09);
+  a22=(a11?a22:0);
+  a21=(!a11);
+  a27=sin(a12);
+  a28=(a11?a09:0);
+  a11=(!a11);
+  a11=(a11?a12:0);
+  a28=(a28+a11);
+  a27=(a27/a28);
+  a21=(a21?a27:0);
+  a22=(a22+a21);
+  a22=(a08*a22);
+  a21=(a18*a22);
+  a27=(a02+a21);
+  a28=(a04*a27);
+  a28=(a00+a28);
+  a12=sin(a12);
+  a22=(a22*a12);
+  a11=(a03*a22);
+  a28=(a28-a11);
+  if (res[0]!=0) res[0][4]=a28;
+  a27=(a03*a27);
+  a27=(a01+a27);
+  a28=(a04*a22);
+  a27=(a27+a28);
+  if (res[0]!=0) res[0][5]=a27;
+  a02=(a02+a21);
+  a21=arg[1]? arg[1][27] : 0;
+  a27=arg[1]? arg[1][25] : 0;
+  a28=arg[0]? arg[0][11] : 0;
+  a11=arg[1]? arg[1][16] : 0;
+  a29=casadi_sq(a11);
+  a10=(a10*a29);
+  a10=(a10*a14);
+  a10=(a09+a10);
+  a14=(a28/a10);
+  a16=(a16*a17);
+  a16=(a16*a11);
+  a17=arg[0]? arg[0][9] : 0;
+  a16=(a16-a17);
+  a17=cos(a16);
+  a14=(a14*a17);
+  a27=(a27+a14);
+  a15=(a15/a10);
+  a15=(a15*a11);
+  a15=(a15*a13);
+  a15=(a15*a28);
+  a16=sin(a16);
+  a15=(a15*a16);
+  a27=(a27+a15);
+  a21=(a21*a27);
+  a06=(a06*a07);
+  a21=(a21-a06);
+  a05=(a05*a21);
+  a21=cos(a05);
+  a06=casadi_sq(a18);
+  a07=casadi_sq(a12);
+  a06=(a06-a07);
+  a07=(a21*a06);
+  a27=sin(a05);
+  a15=(a18*a12);
+  a15=(2.*a15);
+  a16=(a27*a15);
+  a07=(a07-a16);
+  a16=casadi_fabs(a05);
+  a16=(a16<a19);
+  a19=casadi_sq(a05);
+  a20=(a20*a19);
+  a20=(a20+a23);
+  a20=(a20*a19);
+  a20=(a20+a24);
+  a20=(a20*a19);
+  a20=(a20+a25);
+  a20=(a20*a19);
+  a20=(a20+a26);
+  a20=(a20*a19);
+  a20=(a20+a09);
+  a20=(a16?a20:0);
+  a19=(!a16);
+  a26=sin(a05);
+  a09=(a16?a09:0);
+  a16=(!a16);
+  a16=(a16?a05:0);
+  a09=(a09+a16);
+  a26=(a26/a09);
+  a19=(a19?a26:0);
+  a20=(a20+a19);
+  a08=(a08*a20);
+  a20=(a07*a08);
+  a02=(a02+a20);
+  a20=(a04*a02);
+  a00=(a00+a20);
+  a21=(a21*a15);
+  a27=(a27*a06);
+  a21=(a21+a27);
+  a08=(a08*a21);
+  a22=(a22+a08);
+  a08=(a03*a22);
+  a00=(a00-a08);
+  if (res[0]!=0) res[0][6]=a00;
+  a02=(a03*a02);
+  a01=(a01+a02);
+  a22=(a04*a22);
+  a01=(a01+a22);
+  if (res[0]!=0) res[0][7]=a01;
+  if (res[1]!=0) res[1][0]=a04;
+  if (res[1]!=0) res[1][1]=a03;
+  a01=(a04*a18);
+  a22=(a03*a12);
+  a01=(a01-a22);
+  if (res[1]!=0) res[1][2]=a01;
+  a18=(a03*a18);
+  a12=(a04*a12);
+  a18=(a18+a12);
+  if (res[1]!=0) res[1][3]=a18;
+  a18=(a04*a07);
+  a12=(a03*a21);
+  a18=(a18-a12);
+  if (res[1]!=0) res[1][4]=a18;
+  a18=(a03*a07);
+  a12=(a04*a21);
+  a18=(a18+a12);
+  if (res[1]!=0) res[1][5]=a18;
+  a18=arg[0]? arg[0][3] : 0;
+  a12=cos(a18);
+  a01=(a12*a07);
+  a18=sin(a18);
+  a22=(a18*a21);
+  a01=(a01-a22);
+  a22=(a04*a01);
+  a12=(a12*a21);
+  a07=(a07*a18);
+  a12=(a12+a07);
+  a07=(a03*a12);
+  a22=(a22-a07);
+  if (res[1]!=0) res[1][6]=a22;
+  a03=(a03*a01);
+  a04=(a04*a12);
+  a03=(a03+a04);
+  if (res[1]!=0) res[1][7]=a03;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_frames(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f23(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_frames_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_frames_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_frames_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void werofi_casadi_frames_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_frames_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int werofi_casadi_frames_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real werofi_casadi_frames_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_frames_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* werofi_casadi_frames_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "origin";
+    case 1: return "axis";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_frames_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* werofi_casadi_frames_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s16;
+    case 1: return casadi_s16;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_frames_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int werofi_casadi_frames_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

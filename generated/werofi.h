@@ -345,6 +345,24 @@ int werofi_casadi_fwd1_servo_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
 #define werofi_casadi_fwd1_servo_SZ_RES 6
 #define werofi_casadi_fwd1_servo_SZ_IW 0
 #define werofi_casadi_fwd1_servo_SZ_W 0
+int werofi_casadi_frames(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int werofi_casadi_frames_checkout(void);
+void werofi_casadi_frames_release(int mem);
+void werofi_casadi_frames_incref(void);
+void werofi_casadi_frames_decref(void);
+casadi_int werofi_casadi_frames_n_in(void);
+casadi_int werofi_casadi_frames_n_out(void);
+casadi_real werofi_casadi_frames_default_in(casadi_int i);
+const char* werofi_casadi_frames_name_in(casadi_int i);
+const char* werofi_casadi_frames_name_out(casadi_int i);
+const casadi_int* werofi_casadi_frames_sparsity_in(casadi_int i);
+const casadi_int* werofi_casadi_frames_sparsity_out(casadi_int i);
+int werofi_casadi_frames_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int werofi_casadi_frames_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define werofi_casadi_frames_SZ_ARG 2
+#define werofi_casadi_frames_SZ_RES 2
+#define werofi_casadi_frames_SZ_IW 0
+#define werofi_casadi_frames_SZ_W 0
 void werofi_casadi_casadi_version(int* major, int* minor, int* patch);
 int werofi_casadi_casadi_int_size(void);
 int werofi_casadi_casadi_real_size(void);

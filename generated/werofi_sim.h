@@ -39,6 +39,14 @@ int werofi_simulate_sens(const double *x0, const double *S0, const double *p, co
 void werofi_marker_sens(long n, const double *xs, const double *Ss, const double *p, const double *P, double *pos,
                         double *dpos, double *vel, double *dvel, double *speed, double *dspeed);
 
+/* Each link's frame in the world (frames(x, p)) and its sensitivities at n states xs (n x
+ * WEROFI_NX) with sensitivities Ss (n blocks of WEROFI_SENS_NX x WEROFI_SENS_K, as above):
+ * origin, axis (n x 8: joint J_i at [2i, 2i+1], link axis e_i = (cos, sin) theta_i likewise),
+ * dorigin, daxis (n x 8 x WEROFI_SENS_K). A point at (a_x, a_y) in link i's frame is
+ * origin_i + a_x e_i + a_y (-e_iy, e_ix). */
+void werofi_frames_sens(long n, const double *xs, const double *Ss, const double *p, const double *P, double *origin,
+                        double *dorigin, double *axis, double *daxis);
+
 #ifdef __cplusplus
 }
 #endif
