@@ -9,6 +9,7 @@ from pathlib import Path
 
 from werofi_cg.cli.common import Parser, add_effects_option, parse_sets, select_model
 from werofi_cg.errors import UsageError
+from werofi_cg.measurements.points import parse_point_option
 from werofi_cg.measurements.synth import (
     DEFAULT_DURATION,
     DEFAULT_NOISE,
@@ -105,6 +106,15 @@ def build_parser() -> Parser:
     ap.add_argument("--speed-column", action="store_true", help="also write the model's exact marker speed")
     ap.add_argument("--reels", action="store_true", help="also write the model's reel angles A1, A2")
     ap.add_argument("--servo-loss", metavar="SPEC", help=SERVO_LOSS_HELP)
+    ap.add_argument(
+        "--point",
+        action="append",
+        default=[],
+        metavar="NAME=LINK:X,Y",
+        help="also track a body point rigid on link 0 (head) or 3 (fin) at X,Y in that link's frame [m], written as "
+        "columns NAME_x, NAME_y and a [points] entry; repeatable. E.g. --point tail_tip=3:0.1355,0",
+    )
+    ap.add_argument("--point-noise", type=float, metavar="M", help="std of the points' noise [m] (default --noise)")
     ap.add_argument("--name", help="data set name (default: the folder's name)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing data set in DIR")
     add_effects_option(ap)
@@ -123,6 +133,9 @@ def main(argv: list[str] | None = None) -> int:
     preset = args.preset or (None if args.experiment else "paper")
     runs = PRESETS[preset]() if preset else []
     runs += [parse_spec(text) for text in args.experiment]
+    points = tuple(parse_point_option(text) for text in args.point)
+    if len({p.name for p in points}) < len(points):
+        raise UsageError("--point: a point name given twice")
     loss, power_noise = parse_loss(args.servo_loss) if args.servo_loss is not None else (None, 0.0)
     select_model(args.effects)  # derives and compiles a model with --effects on first use
     out = make_dataset(
@@ -140,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
         name=args.name,
         servo_loss=loss,
         power_noise=power_noise,
+        points=points,
+        point_noise=args.point_noise,
         # --force does not change the set; leaving it out keeps a rerun byte-identical.
         command=shlex.join(["python", "-m", "werofi_cg.synth", *(a for a in argv if a != "--force")]),
     )

@@ -19,6 +19,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from werofi_cg.measurements.calibration import Calibration, parse_calibration
 from werofi_cg.measurements.checks import check_power, check_settings, check_times, shared_file_warnings
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.measurements.estimator import estimate_speed, find_gaps
@@ -38,6 +39,8 @@ from werofi_cg.measurements.manifest import (
     parse_table,
     read_manifest,
 )
+from werofi_cg.measurements.points import parse_points
+from werofi_cg.measurements.sources import Context, Reading, read_source
 from werofi_cg.measurements.steady import SteadyRow, SteadyTable, load_steady
 from werofi_cg.measurements.tracks import (
     MAX_MEDIAN_SPEED,
@@ -48,9 +51,9 @@ from werofi_cg.measurements.tracks import (
     REQUIRED_COLUMNS,
     check_clock,
     check_track,
-    read_csv,
 )
 from werofi_cg.model import ranges
+from werofi_cg.model.points import BodyPoint
 
 #: The reference tail-tip amplitude a_ref, read from generated/manifest.json (MODEL.md Sec. 2).
 DEFAULT_AMPLITUDE_M = ranges.a_ref()
@@ -97,6 +100,11 @@ class Experiment:
         Optional columns: marker speed [m/s], reel angles [rad], servo powers [W].
     warnings : tuple of str
         Legal but suspicious settings or data found while reading (one line each).
+    points : dict of str to numpy.ndarray
+        World positions (n, 2) [m] of the extra points it tracks (the data set's ``[points]``),
+        at the times ``t``; NaN where that point was lost.
+    reading : Reading or None
+        What the reader made of the file: frames in it, dropped and why (sources.py).
     """
 
     name: str
@@ -120,6 +128,8 @@ class Experiment:
     P1: np.ndarray | None = None
     P2: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
+    points: dict[str, np.ndarray] = field(default_factory=dict)
+    reading: Reading | None = None
 
     def __post_init__(self) -> None:
         if self.amplitude_m is not None and self.gamma is not None:
@@ -133,6 +143,10 @@ class Experiment:
                 arr = np.array(value, dtype=float)
                 arr.setflags(write=False)
                 object.__setattr__(self, col, arr)
+        tracks = {name: np.array(xy, dtype=float) for name, xy in self.points.items()}
+        for arr in tracks.values():
+            arr.setflags(write=False)
+        object.__setattr__(self, "points", tracks)
 
     @property
     def gaps(self) -> tuple[tuple[float, float], ...]:
@@ -158,6 +172,10 @@ class Dataset:
         The ``[[steady]]`` tables in manifest order (steady.py); empty without any.
     fixed : Fixed
         The parameters the set holds, and why (``[fixed]``, ``fixed_reason``; fixed.py).
+    points : dict of str to BodyPoint
+        The ``[points]`` table: body points tracked beside the marker (points.py).
+    calibration : Calibration or None
+        The ``[calibration]`` of pixel tracks (calibration.py).
     """
 
     name: str
@@ -166,6 +184,8 @@ class Dataset:
     warnings: tuple[str, ...] = ()
     steady: tuple[SteadyTable, ...] = ()
     fixed: Fixed = Fixed()
+    points: dict[str, BodyPoint] = field(default_factory=dict)
+    calibration: Calibration | None = None
 
     @property
     def steady_rows(self) -> tuple[SteadyRow, ...]:
@@ -217,13 +237,16 @@ def load_dataset(
     doc = read_manifest(manifest_path, manifest)
     top, defaults, tables = _top_level(doc, manifest)
 
-    experiments = _experiments(tables, defaults, root, manifest)
+    points, point_warnings = parse_points(doc.get("points"), manifest)
+    calibration = parse_calibration(doc.get("calibration"), manifest)
+    experiments = _experiments(tables, defaults, root, Context(manifest, points, calibration))
     marker = defaults.get("marker", DEFAULT_MARKER)
     steady, steady_warnings = load_steady(doc.get("steady"), root, manifest, defaults, marker)
     fixed = parse_fixed(doc, manifest, parameters)
-    warnings = [w for e in experiments for w in e.warnings] + steady_warnings
+    warnings = point_warnings + list(calibration.warnings if calibration else ())
+    warnings += [w for e in experiments for w in e.warnings] + steady_warnings
     warnings += shared_file_warnings(experiments, manifest)
-    dataset = Dataset(top["name"], root, tuple(experiments), tuple(warnings), steady, fixed)
+    dataset = Dataset(top["name"], root, tuple(experiments), tuple(warnings), steady, fixed, points, calibration)
     if require_identify and not dataset.identify:
         only = " (its [[steady]] tables are not read by this command)" if steady and not experiments else ""
         raise DataError(
@@ -234,14 +257,15 @@ def load_dataset(
     return dataset
 
 
-def _experiments(tables: list[dict], defaults: dict[str, Any], root: Path, manifest: str) -> list[Experiment]:
+def _experiments(tables: list[dict], defaults: dict[str, Any], root: Path, ctx: Context) -> list[Experiment]:
     """The ``[[experiment]]`` tables as experiments, in manifest order; names must be unique."""
+    manifest = ctx.manifest
     experiments: list[Experiment] = []
     seen: dict[str, int] = {}
     for number, table in enumerate(tables, start=1):
         label = experiment_label(number, table)
         own = parse_table(table, EXPERIMENT_KEYS, manifest, label, EXPERIMENT_PARSERS)
-        experiment = _build_experiment(own, defaults, root, manifest, label)
+        experiment = _build_experiment(own, defaults, root, ctx, label)
         if experiment.name in seen:
             raise DataError(
                 manifest,
@@ -283,8 +307,9 @@ _REQUIRED_KEYS = {
 
 
 def _build_experiment(
-    own: dict[str, Any], defaults: dict[str, Any], root: Path, manifest: str, label: str
+    own: dict[str, Any], defaults: dict[str, Any], root: Path, ctx: Context, label: str
 ) -> Experiment:
+    manifest = ctx.manifest
     merged = dict(defaults)
     # amplitude_m and gamma are alternatives: an experiment naming either one
     # replaces whichever of them [defaults] set.
@@ -308,7 +333,8 @@ def _build_experiment(
             f"{merged['file']!r} not found; expected a CSV file relative to the manifest folder",
         )
     shown = merged["file"]
-    columns, span = read_csv(csv_path, shown)
+    columns, span, points, reading, source_warnings = read_source(csv_path, shown, merged, label, ctx)
+    warnings += source_warnings
     warnings += check_clock(columns["t"], shown, span, merged.get("sample_rate_hz"))
     warnings += check_track(columns, shown, span, merged["frequency_hz"])
     check_power(columns, shown, span)
@@ -326,6 +352,8 @@ def _build_experiment(
         t0_s=merged.get("t0_s", 0.0),
         sample_rate_hz=merged.get("sample_rate_hz"),
         cpg={k: merged[k] for k in CPG_KEYS if k in merged},
+        points=points,
+        reading=reading,
         **columns,
     )
     gaps = experiment.gaps

@@ -24,7 +24,9 @@ def _toml_value(v: object) -> str:
     return repr(float(v))  # repr round-trips the float exactly, so the reader gets our value
 
 
-def manifest_text(name: str, runs: list[Spec], rate: float, marker: tuple[float, float], cpg: dict[str, float]) -> str:
+def manifest_text(
+    name: str, runs: list[Spec], rate: float, marker: tuple[float, float], cpg: dict[str, float], points: tuple = ()
+) -> str:
     """``dataset.toml`` for ``runs``: DATA.md keys only, the truth stays in synth.json.
 
     Parameters
@@ -39,6 +41,8 @@ def manifest_text(name: str, runs: list[Spec], rate: float, marker: tuple[float,
         The tracked point in the head frame [m].
     cpg : dict of str to float
         CPG parameters of Table I overridden for the whole set (known to the experimenter).
+    points : tuple of BodyPoint
+        The extra tracked points (the ``[points]`` table), if any.
 
     Returns
     -------
@@ -53,6 +57,9 @@ def manifest_text(name: str, runs: list[Spec], rate: float, marker: tuple[float,
         f"sample_rate_hz = {_toml_value(rate)}",
     ]
     lines += [f"{k} = {_toml_value(v)}" for k, v in cpg.items()]
+    if points:
+        lines += ["", "[points]"]
+        lines += [f"{p.name} = {{ link = {p.link}, at = {_toml_value(p.at)} }}" for p in points]
     for s in runs:
         lines += [
             "",
@@ -82,6 +89,7 @@ def track_csv(
     speed: bool = False,
     reels: np.ndarray | None = None,
     power: np.ndarray | None = None,
+    points: dict[str, np.ndarray] | None = None,
 ) -> str:
     """One experiment's CSV: t, x, y (+ noise), optionally speed, A1, A2 and P1, P2.
 
@@ -99,6 +107,8 @@ def track_csv(
         (n, 2) reel angles A1, A2 [rad] to write.
     power : numpy.ndarray or None
         (n, 2) servo powers P1, P2 [W] to write.
+    points : dict of str to numpy.ndarray or None
+        (n, 2) world positions of extra points, written as ``<name>_x, <name>_y``.
 
     Returns
     -------
@@ -118,6 +128,10 @@ def track_csv(
         cols += [power[:, 0], power[:, 1]]
         names += ["P1", "P2"]
         fmt += [VALUE_FMT, VALUE_FMT]
+    for name, xy in (points or {}).items():
+        cols += [xy[:, 0], xy[:, 1]]
+        names += [f"{name}_x", f"{name}_y"]
+        fmt += [POSITION_FMT, POSITION_FMT]
     buf = io.StringIO()
     np.savetxt(buf, np.column_stack(cols), delimiter=",", header=",".join(names), comments="", fmt=fmt)
     return buf.getvalue()

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from werofi_cg.measurements.errors import DataError
+from werofi_cg.measurements.sources import SOURCE_KEYS, SOURCE_PARSERS
 from werofi_cg.model.ranges import RANGES
 
 MANIFEST = "dataset.toml"
@@ -32,9 +33,9 @@ CPG_KEYS = (
     "b1",
     "b2",
 )
-TOP_KEYS = ("name", "defaults", "experiment", "steady", "fixed", "fixed_reason")
-#: Top-level keys that are tables of their own, each read by its module (dataset, steady, fixed).
-TABLE_KEYS = ("defaults", "experiment", "steady", "fixed", "fixed_reason")
+TOP_KEYS = ("name", "defaults", "experiment", "steady", "fixed", "fixed_reason", "points", "calibration")
+#: Top-level keys that are tables of their own, each read by its module (dataset, steady, fixed, points, calibration).
+TABLE_KEYS = ("defaults", "experiment", "steady", "fixed", "fixed_reason", "points", "calibration")
 EXPERIMENT_KEYS = (
     "name",
     "file",
@@ -48,6 +49,7 @@ EXPERIMENT_KEYS = (
     "t0_s",
     "sample_rate_hz",
     *CPG_KEYS,
+    *SOURCE_KEYS,  # a tracking tool's file and the points it holds (sources.py)
 )
 # name and file identify one experiment, so a default for them makes no sense.
 DEFAULT_KEYS = tuple(k for k in EXPERIMENT_KEYS if k not in ("name", "file"))
@@ -138,6 +140,7 @@ PARSERS: dict[str, Callable[[Any, Fail], Any]] = {
     "t0_s": _number,
     "sample_rate_hz": _positive,
     **{k: _number for k in CPG_KEYS},
+    **SOURCE_PARSERS,
 }
 EXPERIMENT_PARSERS = {**PARSERS, "name": _experiment_name}
 

@@ -61,6 +61,7 @@ from werofi_cg.measurements.specs import (
 )
 from werofi_cg.model.compiled import CompiledModel, compiled
 from werofi_cg.model.fingerprint import dynamics_fingerprint
+from werofi_cg.model.points import BodyPoint, point_tracks
 from werofi_cg.model.servo_loss import ServoLoss
 from werofi_cg.model.simulation import Swim, simulate
 from werofi_cg.outputs import claim
@@ -216,6 +217,8 @@ def make_dataset(
     command: str | None = None,
     servo_loss: ServoLoss | None = None,
     power_noise: float = 0.0,
+    points: tuple[BodyPoint, ...] = (),
+    point_noise: float | None = None,
 ) -> Path:
     """Simulate ``experiments`` and write them as a data set (DATA.md) with its truth (synth.json).
 
@@ -254,6 +257,10 @@ def make_dataset(
     servo_loss : ServoLoss or None
         Also write P1, P2: the electrical power this loss model draws for the model's
         torques and mechanical powers, plus iid Gaussian noise of std ``power_noise`` [W].
+    points : tuple of BodyPoint
+        Also write these points' world positions (columns ``<name>_x, <name>_y``, the manifest's
+        ``[points]``) with iid Gaussian noise of std ``point_noise`` [m] (default ``noise``), drawn
+        from ``numpy.random.default_rng([seed, 2])`` per experiment in order, (n, 2 per point).
 
     Returns
     -------
@@ -301,6 +308,8 @@ def make_dataset(
         cpg = {k: shared[k] for k in CPG_KEYS if k in params}
         rng = np.random.default_rng(int(seed))
         rng_power = np.random.default_rng([int(seed), 1])  # its own stream: x, y as without P columns
+        rng_points = np.random.default_rng([int(seed), 2])
+        point_noise = noise if point_noise is None else finite("point_noise", point_noise)
         texts: dict[str, str] = {}
         records = []
         for s, file in zip(runs, files, strict=True):
@@ -323,14 +332,17 @@ def make_dataset(
             power = None
             if servo_loss is not None:
                 power = servo_power(swim, servo_loss, rng_power.normal(0.0, power_noise, size=(len(swim.t), 2)))
-            texts[file] = track_csv(swim, noise_xy, rate, speed=speed_column, reels=reel, power=power)
+            xy = point_tracks(model, swim.states, swim.p, points) if points else np.zeros((len(swim.t), 0, 2))
+            xy = xy + rng_points.normal(0.0, point_noise, size=xy.shape)
+            tracked = {pt.name: xy[:, k] for k, pt in enumerate(points)}
+            texts[file] = track_csv(swim, noise_xy, rate, speed=speed_column, reels=reel, power=power, points=tracked)
             records.append({**asdict(s), "file": file, "samples": len(swim.t), "parameters": model.as_dict(swim.p)})
 
         if command is None:
             loss = None if servo_loss is None else (servo_loss, power_noise)
             command = _equivalent_command(
                 out, runs, params, noise, int(seed), rate, step, speed_column, reels, name, loss
-            )
+            ) + "".join(f" --point {p.name}={p.link}:{p.at[0]!r},{p.at[1]!r}" for p in points)
         truth = {
             "generator": "werofi_cg.synth",
             "command": command,
@@ -348,6 +360,8 @@ def make_dataset(
             "noise_draw": "numpy.random.default_rng(seed).normal(0, noise_m, size=(samples, 2)) per experiment "
             "in order; column 0 added to x, column 1 to y",
             "marker": list(marker),
+            "points": [{"name": p.name, "link": p.link, "at": list(p.at)} for p in points],
+            "point_noise_m": point_noise,
             "set": {k: float(v) for k, v in params.items()},
             "parameters": shared,
             "parameters_note": "shared by all runs; nu1, nu2, gamma1, gamma2, b1, b2 come from each run's f, a, b: "
@@ -355,7 +369,7 @@ def make_dataset(
             "experiments": records,
         }
         texts[TRUTH] = json.dumps(truth, indent=2) + "\n"
-        texts[MANIFEST] = manifest_text(name, runs, rate, marker, cpg)
+        texts[MANIFEST] = manifest_text(name, runs, rate, marker, cpg, points)
         for file, text in texts.items():
             (claimed.staging / file).write_text(text, encoding="utf-8")
             os.chmod(claimed.staging / file, 0o644)

@@ -42,7 +42,9 @@ def _is_float(s: str) -> bool:
     return True
 
 
-def _field(s: str, column: str, shown: str, where: str) -> float:
+def _field(s: str, column: str, shown: str, where: str, may_be_empty: bool = False) -> float:
+    if may_be_empty and not s:
+        return math.nan  # a point's column: that point was lost in this frame
     try:
         value = float(s)
     except ValueError:
@@ -52,8 +54,8 @@ def _field(s: str, column: str, shown: str, where: str) -> float:
     return value
 
 
-def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
-    allowed = (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS)
+def _header(lines: list[tuple[int, str]], shown: str, extra: tuple[str, ...] = ()) -> list[str]:
+    allowed = (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS, *extra)
     head_line, head = lines[0]
     names = [c.strip().strip('"') for c in head.split(",")]
     where = f"line {head_line}"
@@ -64,6 +66,8 @@ def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
             f"no header; expected a first line naming the columns (required {','.join(REQUIRED_COLUMNS)}), got numbers",
         )
     for name in names:
+        if name not in allowed and name[-2:] in ("_x", "_y"):
+            raise DataError(shown, where, f"column {name!r} names a point {name[:-2]!r} that [points] does not declare")
         if name not in allowed:
             raise DataError(shown, where, f"unknown column {name!r}; allowed columns: {','.join(allowed)}")
         if names.count(name) > 1:
@@ -74,7 +78,7 @@ def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
     return names
 
 
-def _rows(lines: list[tuple[int, str]], names: list[str], shown: str) -> list[list[float]]:
+def _rows(lines: list[tuple[int, str]], names: list[str], shown: str, extra: tuple[str, ...] = ()) -> list[list[float]]:
     rows: list[list[float]] = []
     it = names.index("t")
     prev_t = ""
@@ -87,7 +91,7 @@ def _rows(lines: list[tuple[int, str]], names: list[str], shown: str) -> list[li
                 where,
                 f"expected {len(names)} comma-separated fields ({','.join(names)}), got {len(fields)}",
             )
-        values = [_field(s, col, shown, where) for s, col in zip(fields, names, strict=True)]
+        values = [_field(s, col, shown, where, col in extra) for s, col in zip(fields, names, strict=True)]
         if rows and values[it] <= rows[-1][it]:
             found = f"duplicate time {prev_t}" if values[it] == rows[-1][it] else f"{fields[it]} after {prev_t}"
             raise DataError(shown, where, f"column 't' must be strictly increasing ({found})")
@@ -102,11 +106,12 @@ def _rows(lines: list[tuple[int, str]], names: list[str], shown: str) -> list[li
     return rows
 
 
-def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
+def read_csv(path: Path, shown: str, extra: tuple[str, ...] = ()) -> tuple[dict[str, np.ndarray], str]:
     """One experiment's columns by name, and the ``lines a-b`` span that messages cite.
 
     ``shown`` is the file's name in messages. Refuses malformed files and fewer
     than MIN_SAMPLES rows; the plausibility of the track is ``check_track``'s job.
+    ``extra``: further allowed columns whose empty cells read as NaN (points.py's ``<point>_x, _y``).
     """
     try:
         text = path.read_text(encoding="utf-8-sig")  # -sig: spreadsheets write a BOM
@@ -115,8 +120,8 @@ def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
     lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip()]
     if not lines:
         raise DataError(shown, "line 1", "empty file; expected a header line t,x,y,...")
-    names = _header(lines, shown)
-    rows = _rows(lines[1:], names, shown)
+    names = _header(lines, shown, extra)
+    rows = _rows(lines[1:], names, shown, extra)
     span = f"lines {lines[1][0]}-{lines[-1][0]}" if len(rows) > 1 else f"line {lines[0][0]}"
     if len(rows) < 2:
         raise DataError(shown, span, f"expected at least 2 data rows, got {len(rows)}")

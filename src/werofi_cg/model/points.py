@@ -19,10 +19,12 @@ import ctypes
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from werofi_cg.model.compiled import CompiledModel
+if TYPE_CHECKING:  # the data reader imports BodyPoint without the compiled model (and CasADi)
+    from werofi_cg.model.compiled import CompiledModel
 
 
 @dataclass(frozen=True)
