@@ -58,6 +58,7 @@ class Calibration:
     max_error_m: float | None = None
     warnings: tuple[str, ...] = field(default=())
     side: float = 1.0  # the sign of w at the calibration points: the pool's side of the horizon
+    pairs: int = 0  # the point pairs it was fitted to (0: the scale form)
 
     def __post_init__(self) -> None:
         m = np.array(self.matrix, dtype=float)
@@ -198,7 +199,7 @@ def _homography(table: dict[str, Any], fail: Fail, manifest: str) -> Calibration
             f"{manifest} [calibration]: pair #{int(np.argmax(err)) + 1} is {100 * worst:.3g} cm off the homography "
             f"of the others (rms {100 * rms:.3g} cm): a mistyped pair?",
         )
-    return Calibration("homography", cal.matrix, cal.polygon_px, rms, worst, warnings, float(np.sign(w[0])))
+    return Calibration("homography", cal.matrix, cal.polygon_px, rms, worst, warnings, float(np.sign(w[0])), len(img))
 
 
 def _find_homography(img: np.ndarray, world: np.ndarray, manifest: str) -> np.ndarray | None:
