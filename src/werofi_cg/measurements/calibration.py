@@ -205,7 +205,7 @@ def _homography(table: dict[str, Any], fail: Fail, manifest: str) -> Calibration
 def _find_homography(img: np.ndarray, world: np.ndarray, manifest: str) -> np.ndarray | None:
     from werofi_cg.measurements.tracking import require_tracking  # the [tracking] extra brings OpenCV
 
-    require_tracking(DataError(manifest, "[calibration]", "a homography needs OpenCV"))
+    require_tracking(DataError(manifest, "[calibration]", "a homography needs OpenCV"), ("cv2",))
     # Deferred: OpenCV is heavy to import and only a calibrated data set needs it.
     import cv2
 

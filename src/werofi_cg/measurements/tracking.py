@@ -51,13 +51,15 @@ class Poses:
     times: np.ndarray | None = None
 
 
-def require_tracking(error: DataError) -> None:
-    """Raise ``error`` + the extra's name when movement or OpenCV is not installed."""
-    import importlib.util
+def require_tracking(error: DataError, modules: tuple[str, ...] = ("movement", "cv2")) -> None:
+    """Raise ``error`` with the extra's name when a module of the ``[tracking]`` extra is missing."""
+    import importlib
 
-    missing = [m for m in ("movement", "cv2") if importlib.util.find_spec(m) is None]
-    if missing:
-        raise DataError(error.file, error.where, f"{error.expected}: install {EXTRA}")
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            raise DataError(error.file, error.where, f"{error.expected}: install {EXTRA}") from None
 
 
 def _load_poses():

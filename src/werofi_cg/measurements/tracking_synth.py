@@ -72,12 +72,13 @@ def _save(fmt: str, position: np.ndarray, confidence: np.ndarray, keypoints: lis
     ds = load_poses.from_numpy(position, confidence, names, keypoints, source_software=software)
     if fmt == "sleap":
         save_poses.to_sleap_analysis_file(ds, path)
-    elif fmt == "lightning-pose":
+        return
+    if fmt == "lightning-pose":
         save_poses.to_lp_file(ds, path)
     else:
         save_poses.to_dlc_file(ds, path, split_individuals=len(names) == 1)
-        if len(names) == 1:  # movement appends the individual's name to a single-animal file
-            path.with_name(f"{path.stem}_{names[0]}{path.suffix}").rename(path)
+    if len(names) == 1:  # movement appends the individual's name to a single-animal file
+        path.with_name(f"{path.stem}_{names[0]}{path.suffix}").rename(path)
 
 
 def _experiment_lines(e: Experiment, file: str, fmt: str, keypoints: dict[str, str], others: int) -> list[str]:
