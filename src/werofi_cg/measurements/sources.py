@@ -71,13 +71,6 @@ def read_source(path: Path, shown: str, merged: dict[str, Any], label: str, ctx:
         from werofi_cg.measurements.tracked import read_tracking
 
         return read_tracking(path, shown, merged, label, ctx)
-    for key in ("keypoint", "keypoints", "min_confidence", "individual"):
-        if key in merged:
-            raise DataError(
-                ctx.manifest,
-                f"{label} key {key!r}",
-                'only for tracking files; expected a format key, e.g. "deeplabcut"',
-            )
     looks = sniff(path)
     if looks not in (None, "csv"):
         said = {"hdf5": "an HDF5 file", "deeplabcut": "a DeepLabCut-style CSV", "pixels-csv": "a CSV of pixels (u, v)"}
@@ -87,6 +80,13 @@ def read_source(path: Path, shown: str, merged: dict[str, Any], label: str, ctx:
             f"{shown} is {said[looks]}, not DATA.md's CSV of metres; expected a format key "
             '("deeplabcut", "sleap", "lightning-pose" or "pixels-csv")',
         )
+    for key in ("keypoint", "keypoints", "min_confidence", "individual"):
+        if key in merged:
+            raise DataError(
+                ctx.manifest,
+                f"{label} key {key!r}",
+                'only for tracking files; expected a format key, e.g. "deeplabcut"',
+            )
     columns, span = read_csv(path, shown, point_columns(ctx.points))
     base, tracks = split_columns(columns, ctx.points, shown)
     names = claimed(merged, tuple(tracks))
