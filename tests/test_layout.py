@@ -23,7 +23,14 @@ SRC = ROOT / "src"
 PKG = SRC / "werofi_cg"
 MAX_LINES = 400
 #: ``python -m werofi_cg.X`` entry points: three lines that hand over to werofi_cg.cli.X.
-SHIMS = {"werofi_cg.simulate", "werofi_cg.synth", "werofi_cg.demo", "werofi_cg.build", "werofi_cg.effect"}
+SHIMS = {
+    "werofi_cg.simulate",
+    "werofi_cg.synth",
+    "werofi_cg.demo",
+    "werofi_cg.build",
+    "werofi_cg.effect",
+    "werofi_cg.dataset",
+}
 
 
 def _module_name(path: Path) -> str:
@@ -128,7 +135,7 @@ def test_package_docstring_example_runs():
 
 
 @pytest.mark.parametrize(
-    "command", ["simulate", "synth", "identify", "diagnose", "demo", "build", "effect", "sweep", "fmu"]
+    "command", ["simulate", "synth", "identify", "diagnose", "demo", "build", "effect", "sweep", "fmu", "dataset"]
 )
 def test_every_command_answers_help(command):
     done = subprocess.run(

@@ -54,7 +54,10 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
 
 
 def build_parser() -> Parser:
-    """The command line of ``python -m werofi_cg.synth``."""
+    """The command line of ``python -m werofi_cg.synth``.
+
+    Over 60 lines: one statement per option, in the order --help lists them.
+    """
     ap = Parser(
         prog="python -m werofi_cg.synth",
         epilog=EPILOG,

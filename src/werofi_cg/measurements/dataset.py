@@ -40,7 +40,8 @@ from werofi_cg.measurements.manifest import (
     read_manifest,
 )
 from werofi_cg.measurements.points import parse_points
-from werofi_cg.measurements.sources import Context, Reading, read_source
+from werofi_cg.measurements.reading import Context, Reading
+from werofi_cg.measurements.sources import read_source
 from werofi_cg.measurements.steady import SteadyRow, SteadyTable, load_steady
 from werofi_cg.measurements.tracks import (
     MAX_MEDIAN_SPEED,

@@ -1,75 +1,29 @@
 """An experiment's file, whatever its format, as DATA.md's columns, point tracks and a record of the reading.
 
 ``read_source`` is the one door: DATA.md's CSV (tracks.py, with the point columns of
-points.py) or a tracking tool's file (tracked.py). ``Reading`` is what ``python -m
-werofi_cg.dataset check`` reports: how many frames the file had and why any were dropped.
+points.py) or a tracking tool's file (tracked.py); what it made of the file is a ``Reading``
+(reading.py). The experiment keys of tracking files and their value checks are here too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from werofi_cg.measurements.calibration import Calibration
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.measurements.points import check_claims, claimed, point_columns, point_warnings, split_columns
+from werofi_cg.measurements.reading import Context, PointReading, Reading, Source
+from werofi_cg.measurements.tracked import read_tracking
 from werofi_cg.measurements.tracking import FORMATS, sniff
 from werofi_cg.measurements.tracks import read_csv
-from werofi_cg.model.points import BodyPoint
-
-
-@dataclass(frozen=True)
-class PointReading:
-    """One extra point of one run: frames kept, lost in the file, dropped below ``min_confidence``."""
-
-    name: str
-    kept: int
-    lost: int
-    low_confidence: int = 0
-
-
-@dataclass(frozen=True)
-class Reading:
-    """What the reader made of one experiment's file (its marker; ``points`` for the others).
-
-    ``frames``: rows or frames in the file; ``dropped_confidence``: the marker below
-    ``min_confidence``; ``dropped_missing``: the marker not found (no position); ``beyond``: of
-    the kept samples, those outside the calibration's polygon (extrapolated, warned).
-    """
-
-    format: str
-    frames: int
-    dropped_confidence: int = 0
-    dropped_missing: int = 0
-    outside_calibration: int = 0
-    points: tuple[PointReading, ...] = ()
-
-    @property
-    def kept(self) -> int:
-        return self.frames - self.dropped_confidence - self.dropped_missing
-
-
-@dataclass(frozen=True)
-class Context:
-    """What every experiment's reading shares: the manifest, [points] and [calibration]."""
-
-    manifest: str
-    points: dict[str, BodyPoint]
-    calibration: Calibration | None
-
-
-Source = tuple[dict[str, np.ndarray], str, dict[str, np.ndarray], Reading, list[str]]
 
 
 def read_source(path: Path, shown: str, merged: dict[str, Any], label: str, ctx: Context) -> Source:
     """(DATA.md columns, the span messages cite, point tracks (n, 2) by name, Reading, warnings)."""
     fmt = merged.get("format", "csv")
     if fmt != "csv":
-        from werofi_cg.measurements.tracked import read_tracking
-
         return read_tracking(path, shown, merged, label, ctx)
     looks = sniff(path)
     if looks not in (None, "csv"):

@@ -20,7 +20,7 @@ import numpy as np
 
 from werofi_cg.measurements.errors import DataError
 from werofi_cg.measurements.points import check_claims, claimed, point_warnings
-from werofi_cg.measurements.sources import Context, PointReading, Reading, Source
+from werofi_cg.measurements.reading import Context, PointReading, Reading, Source
 from werofi_cg.measurements.tracking import PIXELS_MARKER, TOOL, Poses, load, require_tracking
 from werofi_cg.measurements.tracks import MIN_SAMPLES
 
