@@ -155,3 +155,34 @@ def test_garbage_confidences_are_below_the_threshold_the_sets_use():
     from werofi_cg.measurements.tracking_synth import GOOD, MIN_CONFIDENCE
 
     assert GARBAGE[1] < MIN_CONFIDENCE <= GOOD[0]
+
+
+def _calibrate_on(folder, corners):
+    text = (folder / "dataset.toml").read_text()
+    start, end = text.index("image_points_px = "), text.index("\n\n[points]")
+    pairs = f"image_points_px = {apply(TO_IMAGE, corners).tolist()}\nworld_points_m = {corners.tolist()}"
+    (folder / "dataset.toml").write_text(text[:start] + pairs + text[end:])
+
+
+def test_tracks_leaving_the_calibrated_polygon_warn_and_pixels_beyond_its_horizon_are_refused(tracked, tmp_path):
+    folder = tmp_path / "set"
+    shutil.copytree(tracked["deeplabcut"], folder)
+    reference = load_dataset(folder).experiments[0]
+    # The same homography from four points around the pool's middle only: the fish swims out of them.
+    _calibrate_on(folder, np.array([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]]))
+    data = load_dataset(folder)
+    e = data.experiments[0]
+    assert e.reading.outside_calibration > 0
+    assert any("lie outside [calibration]'s points" in w for w in data.warnings)
+    np.testing.assert_allclose(e.x, reference.x, atol=1e-5)  # extrapolated, by the same map
+    # A kept frame whose pixel lies beyond the map's vanishing line is no point of the pool.
+    h = data.calibration.matrix
+    v = -(h[2, 0] * 100.0 + h[2, 2]) / h[2, 1] - 50.0 * np.sign(h[2, 1]) * data.calibration.side
+    path = folder / "f2.00.csv"
+    lines = path.read_text().splitlines()
+    cells = lines[10].split(",")
+    cells[1:4] = ["100.0", repr(float(v)), "0.99"]  # frame 7 (after 3 header lines), confident
+    lines[10] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DataError, match="f2.00.csv frame 7: pixel .* lies beyond the horizon"):
+        load_dataset(folder)
