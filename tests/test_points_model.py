@@ -140,3 +140,17 @@ def test_point_sensitivities_match_central_differences(model):
     # is nearly linear in k, docs/model.md, Actuation): what a tracked tip pins the gain with.
     relative = dpos[:, 0] - dpos[:, 1]
     assert np.max(np.abs(relative[:, :, 0] + relative[:, :, 1])) > 0.03
+
+
+def test_the_c_loop_is_the_casadi_frames_function(model, swim):
+    from werofi_cg.model.points import frames_sens
+
+    p, states = swim
+    k = model.sens_directions
+    got = frames_sens(
+        model, states, np.zeros((states.shape[0], model.sens_states, k)), p, np.zeros((len(model.sens_parameters), k))
+    )
+    origin, axis = model.function("frames").map(states.shape[0])(states.T, p)
+    np.testing.assert_allclose(got["origin"].reshape(states.shape[0], -1), np.asarray(origin).T, atol=1e-13)
+    np.testing.assert_allclose(got["axis"].reshape(states.shape[0], -1), np.asarray(axis).T, atol=1e-13)
+    np.testing.assert_allclose(np.hypot(*np.moveaxis(got["axis"], -1, 0)), 1.0, atol=1e-13)  # unit axes
