@@ -4,7 +4,8 @@ An effect is one small file: a frozen dataclass with the physics in its docstrin
 its parameters (unit, bounds, a typical value, off at 0), what data would reveal it
 and one method ``terms(ctx)`` returning the loads it adds. Load the folder with
 ``--effects DIR`` on simulate, synth, identify and diagnose; the extended model is
-derived and compiled on first use and cached.
+derived and compiled on first use and cached. An effect file is Python code that runs
+with your rights, like any plugin: load only effect files you trust.
 """
 
 from __future__ import annotations
@@ -15,11 +16,15 @@ from pathlib import Path
 
 from werofi_cg.cli.common import Parser
 from werofi_cg.errors import UsageError
-from werofi_cg.outputs import write_atomic
+from werofi_cg.outputs import claim_file, publish_file
 
 NAME_RE = re.compile(r"[a-z][a-z0-9_]{0,40}")
 
-TEMPLATE = '''"""{title}: an effect the paper's model leaves out (load it with --effects {folder})."""
+TEMPLATE = '''"""{title}: an effect the paper's model leaves out (load it with --effects {folder}).
+
+An effect file is Python code that runs with your rights, like any plugin: --effects
+imports it, so keep in it only the effect's definition.
+"""
 
 from dataclasses import dataclass
 
@@ -87,9 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     if (out / "dataset.toml").exists():
         raise UsageError(f"--out {out}: holds a data set (dataset.toml); keep effect files in a folder of their own")
     path = out / f"{args.name}.py"
-    if path.exists() and not args.force:
-        raise UsageError(f"{path} exists; pass --force to overwrite it")
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(path, template(args.name, str(out)))
+    publish_file(claim_file(path, "effect", args.force), template(args.name, str(out)))
     print(f"wrote {path}: edit its docstring, parameters and terms(ctx), then use --effects {out}")
     return 0

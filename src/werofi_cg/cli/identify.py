@@ -17,6 +17,7 @@ import math
 import sys
 from typing import TYPE_CHECKING
 
+from werofi_cg import limits
 from werofi_cg.cli.common import (
     Parser,
     add_effects_option,
@@ -27,6 +28,7 @@ from werofi_cg.cli.common import (
 )
 from werofi_cg.errors import UsageError
 from werofi_cg.identify.options import OBJECTIVES, SOLVERS
+from werofi_cg.numbers import parse_number
 from werofi_cg.outputs import check_folder, claim
 
 MIN_REPLICATES = 20  # identify.bootstrap.MIN_REPLICATES (not imported here: the CLI checks before the heavy imports)
@@ -56,7 +58,7 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
         try:
             if not (sep and sep2 and name):
                 raise ValueError
-            pair = (float(lo), float(hi))
+            pair = (parse_number(lo, "--bounds", True), parse_number(hi, "--bounds", True))  # ASCII numbers or inf
         except ValueError:
             raise UsageError(f"--bounds {item!r}: expected NAME=LOWER:UPPER, e.g. --bounds c_d0=0.1:5") from None
         if name.strip() in out:
@@ -228,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
     if args.bootstrap != 0 and args.bootstrap < MIN_REPLICATES:
         raise UsageError(f"--bootstrap {args.bootstrap}: expected 0 (none) or at least {MIN_REPLICATES} refits")
+    limits.check_repeats(args.multistart, args.bootstrap)  # bounded before any work (werofi_cg.limits)
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: expected at least 1")
     for option, value in (("--workers", args.workers), ("--scheduler", args.scheduler)):

@@ -23,7 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from werofi_cg.errors import UsageError
 from werofi_cg.measurements.errors import DataError
+from werofi_cg.measurements.tracks import read_text
+from werofi_cg.numbers import parse_number
 
 #: The ``format`` key's values; "csv" is DATA.md's own CSV of metres.
 FORMATS = ("csv", "deeplabcut", "sleap", "lightning-pose", "pixels-csv")
@@ -77,6 +80,8 @@ def _load_poses():
 
 def sniff(path: Path) -> str | None:
     """The format a file looks like from its first bytes: "hdf5", "deeplabcut" (a DLC-style CSV), "csv", None."""
+    if not path.is_file():  # a FIFO would block the open; the track reader names what it is
+        return None
     try:
         with path.open("rb") as fh:
             head = fh.read(4096)
@@ -110,6 +115,8 @@ def load(path: Path, shown: str, fmt: str) -> Poses:
     """The poses of tracking file ``path`` of format ``fmt`` (not "csv"); ``shown`` names it in messages."""
     if fmt == "pixels-csv":
         return _pixels_csv(path, shown)
+    if not path.is_file():  # a FIFO would hang the tool's reader, a folder fail obscurely
+        raise DataError(shown, "", f"is not a regular file; expected a {TOOL[fmt]} file")
     load_poses = _load_poses()
     reader = {
         "deeplabcut": load_poses.from_dlc_file,
@@ -135,14 +142,11 @@ def load(path: Path, shown: str, fmt: str) -> Poses:
 
 def _cell(text: str, column: str, shown: str, line: int) -> float:
     if not text:
-        return math.nan
+        return math.nan  # that keypoint lost in this frame
     try:
-        value = float(text)
-    except ValueError:
-        raise DataError(shown, f"line {line}", f"column {column!r} must be a number or empty, got {text!r}") from None
-    if not math.isfinite(value):
-        raise DataError(shown, f"line {line}", f"column {column!r} must be a finite number or empty, got {text!r}")
-    return value
+        return parse_number(text, f"column {column!r}")
+    except UsageError as exc:
+        raise DataError(shown, f"line {line}", f"{exc} (or empty: lost)") from None
 
 
 def _pixel_columns(names: list[str], shown: str) -> list[str]:
@@ -179,10 +183,7 @@ def _pixel_columns(names: list[str], shown: str) -> list[str]:
 
 
 def _pixels_csv(path: Path, shown: str) -> Poses:
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise DataError(shown, "", "expected a UTF-8 text file") from None
+    text = read_text(path, shown)  # the track reader's: a regular file, bounded, UTF-8
     lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip()]
     if len(lines) < 3:
         raise DataError(shown, "", "expected a header line (t or frame, u, v[, confidence]) and rows of pixels")
