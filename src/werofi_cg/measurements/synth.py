@@ -202,6 +202,13 @@ def servo_power(swim: Swim, loss: ServoLoss, noise: np.ndarray) -> np.ndarray:
     return loss.electrical(track["tau"], track["P"]) + noise
 
 
+def _points_truth(points: tuple[BodyPoint, ...], noise: float) -> dict[str, object]:
+    """synth.json's record of the extra points (none: nothing, so sets without points stay as they were)."""
+    if not points:
+        return {}
+    return {"points": [{"name": p.name, "link": p.link, "at": list(p.at)} for p in points], "point_noise_m": noise}
+
+
 def make_dataset(
     out: Path,
     experiments: list[Spec] | None = None,
@@ -362,8 +369,7 @@ def make_dataset(
             "noise_draw": "numpy.random.default_rng(seed).normal(0, noise_m, size=(samples, 2)) per experiment "
             "in order; column 0 added to x, column 1 to y",
             "marker": list(marker),
-            "points": [{"name": p.name, "link": p.link, "at": list(p.at)} for p in points],
-            "point_noise_m": point_noise,
+            **_points_truth(points, point_noise),
             "set": {k: float(v) for k, v in params.items()},
             "parameters": shared,
             "parameters_note": "shared by all runs; nu1, nu2, gamma1, gamma2, b1, b2 come from each run's f, a, b: "
