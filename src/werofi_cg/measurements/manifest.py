@@ -18,6 +18,7 @@ from typing import Any
 
 from werofi_cg import limits
 from werofi_cg.measurements.errors import DataError
+from werofi_cg.measurements.sources import SOURCE_KEYS, SOURCE_PARSERS
 from werofi_cg.model.ranges import RANGES
 from werofi_cg.outputs.files import kind
 
@@ -36,9 +37,9 @@ CPG_KEYS = (
     "b1",
     "b2",
 )
-TOP_KEYS = ("name", "defaults", "experiment", "steady", "fixed", "fixed_reason")
-#: Top-level keys that are tables of their own, each read by its module (dataset, steady, fixed).
-TABLE_KEYS = ("defaults", "experiment", "steady", "fixed", "fixed_reason")
+TOP_KEYS = ("name", "defaults", "experiment", "steady", "fixed", "fixed_reason", "points", "calibration")
+#: Top-level keys that are tables of their own, each read by its module (dataset, steady, fixed, points, calibration).
+TABLE_KEYS = ("defaults", "experiment", "steady", "fixed", "fixed_reason", "points", "calibration")
 EXPERIMENT_KEYS = (
     "name",
     "file",
@@ -52,6 +53,7 @@ EXPERIMENT_KEYS = (
     "t0_s",
     "sample_rate_hz",
     *CPG_KEYS,
+    *SOURCE_KEYS,  # a tracking tool's file and the points it holds (sources.py)
 )
 # name and file identify one experiment, so a default for them makes no sense.
 DEFAULT_KEYS = tuple(k for k in EXPERIMENT_KEYS if k not in ("name", "file"))
@@ -179,6 +181,7 @@ PARSERS: dict[str, Callable[[Any, Fail], Any]] = {
     "t0_s": _number,
     "sample_rate_hz": _positive,
     **{k: _number for k in CPG_KEYS},
+    **SOURCE_PARSERS,
 }
 EXPERIMENT_PARSERS = {**PARSERS, "name": _experiment_name}
 

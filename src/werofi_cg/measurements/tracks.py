@@ -56,15 +56,17 @@ _PLAIN_BYTES = re.compile(rb"[0-9eE+\-., \t\r\n]*")
 _NAME_LIKE = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,23}")
 
 
-def _field(s: str, column: str, shown: str, where: str) -> float:
+def _field(s: str, column: str, shown: str, where: str, may_be_empty: bool = False) -> float:
+    if may_be_empty and not s:
+        return math.nan  # a point's column: that point was lost in this frame
     try:
         return parse_number(s, f"column {column!r}")
     except UsageError as exc:
         raise DataError(shown, where, str(exc)) from None
 
 
-def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
-    allowed = (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS)
+def _header(lines: list[tuple[int, str]], shown: str, extra: tuple[str, ...] = ()) -> list[str]:
+    allowed = (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS, *extra)
     head_line, head = lines[0]
     names = [c.strip().strip('"') for c in head.split(",")]
     where = f"line {head_line}"
@@ -81,6 +83,8 @@ def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
             f"not the header of a track (it names none of the columns {','.join(allowed)}); is this the right file?",
         )
     for k, name in enumerate(names, start=1):
+        if name not in allowed and name[-2:] in ("_x", "_y") and _NAME_LIKE.fullmatch(name):
+            raise DataError(shown, where, f"column {name!r} names a point {name[:-2]!r} that [points] does not declare")
         if name not in allowed:
             said = repr(name) if _NAME_LIKE.fullmatch(name) else f"#{k} (not shown: it does not look like a name)"
             raise DataError(shown, where, f"unknown column {said}; allowed columns: {','.join(allowed)}")
@@ -92,7 +96,9 @@ def _header(lines: list[tuple[int, str]], shown: str) -> list[str]:
     return names
 
 
-def _rows(lines: list[tuple[int, str]], names: list[str], shown: str, plain: bool) -> list[list[float]]:
+def _rows(
+    lines: list[tuple[int, str]], names: list[str], shown: str, plain: bool, extra: tuple[str, ...] = ()
+) -> list[list[float]]:
     rows: list[list[float]] = []
     it = names.index("t")
     prev_t = ""
@@ -110,7 +116,7 @@ def _rows(lines: list[tuple[int, str]], names: list[str], shown: str, plain: boo
         except ValueError:
             values = None
         if values is None or not all(map(math.isfinite, values)):
-            values = [_field(f, col, shown, where) for f, col in zip(fields, names, strict=True)]
+            values = [_field(f, col, shown, where, col in extra) for f, col in zip(fields, names, strict=True)]
         if rows and values[it] <= rows[-1][it]:
             found = f"duplicate time {prev_t}" if values[it] == rows[-1][it] else f"{fields[it]} after {prev_t}"
             raise DataError(shown, where, f"column 't' must be strictly increasing ({found})")
@@ -161,13 +167,14 @@ def read_text(path: Path, shown: str) -> str:
         raise DataError(shown, "", "expected a UTF-8 text file") from None
 
 
-def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
+def read_csv(path: Path, shown: str, extra: tuple[str, ...] = ()) -> tuple[dict[str, np.ndarray], str]:
     """One experiment's columns by name, and the ``lines a-b`` span that messages cite.
 
     ``shown`` is the file's name in messages. Refuses what is not a regular file, a file
     over the size and row bounds of werofi_cg.limits (before reading it), malformed files,
     numbers in any but plain ASCII notation (numbers.py) and fewer than MIN_SAMPLES rows;
-    the plausibility of the track is ``check_track``'s job.
+    the plausibility of the track is ``check_track``'s job. ``extra``: further allowed columns
+    whose empty cells read as NaN (points.py's ``<point>_x, <point>_y``).
     """
     data = _read_bytes(path, shown)
     try:
@@ -177,9 +184,9 @@ def read_csv(path: Path, shown: str) -> tuple[dict[str, np.ndarray], str]:
     lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip()]
     if not lines:
         raise DataError(shown, "line 1", "empty file; expected a header line t,x,y,...")
-    names = _header(lines, shown)
+    names = _header(lines, shown, extra)
     body = data[data.find(b"\n") + 1 :] if b"\n" in data else b""
-    rows = _rows(lines[1:], names, shown, plain=_PLAIN_BYTES.fullmatch(body) is not None)
+    rows = _rows(lines[1:], names, shown, plain=_PLAIN_BYTES.fullmatch(body) is not None, extra=extra)
     span = f"lines {lines[1][0]}-{lines[-1][0]}" if len(rows) > 1 else f"line {lines[0][0]}"
     if len(rows) < 2:
         raise DataError(shown, span, f"expected at least 2 data rows, got {len(rows)}")
